@@ -1,0 +1,92 @@
+// The raw-log CSV (docs/formats.md): `# key: value` metadata lines, one header row whose names carry
+// units, one row per sample. The reader also takes other people's CSVs: columns are matched by name,
+// with the unit read from the name, or mapped explicitly.
+#pragma once
+
+#include <chrono>
+#include <cstdio>
+#include <optional>
+#include <span>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "imulab/host/recording.hpp"
+
+namespace imulab::host {
+
+// What a column of a CSV can feed. Axis fields are contiguous so code may index them.
+enum class CsvField {
+  Time,
+  Sequence,
+  DeviceTime,
+  AccX, AccY, AccZ,
+  GyrX, GyrY, GyrZ,
+  Temperature,
+  MagX, MagY, MagZ,
+  TrueQw, TrueQx, TrueQy, TrueQz,
+  TruePosX, TruePosY, TruePosZ,
+  Movement,
+};
+
+// An explicit column assignment, from the command line as "FIELD=COLUMN[:UNIT]", e.g.
+// "acc_x=AcX:lsb2g", "gyr_z=Gyro Z:dps", "time=millis:ms". FIELD names: time, seq, device_time,
+// acc_x..acc_z, gyr_x..gyr_z, temp, mag_x..mag_z. UNIT as in docs/formats.md.
+struct CsvColumnMapping {
+  CsvField field;
+  std::string column;
+  std::string unit;  // empty: take the unit from the column name, else the field's SI unit
+};
+// Parses "FIELD=COLUMN[:UNIT]"; throws InputError naming the bad part.
+CsvColumnMapping parse_column_mapping(std::string_view spec);
+
+struct CsvReadOptions {
+  std::vector<CsvColumnMapping> mappings;  // override name matching for these fields
+  char delimiter = '\0';                   // '\0': detect from the header (',', ';', '\t')
+  std::optional<double> rate_hz;           // for files without a time column: t = i / rate
+};
+
+// Reads a whole CSV file. Throws InputError (file:line:column, field, value) on anything it cannot
+// take: unknown file, no accelerometer/gyroscope columns, text in a number field, a short or long
+// row, NaN or Inf in a sensor field.
+Recording read_csv(const std::string& path, const CsvReadOptions& options = {});
+// Same on text already in memory; `name` stands for the file in messages.
+Recording read_csv_text(std::string_view text, std::string_view name, const CsvReadOptions& options = {});
+
+// Writes a whole recording as an imulab raw log, numbers in shortest round-trip form.
+void write_csv(const std::string& path, const Recording& recording);
+
+// Streaming raw-log writer for live recording. Rows go to the OS at least every `flush_interval`
+// of wall time, so a crash of the process loses at most that much; the file is valid CSV after
+// every flush (a row is never split across flushes).
+class CsvLogWriter {
+ public:
+  struct Layout {
+    bool sequence = true;
+    bool device_time = true;
+    bool temperature = true;
+    std::vector<std::string> extra_columns;  // names, unit included
+  };
+  CsvLogWriter(const std::string& path, const Metadata& meta, Layout layout,
+               std::chrono::milliseconds flush_interval = std::chrono::milliseconds(100));
+  ~CsvLogWriter();
+  CsvLogWriter(const CsvLogWriter&) = delete;
+  CsvLogWriter& operator=(const CsvLogWriter&) = delete;
+
+  // Appends one row; `extra` has one value per Layout::extra_columns entry.
+  void append(const ImuSampled& sample, std::span<const double> extra = {});
+  void flush();  // hands buffered rows to the OS now
+  void close();  // flush and close; further appends throw
+  std::size_t rows() const { return rows_; }
+
+ private:
+  std::string path_;
+  Layout layout_;
+  std::chrono::milliseconds flush_interval_;
+  std::chrono::steady_clock::time_point last_flush_;
+  std::string buffer_;
+  int fd_ = -1;
+  std::size_t rows_ = 0;
+};
+
+}  // namespace imulab::host

@@ -1,0 +1,33 @@
+include(GoogleTest)
+
+# Where the BROAD subset lives (CI has ../shared beside the clone). Tests that need it skip with a
+# message naming this path when it is absent.
+set(IMULAB_SHARED_DIR "${PROJECT_SOURCE_DIR}/../shared" CACHE PATH "The project's shared/ folder")
+cmake_path(NORMAL_PATH IMULAB_SHARED_DIR)
+
+# One GoogleTest executable per module, from every *_test.cpp in its folder.
+function(imulab_test_suite name dir)
+  file(GLOB sources CONFIGURE_DEPENDS ${dir}/*_test.cpp)
+  if(NOT sources)
+    return()
+  endif()
+  add_executable(${name} ${sources})
+  target_link_libraries(${name} PRIVATE GTest::gtest_main ${ARGN})
+  target_compile_definitions(${name} PRIVATE
+    IMULAB_SHARED_DIR="${IMULAB_SHARED_DIR}"
+    IMULAB_BINARY="$<TARGET_FILE:imulab>"
+    IMULAB_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  imulab_warnings(${name})
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS ${name})
+endfunction()
+
+imulab_test_suite(core_tests ${CMAKE_CURRENT_SOURCE_DIR}/core imulab::core)
+imulab_test_suite(host_tests ${CMAKE_CURRENT_SOURCE_DIR}/host imulab::host)
+imulab_test_suite(app_tests ${CMAKE_CURRENT_SOURCE_DIR}/app imulab::host nlohmann_json::nlohmann_json)
+if(TARGET app_tests)
+  add_dependencies(app_tests imulab)
+endif()
+
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/cortex_m3/CMakeLists.txt)
+  add_subdirectory(cortex_m3)
+endif()
