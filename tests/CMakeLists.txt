@@ -13,6 +13,7 @@ function(imulab_test_suite name dir)
   endif()
   add_executable(${name} ${sources})
   target_link_libraries(${name} PRIVATE GTest::gtest_main ${ARGN})
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/support)
   target_compile_definitions(${name} PRIVATE
     IMULAB_SHARED_DIR="${IMULAB_SHARED_DIR}"
     IMULAB_BINARY="$<TARGET_FILE:imulab>"

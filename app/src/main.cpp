@@ -1,2 +1,51 @@
+// imulab — a test bench for low-cost MEMS inertial sensors.
 #include <cstdio>
-int main() { std::puts("imulab"); return 0; }
+#include <exception>
+
+#include <CLI/CLI.hpp>
+#include <fmt/format.h>
+
+#include "commands.hpp"
+#include "imulab/host/recording.hpp"
+
+namespace imulab::app {
+
+void InputOptions::add_to(CLI::App& cmd) {
+  cmd.add_option("--column", columns,
+                 "Map a CSV column to a field, FIELD=COLUMN[:UNIT], e.g. acc_x=AcX:lsb2g or "
+                 "gyr_z='Gyro Z (deg/s)' (repeatable; see docs/formats.md)");
+  cmd.add_option("--rate", rate_hz, "Sample rate in Hz, for CSVs without a time column")
+      ->check(CLI::PositiveNumber);
+  cmd.add_option("--delimiter", delimiter, "CSV delimiter: ',', ';' or 'tab' (default: detect)")
+      ->check(CLI::IsMember({",", ";", "tab", "\t"}));
+}
+
+host::CsvReadOptions InputOptions::csv() const {
+  host::CsvReadOptions o;
+  for (const auto& c : columns) o.mappings.push_back(host::parse_column_mapping(c));
+  if (rate_hz > 0.0) o.rate_hz = rate_hz;
+  if (!delimiter.empty()) o.delimiter = delimiter == "tab" ? '\t' : delimiter[0];
+  return o;
+}
+
+}  // namespace imulab::app
+
+int main(int argc, char** argv) {
+  CLI::App app{"imulab — a test bench for low-cost MEMS inertial sensors (MPU6050 and friends)", "imulab"};
+  app.require_subcommand(1);
+  app.set_version_flag("--version", "imulab 0.1.0");
+  imulab::app::add_info_command(app);
+  imulab::app::add_convert_command(app);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e);
+  } catch (const imulab::host::InputError& e) {
+    std::fprintf(stderr, "imulab: error: %s\n", e.what());
+    return 2;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "imulab: error: %s\n", e.what());
+    return 1;
+  }
+  return 0;
+}

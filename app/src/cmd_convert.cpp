@@ -1,0 +1,41 @@
+// imulab convert IN OUT — between the imulab raw-log CSV (and other CSVs) and the BROAD HDF5 layout.
+#include <memory>
+#include <string>
+
+#include <fmt/format.h>
+
+#include "commands.hpp"
+#include "imulab/host/log_io.hpp"
+#include "imulab/host/progress.hpp"
+
+namespace imulab::app {
+namespace {
+struct ConvertArgs {
+  std::string in;
+  std::string out;
+  InputOptions input;
+};
+}  // namespace
+
+void add_convert_command(CLI::App& app) {
+  auto args = std::make_shared<ConvertArgs>();
+  auto* cmd = app.add_subcommand(
+      "convert",
+      "Convert a recording between the imulab CSV and the BROAD HDF5 layout, both ways; the output format "
+      "follows OUT's extension (.csv, .hdf5/.h5). Ground truth, movement flags and metadata are kept.");
+  cmd->add_option("in", args->in, "Input recording (CSV or BROAD HDF5)")->required();
+  cmd->add_option("out", args->out, "Output file (.csv or .hdf5)")->required();
+  args->input.add_to(*cmd);
+  cmd->callback([args] {
+    host::format_for_output(args->out);  // refuse an unknown extension before reading anything
+    host::Progress reading("reading " + args->in);
+    const auto rec = host::load_recording(args->in, args->input.csv());
+    reading.finish();
+    host::Progress writing("writing " + args->out);
+    host::save_recording(args->out, rec);
+    writing.finish();
+    fmt::print("{}: {} samples written\n", args->out, rec.size());
+  });
+}
+
+}  // namespace imulab::app

@@ -1,0 +1,154 @@
+// imulab info FILE — what is in a recording: timing, gaps, per-axis statistics, saturation, truth.
+#include <cmath>
+#include <cstdio>
+#include <memory>
+#include <numbers>
+#include <string>
+
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+
+#include "commands.hpp"
+#include "imulab/host/log_io.hpp"
+#include "imulab/host/log_stats.hpp"
+#include "imulab/host/progress.hpp"
+
+namespace imulab::app {
+namespace {
+
+struct InfoArgs {
+  std::string file;
+  bool json = false;
+  std::size_t max_gaps = 20;
+  InputOptions input;
+};
+
+// NaN/Inf are not JSON; a statistic that does not exist is null.
+nlohmann::json number(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); }
+
+nlohmann::json axes_json(const std::array<host::AxisStats, 3>& a) {
+  nlohmann::json j;
+  const char* names[] = {"x", "y", "z"};
+  for (std::size_t k = 0; k < 3; ++k) {
+    j[names[k]] = {{"min", number(a[k].min)}, {"mean", number(a[k].mean)}, {"max", number(a[k].max)},
+                   {"std", number(a[k].std)}};
+  }
+  return j;
+}
+
+nlohmann::json to_json(const std::string& file, host::LogFormat format, const host::Recording& rec,
+                       const host::LogStats& st, std::size_t max_gaps) {
+  nlohmann::json j;
+  j["file"] = file;
+  j["format"] = format == host::LogFormat::BroadHdf5 ? "broad-hdf5" : "csv";
+  j["samples"] = st.samples;
+  j["duration_s"] = number(st.duration_s);
+  j["rate_hz"] = number(st.rate_hz);
+  j["nominal_rate_hz"] = st.nominal_rate_hz ? number(*st.nominal_rate_hz) : nlohmann::json(nullptr);
+  j["dt_s"] = {{"mean", number(st.dt_mean_s)}, {"std", number(st.dt_std_s)}, {"min", number(st.dt_min_s)},
+               {"max", number(st.dt_max_s)}};
+  j["jitter_s"] = number(st.dt_std_s);
+  j["gaps"] = st.gaps.size();
+  j["missing_samples"] = st.missing_samples;
+  j["time_backwards"] = st.time_backwards;
+  auto& list = j["gap_list"] = nlohmann::json::array();
+  for (std::size_t i = 0; i < st.gaps.size() && i < max_gaps; ++i) {
+    const auto& g = st.gaps[i];
+    list.push_back({{"index", g.index}, {"time_s", number(g.time_s)}, {"length_s", number(g.length_s)},
+                    {"missing", g.missing}, {"by", g.from_sequence ? "sequence" : "time"}});
+  }
+  j["acc_mps2"] = axes_json(st.acc_mps2);
+  j["gyr_radps"] = axes_json(st.gyr_radps);
+  if (st.temperature_c) {
+    const auto& t = *st.temperature_c;
+    j["temperature_c"] = {{"min", number(t.min)}, {"mean", number(t.mean)}, {"max", number(t.max)},
+                          {"std", number(t.std)}};
+  } else {
+    j["temperature_c"] = nullptr;
+  }
+  j["mag_uT"] = st.mag_uT ? axes_json(*st.mag_uT) : nlohmann::json(nullptr);
+  auto sat = [](const auto& o) { return o ? nlohmann::json(*o) : nlohmann::json(nullptr); };
+  j["saturated"] = {{"acc", sat(st.acc_saturated)}, {"gyr", sat(st.gyr_saturated)}};
+  j["ground_truth"] = {{"present", st.has_truth}, {"valid_samples", st.truth_valid}};
+  j["movement_samples"] = st.has_movement ? nlohmann::json(st.movement_samples) : nlohmann::json(nullptr);
+  auto& meta = j["metadata"] = nlohmann::json::object();
+  for (const auto& [k, v] : rec.meta.entries()) meta[k] = v;
+  return j;
+}
+
+void print_text(const std::string& file, host::LogFormat format, const host::LogStats& st, std::size_t max_gaps) {
+  fmt::print("{} ({})\n", file, format == host::LogFormat::BroadHdf5 ? "BROAD HDF5" : "CSV");
+  fmt::print("  samples        {}\n", st.samples);
+  fmt::print("  duration       {:.3f} s\n", st.duration_s);
+  fmt::print("  rate           {:.3f} Hz (mean){}\n", st.rate_hz,
+             st.nominal_rate_hz ? fmt::format(", nominal {:.3f} Hz", *st.nominal_rate_hz) : std::string{});
+  fmt::print("  step           mean {:.6f} s, jitter (std) {:.3g} s, min {:.6f} s, max {:.6f} s\n", st.dt_mean_s,
+             st.dt_std_s, st.dt_min_s, st.dt_max_s);
+  fmt::print("  gaps           {} ({} samples missing){}\n", st.gaps.size(), st.missing_samples,
+             st.time_backwards > 0 ? fmt::format(", time went backwards {} times", st.time_backwards)
+                                   : std::string{});
+  for (std::size_t i = 0; i < st.gaps.size() && i < max_gaps; ++i) {
+    const auto& g = st.gaps[i];
+    fmt::print("                 at sample {} (t = {:.3f} s): {:.4f} s, {} missing (by {})\n", g.index, g.time_s,
+               g.length_s, g.missing, g.from_sequence ? "sequence" : "time");
+  }
+  if (st.gaps.size() > max_gaps) fmt::print("                 … and {} more\n", st.gaps.size() - max_gaps);
+  const char axis[] = {'x', 'y', 'z'};
+  fmt::print("  {:<14} {:>12} {:>12} {:>12} {:>12}\n", "axis", "min", "mean", "max", "std");
+  for (std::size_t k = 0; k < 3; ++k) {
+    const auto& a = st.acc_mps2[k];
+    fmt::print("  acc_{}_mps2     {:12.5f} {:12.5f} {:12.5f} {:12.5f}\n", axis[k], a.min, a.mean, a.max, a.std);
+  }
+  constexpr double dps = 180.0 / std::numbers::pi;
+  for (std::size_t k = 0; k < 3; ++k) {
+    const auto& a = st.gyr_radps[k];
+    fmt::print("  gyr_{}_dps      {:12.5f} {:12.5f} {:12.5f} {:12.5f}\n", axis[k], a.min * dps, a.mean * dps,
+               a.max * dps, a.std * dps);
+  }
+  if (st.temperature_c) {
+    const auto& t = *st.temperature_c;
+    fmt::print("  temp_c         {:12.3f} {:12.3f} {:12.3f} {:12.3f}\n", t.min, t.mean, t.max, t.std);
+  }
+  if (st.mag_uT) {
+    for (std::size_t k = 0; k < 3; ++k) {
+      const auto& a = (*st.mag_uT)[k];
+      fmt::print("  mag_{}_uT       {:12.3f} {:12.3f} {:12.3f} {:12.3f}\n", axis[k], a.min, a.mean, a.max, a.std);
+    }
+  }
+  auto sat = [](const auto& o) {
+    return o ? fmt::format("x {}, y {}, z {}", (*o)[0], (*o)[1], (*o)[2])
+             : std::string("unknown (no range in the metadata)");
+  };
+  fmt::print("  at full scale  acc: {}; gyr: {}\n", sat(st.acc_saturated), sat(st.gyr_saturated));
+  fmt::print("  ground truth   {}\n",
+             st.has_truth ? fmt::format("orientation, {} of {} samples valid", st.truth_valid, st.samples)
+                          : std::string("none"));
+  if (st.has_movement) fmt::print("  movement phase {} samples\n", st.movement_samples);
+}
+
+}  // namespace
+
+void add_info_command(CLI::App& app) {
+  auto args = std::make_shared<InfoArgs>();
+  auto* cmd = app.add_subcommand(
+      "info", "Show what a recording holds: samples, rate and jitter, gaps, per-axis statistics, saturation, "
+              "ground truth (imulab CSV, other CSVs, BROAD HDF5)");
+  cmd->add_option("file", args->file, "Recording (CSV or BROAD HDF5)")->required();
+  cmd->add_flag("--json", args->json, "Print the report as JSON");
+  cmd->add_option("--max-gaps", args->max_gaps, "How many gaps to list (all are counted)");
+  args->input.add_to(*cmd);
+  cmd->callback([args] {
+    const auto format = host::detect_format(args->file);
+    host::Progress progress("reading " + args->file);
+    const auto rec = host::load_recording(args->file, args->input.csv());
+    progress.finish();
+    const auto st = host::compute_stats(rec);
+    if (args->json) {
+      fmt::print("{}\n", to_json(args->file, format, rec, st, args->max_gaps).dump(2));
+    } else {
+      print_text(args->file, format, st, args->max_gaps);
+    }
+  });
+}
+
+}  // namespace imulab::app

@@ -1,0 +1,26 @@
+// The verbs of the `imulab` command. Each adds itself to the CLI11 app; main() runs the chosen one.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include <CLI/CLI.hpp>
+
+#include "imulab/host/csv_log.hpp"
+
+namespace imulab::app {
+
+// Options every verb that reads samples accepts, for CSVs that are not imulab's own.
+struct InputOptions {
+  std::vector<std::string> columns;  // "FIELD=COLUMN[:UNIT]"
+  double rate_hz = 0.0;              // for files without a time column
+  std::string delimiter;             // "," ";" "tab"; empty = detect
+
+  void add_to(CLI::App& cmd);
+  host::CsvReadOptions csv() const;  // validates; throws InputError on a bad mapping
+};
+
+void add_info_command(CLI::App& app);
+void add_convert_command(CLI::App& app);
+
+}  // namespace imulab::app

@@ -1,0 +1,82 @@
+#!/usr/bin/env bash
+# imulab set-up: installs what is missing (Debian packages), builds, then runs the main job or the tests.
+#
+#   scripts/setup.sh run [FILE]   install + build (release) + the main job
+#   scripts/setup.sh test         install + build (release, and debug with ASan/UBSan) + every test
+#   scripts/setup.sh build        install + build (release) only
+#
+# Works as root or as a user with sudo; a second run installs nothing and rebuilds only what changed.
+set -euo pipefail
+cd "$(dirname "${BASH_SOURCE[0]}")/.."
+ROOT=$(pwd)
+MODE=${1:-run}
+[ $# -gt 0 ] && shift
+
+# Every Debian package the build, the tests and the main job use; the reason for each is in README.md.
+PACKAGES=(
+  g++ cmake ninja-build pkg-config git
+  libeigen3-dev libcli11-dev libfmt-dev nlohmann-json3-dev libcpp-httplib-dev
+  libboost-dev libserialport-dev libhdf5-dev
+  googletest libgtest-dev libgmock-dev libbenchmark-dev
+  gcc-arm-none-eabi libstdc++-arm-none-eabi-newlib libnewlib-arm-none-eabi
+  clang-format clang-tidy
+)
+
+say() { printf '\033[1m== %s\033[0m\n' "$*" >&2; }
+
+install_packages() {
+  local missing=() p
+  for p in "${PACKAGES[@]}"; do
+    dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q 'install ok installed' || missing+=("$p")
+  done
+  [ ${#missing[@]} -eq 0 ] && return 0
+  local sudo=()
+  if [ "$(id -u)" -ne 0 ]; then
+    command -v sudo >/dev/null || { echo "setup: need root or sudo to install: ${missing[*]}" >&2; exit 1; }
+    sudo=(sudo)
+  fi
+  say "installing Debian packages: ${missing[*]}"
+  "${sudo[@]}" apt-get update -q
+  "${sudo[@]}" env DEBIAN_FRONTEND=noninteractive apt-get install -y -q --no-install-recommends "${missing[@]}"
+}
+
+build() {  # build PRESET
+  say "building ($1)"
+  cmake --preset "$1" >/dev/null
+  cmake --build --preset "$1"
+}
+
+main_job() {
+  local bin="$ROOT/build/release/app/imulab"
+  local trial=${1:-"$ROOT/../shared/data/broad/02_undisturbed_slow_rotation_B.hdf5"}
+  if [ ! -e "$trial" ]; then
+    echo "setup: the default recording $trial is not there." >&2
+    echo "       Give one: scripts/setup.sh run FILE (an imulab CSV, another CSV, or a BROAD HDF5 file)." >&2
+    exit 1
+  fi
+  local out="$ROOT/build/release/demo"
+  mkdir -p "$out"
+  say "imulab info $trial"
+  "$bin" info "$trial"
+  say "imulab convert → CSV and back, statistics compared"
+  "$bin" convert "$trial" "$out/trial.csv"
+  "$bin" info --json "$trial" > "$out/info_in.json"
+  "$bin" info --json "$out/trial.csv" > "$out/info_csv.json"
+  "$bin" convert "$out/trial.csv" "$out/trial.hdf5"
+  say "done: $out/trial.csv and $out/trial.hdf5; try '$bin --help'"
+}
+
+install_packages
+case "$MODE" in
+  build) build release ;;
+  run) build release; main_job "$@" ;;
+  test)
+    build release
+    say "tests (release)"
+    ctest --preset release
+    build debug
+    say "tests (debug, AddressSanitizer + UndefinedBehaviorSanitizer)"
+    ctest --preset debug
+    ;;
+  *) echo "usage: scripts/setup.sh run [FILE] | test | build" >&2; exit 2 ;;
+esac

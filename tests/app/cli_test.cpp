@@ -1,0 +1,123 @@
+// The `imulab` command end to end: the real binary, real files.
+#include <sys/wait.h>
+
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <string>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "shared_data.hpp"
+
+namespace {
+
+struct Run {
+  int status = -1;
+  std::string out;
+};
+
+// Runs imulab with the given arguments (shell-quoted by the caller); stderr joins stdout if asked.
+Run imulab(const std::string& args, bool with_stderr = false) {
+  const std::string cmd = std::string("'") + IMULAB_BINARY + "' " + args + (with_stderr ? " 2>&1" : " 2>/dev/null");
+  Run r;
+  FILE* p = popen(cmd.c_str(), "r");
+  if (p == nullptr) return r;
+  char buf[4096];
+  std::size_t n = 0;
+  while ((n = fread(buf, 1, sizeof buf, p)) > 0) r.out.append(buf, n);
+  const int st = pclose(p);
+  r.status = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+  return r;
+}
+
+std::string quote(const std::string& s) { return "'" + s + "'"; }
+
+TEST(Cli, EveryVerbHasHelp) {
+  for (const char* verb : {"info", "convert"}) {
+    const auto r = imulab(std::string(verb) + " --help");
+    EXPECT_EQ(r.status, 0) << verb;
+    EXPECT_NE(r.out.find("Usage"), std::string::npos) << verb << ":\n" << r.out;
+  }
+  EXPECT_NE(imulab("--help").out.find("convert"), std::string::npos);
+  EXPECT_NE(imulab("", true).status, 0);  // a verb is required
+}
+
+TEST(Cli, InfoOnBroadTrial02) {
+  const std::string trial = imulab::test::broad_trial("02_undisturbed_slow_rotation_B");
+  IMULAB_REQUIRE_FILE(trial);
+  const auto r = imulab("info --json " + quote(trial));
+  ASSERT_EQ(r.status, 0) << r.out;
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["samples"].get<int>(), 53240);
+  EXPECT_NEAR(j["rate_hz"].get<double>(), 285.714, 0.0005);  // the figure, to its printed digits
+  EXPECT_NEAR(j["duration_s"].get<double>(), 53239.0 * 7.0 / 2000.0, 1e-9);
+  EXPECT_EQ(j["gaps"].get<int>(), 0);
+  EXPECT_TRUE(j["ground_truth"]["present"].get<bool>());
+  EXPECT_EQ(j["ground_truth"]["valid_samples"].get<int>(), 53240 - 1706);  // h5py: 1706 NaN rows
+  EXPECT_EQ(j["movement_samples"].get<int>(), 32280);                      // h5py: movement.sum()
+  // h5py: imu_acc[:, 2].mean() = 5.52114700422865, .std() = 6.476743078448624.
+  EXPECT_NEAR(j["acc_mps2"]["z"]["mean"].get<double>(), 5.52114700422865, 1e-9);
+  EXPECT_NEAR(j["acc_mps2"]["z"]["std"].get<double>(), 6.476743078448624, 1e-9);
+  EXPECT_NEAR(j["gyr_radps"]["x"]["min"].get<double>(), -5.550197635890276, 1e-12);
+  EXPECT_NEAR(j["gyr_radps"]["x"]["max"].get<double>(), 7.181165933976929, 1e-12);
+}
+
+TEST(Cli, ConvertToCsvAndBackKeepsTheStatistics) {
+  const std::string trial = imulab::test::broad_trial("02_undisturbed_slow_rotation_B");
+  IMULAB_REQUIRE_FILE(trial);
+  imulab::test::TempDir dir;
+  const std::string csv = dir.file("t.csv");
+  const std::string h5 = dir.file("t.hdf5");
+  ASSERT_EQ(imulab("convert " + quote(trial) + " " + quote(csv)).status, 0);
+  ASSERT_EQ(imulab("convert " + quote(csv) + " " + quote(h5)).status, 0);
+  const auto a = nlohmann::json::parse(imulab("info --json " + quote(trial)).out);
+  for (const auto& other : {csv, h5}) {
+    auto b = nlohmann::json::parse(imulab("info --json " + quote(other)).out);
+    for (const char* key : {"samples", "gaps", "missing_samples", "movement_samples", "ground_truth",
+                            "acc_mps2", "gyr_radps", "mag_uT", "saturated"}) {
+      EXPECT_EQ(a[key], b[key]) << key << " differs for " << other;
+    }
+    // Times are written in shortest round-trip form, so even the rate comes back exactly.
+    EXPECT_EQ(a["rate_hz"].get<double>(), b["rate_hz"].get<double>()) << other;
+    EXPECT_EQ(a["duration_s"].get<double>(), b["duration_s"].get<double>()) << other;
+    EXPECT_EQ(b["metadata"]["info"], a["metadata"]["info"]) << other;
+  }
+}
+
+TEST(Cli, MalformedCsvFailsWithFileLineColumn) {
+  imulab::test::TempDir dir;
+  const std::string header = "time_s,acc_x_mps2,acc_y_mps2,acc_z_mps2,gyr_x_radps,gyr_y_radps,gyr_z_radps\n";
+  const std::string good = "0.000,0.1,0.2,9.8,0.01,0.02,0.03\n";
+  struct Case {
+    const char* name;
+    std::string row;  // becomes line 3
+    std::string where;
+    const char* value;
+  };
+  const Case cases[] = {
+      {"text", "0.001,0.1,abc,9.8,0.01,0.02,0.03\n", ":3:3", "abc"},
+      {"short", "0.001,0.1,0.2,9.8,0.01\n", ":3:", ""},
+      {"nan", "0.001,0.1,0.2,9.8,0.01,nan,0.03\n", ":3:6", "nan"},
+  };
+  for (const auto& c : cases) {
+    const std::string path = dir.file(std::string(c.name) + ".csv");
+    std::ofstream(path) << header << good << c.row << good;
+    const auto r = imulab("info " + quote(path), true);
+    EXPECT_NE(r.status, 0) << c.name;
+    EXPECT_NE(r.out.find(path + c.where), std::string::npos) << c.name << ": " << r.out;
+    EXPECT_NE(r.out.find(c.value), std::string::npos) << c.name << ": " << r.out;
+  }
+  // A missing file and an unknown output extension are errors too, with the path in the message.
+  const auto missing = imulab("info " + quote(dir.file("nope.csv")), true);
+  EXPECT_NE(missing.status, 0);
+  EXPECT_NE(missing.out.find("nope.csv"), std::string::npos) << missing.out;
+  const std::string ok = dir.file("ok.csv");
+  std::ofstream(ok) << header << good;
+  const auto bad_ext = imulab("convert " + quote(ok) + " " + quote(dir.file("out.xyz")), true);
+  EXPECT_NE(bad_ext.status, 0);
+  EXPECT_NE(bad_ext.out.find(".xyz"), std::string::npos) << bad_ext.out;
+}
+
+}  // namespace
