@@ -32,3 +32,12 @@ endif()
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/cortex_m3/CMakeLists.txt)
   add_subdirectory(cortex_m3)
 endif()
+
+# The project's own code is clang-format clean (and, with IMULAB_TIDY, clang-tidy clean).
+add_test(NAME lint.clang_format COMMAND ${PROJECT_SOURCE_DIR}/scripts/check-format)
+set_tests_properties(lint.clang_format PROPERTIES LABELS lint)
+option(IMULAB_TIDY "Run clang-tidy as a test (about two minutes on two cores)" OFF)
+if(IMULAB_TIDY)
+  add_test(NAME lint.clang_tidy COMMAND ${PROJECT_SOURCE_DIR}/scripts/check-tidy ${PROJECT_BINARY_DIR})
+  set_tests_properties(lint.clang_tidy PROPERTIES LABELS lint TIMEOUT 900)
+endif()

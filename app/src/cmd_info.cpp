@@ -30,7 +30,9 @@ nlohmann::json axes_json(const std::array<host::AxisStats, 3>& a) {
   nlohmann::json j;
   const char* names[] = {"x", "y", "z"};
   for (std::size_t k = 0; k < 3; ++k) {
-    j[names[k]] = {{"min", number(a[k].min)}, {"mean", number(a[k].mean)}, {"max", number(a[k].max)},
+    j[names[k]] = {{"min", number(a[k].min)},
+                   {"mean", number(a[k].mean)},
+                   {"max", number(a[k].max)},
                    {"std", number(a[k].std)}};
   }
   return j;
@@ -45,7 +47,9 @@ nlohmann::json to_json(const std::string& file, host::LogFormat format, const ho
   j["duration_s"] = number(st.duration_s);
   j["rate_hz"] = number(st.rate_hz);
   j["nominal_rate_hz"] = st.nominal_rate_hz ? number(*st.nominal_rate_hz) : nlohmann::json(nullptr);
-  j["dt_s"] = {{"mean", number(st.dt_mean_s)}, {"std", number(st.dt_std_s)}, {"min", number(st.dt_min_s)},
+  j["dt_s"] = {{"mean", number(st.dt_mean_s)},
+               {"std", number(st.dt_std_s)},
+               {"min", number(st.dt_min_s)},
                {"max", number(st.dt_max_s)}};
   j["jitter_s"] = number(st.dt_std_s);
   j["gaps"] = st.gaps.size();
@@ -54,15 +58,18 @@ nlohmann::json to_json(const std::string& file, host::LogFormat format, const ho
   auto& list = j["gap_list"] = nlohmann::json::array();
   for (std::size_t i = 0; i < st.gaps.size() && i < max_gaps; ++i) {
     const auto& g = st.gaps[i];
-    list.push_back({{"index", g.index}, {"time_s", number(g.time_s)}, {"length_s", number(g.length_s)},
-                    {"missing", g.missing}, {"by", g.from_sequence ? "sequence" : "time"}});
+    list.push_back({{"index", g.index},
+                    {"time_s", number(g.time_s)},
+                    {"length_s", number(g.length_s)},
+                    {"missing", g.missing},
+                    {"by", g.from_sequence ? "sequence" : "time"}});
   }
   j["acc_mps2"] = axes_json(st.acc_mps2);
   j["gyr_radps"] = axes_json(st.gyr_radps);
   if (st.temperature_c) {
     const auto& t = *st.temperature_c;
-    j["temperature_c"] = {{"min", number(t.min)}, {"mean", number(t.mean)}, {"max", number(t.max)},
-                          {"std", number(t.std)}};
+    j["temperature_c"] = {
+        {"min", number(t.min)}, {"mean", number(t.mean)}, {"max", number(t.max)}, {"std", number(t.std)}};
   } else {
     j["temperature_c"] = nullptr;
   }
@@ -76,28 +83,30 @@ nlohmann::json to_json(const std::string& file, host::LogFormat format, const ho
   return j;
 }
 
-void print_text(const std::string& file, host::LogFormat format, const host::LogStats& st, std::size_t max_gaps) {
+void print_text(const std::string& file, host::LogFormat format, const host::LogStats& st,
+                std::size_t max_gaps) {
   fmt::print("{} ({})\n", file, format == host::LogFormat::BroadHdf5 ? "BROAD HDF5" : "CSV");
   fmt::print("  samples        {}\n", st.samples);
   fmt::print("  duration       {:.3f} s\n", st.duration_s);
   fmt::print("  rate           {:.3f} Hz (mean){}\n", st.rate_hz,
              st.nominal_rate_hz ? fmt::format(", nominal {:.3f} Hz", *st.nominal_rate_hz) : std::string{});
-  fmt::print("  step           mean {:.6f} s, jitter (std) {:.3g} s, min {:.6f} s, max {:.6f} s\n", st.dt_mean_s,
-             st.dt_std_s, st.dt_min_s, st.dt_max_s);
+  fmt::print("  step           mean {:.6f} s, jitter (std) {:.3g} s, min {:.6f} s, max {:.6f} s\n",
+             st.dt_mean_s, st.dt_std_s, st.dt_min_s, st.dt_max_s);
   fmt::print("  gaps           {} ({} samples missing){}\n", st.gaps.size(), st.missing_samples,
              st.time_backwards > 0 ? fmt::format(", time went backwards {} times", st.time_backwards)
                                    : std::string{});
   for (std::size_t i = 0; i < st.gaps.size() && i < max_gaps; ++i) {
     const auto& g = st.gaps[i];
-    fmt::print("                 at sample {} (t = {:.3f} s): {:.4f} s, {} missing (by {})\n", g.index, g.time_s,
-               g.length_s, g.missing, g.from_sequence ? "sequence" : "time");
+    fmt::print("                 at sample {} (t = {:.3f} s): {:.4f} s, {} missing (by {})\n", g.index,
+               g.time_s, g.length_s, g.missing, g.from_sequence ? "sequence" : "time");
   }
   if (st.gaps.size() > max_gaps) fmt::print("                 … and {} more\n", st.gaps.size() - max_gaps);
   const char axis[] = {'x', 'y', 'z'};
   fmt::print("  {:<14} {:>12} {:>12} {:>12} {:>12}\n", "axis", "min", "mean", "max", "std");
   for (std::size_t k = 0; k < 3; ++k) {
     const auto& a = st.acc_mps2[k];
-    fmt::print("  acc_{}_mps2     {:12.5f} {:12.5f} {:12.5f} {:12.5f}\n", axis[k], a.min, a.mean, a.max, a.std);
+    fmt::print("  acc_{}_mps2     {:12.5f} {:12.5f} {:12.5f} {:12.5f}\n", axis[k], a.min, a.mean, a.max,
+               a.std);
   }
   constexpr double dps = 180.0 / std::numbers::pi;
   for (std::size_t k = 0; k < 3; ++k) {
@@ -112,7 +121,8 @@ void print_text(const std::string& file, host::LogFormat format, const host::Log
   if (st.mag_uT) {
     for (std::size_t k = 0; k < 3; ++k) {
       const auto& a = (*st.mag_uT)[k];
-      fmt::print("  mag_{}_uT       {:12.3f} {:12.3f} {:12.3f} {:12.3f}\n", axis[k], a.min, a.mean, a.max, a.std);
+      fmt::print("  mag_{}_uT       {:12.3f} {:12.3f} {:12.3f} {:12.3f}\n", axis[k], a.min, a.mean, a.max,
+                 a.std);
     }
   }
   auto sat = [](const auto& o) {
@@ -131,8 +141,9 @@ void print_text(const std::string& file, host::LogFormat format, const host::Log
 void add_info_command(CLI::App& app) {
   auto args = std::make_shared<InfoArgs>();
   auto* cmd = app.add_subcommand(
-      "info", "Show what a recording holds: samples, rate and jitter, gaps, per-axis statistics, saturation, "
-              "ground truth (imulab CSV, other CSVs, BROAD HDF5)");
+      "info",
+      "Show what a recording holds: samples, rate and jitter, gaps, per-axis statistics, saturation, "
+      "ground truth (imulab CSV, other CSVs, BROAD HDF5)");
   cmd->add_option("file", args->file, "Recording (CSV or BROAD HDF5)")->required();
   cmd->add_flag("--json", args->json, "Print the report as JSON");
   cmd->add_option("--max-gaps", args->max_gaps, "How many gaps to list (all are counted)");

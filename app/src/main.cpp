@@ -2,8 +2,8 @@
 #include <cstdio>
 #include <exception>
 
-#include <CLI/CLI.hpp>
 #include <fmt/format.h>
+#include <CLI/CLI.hpp>
 
 #include "commands.hpp"
 #include "imulab/host/recording.hpp"
@@ -30,7 +30,8 @@ host::CsvReadOptions InputOptions::csv() const {
 
 }  // namespace imulab::app
 
-int main(int argc, char** argv) {
+namespace {
+int run(int argc, char** argv) {
   CLI::App app{"imulab — a test bench for low-cost MEMS inertial sensors (MPU6050 and friends)", "imulab"};
   app.require_subcommand(1);
   app.set_version_flag("--version", "imulab 0.1.0");
@@ -48,4 +49,14 @@ int main(int argc, char** argv) {
     return 1;
   }
   return 0;
+}
+}  // namespace
+
+int main(int argc, char** argv) {
+  try {
+    return run(argc, argv);
+  } catch (...) {
+    std::fputs("imulab: error: unexpected failure\n", stderr);
+    return 1;
+  }
 }

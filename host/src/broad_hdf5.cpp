@@ -78,7 +78,8 @@ std::vector<double> read_matrix(const std::string& file, hid_t loc, const std::s
   if (!ok) {
     std::string shape;
     for (auto x : dims) shape += (shape.empty() ? "" : ", ") + std::to_string(x);
-    fail(file, name, fmt::format("expected shape (N{})", cols == 1 ? std::string{} : fmt::format(", {}", cols)),
+    fail(file, name,
+         fmt::format("expected shape (N{})", cols == 1 ? std::string{} : fmt::format(", {}", cols)),
          "(" + shape + ")");
   }
   rows = dims.empty() ? 0 : std::size_t(dims[0]);
@@ -229,8 +230,8 @@ Recording read_broad_hdf5(const std::string& path) {
     for (std::size_t k = 0; k < 3; ++k) {
       if (!std::isfinite(acc[3 * i + k]) || !std::isfinite(gyr[3 * i + k])) {
         const bool bad_acc = !std::isfinite(acc[3 * i + k]);
-        fail(path, fmt::format("{}[{}, {}]", bad_acc ? "imu_acc" : "imu_gyr", i, k), "sensor value is not finite",
-             fmt::format("{}", bad_acc ? acc[3 * i + k] : gyr[3 * i + k]));
+        fail(path, fmt::format("{}[{}, {}]", bad_acc ? "imu_acc" : "imu_gyr", i, k),
+             "sensor value is not finite", fmt::format("{}", bad_acc ? acc[3 * i + k] : gyr[3 * i + k]));
       }
     }
     if (!time.empty() && !std::isfinite(time[i]))
@@ -334,7 +335,8 @@ struct Writer {
 
   void doubles(hid_t where, const std::string& name, std::span<const double> v, std::size_t cols) const {
     Handle d = create(where, name, H5T_IEEE_F64LE, v.size() / cols, cols);
-    if (!v.empty()) check(H5Dwrite(d.get(), H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, v.data()), name);
+    if (!v.empty())
+      check(H5Dwrite(d.get(), H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, v.data()), name);
   }
 
   void string_attr(const std::string& name, const std::string& value) const {
@@ -385,8 +387,10 @@ void write_broad_hdf5(const std::string& path, const Recording& rec) {
   };
   put3("imu_acc", [&](std::size_t i) { return rec.samples[i].acc_sensor_mps2; });
   put3("imu_gyr", [&](std::size_t i) { return rec.samples[i].gyr_sensor_radps; });
-  if (rec.mag_sensor_uT.size() == n && n > 0) put3("imu_mag", [&](std::size_t i) { return rec.mag_sensor_uT[i]; });
-  if (rec.truth_pos_m.size() == n && n > 0) put3("opt_pos", [&](std::size_t i) { return rec.truth_pos_m[i]; });
+  if (rec.mag_sensor_uT.size() == n && n > 0)
+    put3("imu_mag", [&](std::size_t i) { return rec.mag_sensor_uT[i]; });
+  if (rec.truth_pos_m.size() == n && n > 0)
+    put3("opt_pos", [&](std::size_t i) { return rec.truth_pos_m[i]; });
   if (rec.truth_q_earth_sensor.size() == n && n > 0) {
     std::vector<double> q(4 * n);
     for (std::size_t i = 0; i < n; ++i) {
@@ -421,14 +425,16 @@ void write_broad_hdf5(const std::string& path, const Recording& rec) {
     std::vector<std::uint32_t> seq(n);
     for (std::size_t i = 0; i < n; ++i) seq[i] = rec.samples[i].sequence;
     Handle d = w.create(file.get(), "seq", H5T_STD_U32LE, n, 1);
-    if (n > 0) w.check(H5Dwrite(d.get(), H5T_NATIVE_UINT32, H5S_ALL, H5S_ALL, H5P_DEFAULT, seq.data()), "seq");
+    if (n > 0)
+      w.check(H5Dwrite(d.get(), H5T_NATIVE_UINT32, H5S_ALL, H5S_ALL, H5P_DEFAULT, seq.data()), "seq");
   }
   if (rec.has_device_time) {
     std::vector<std::uint64_t> us(n);
     for (std::size_t i = 0; i < n; ++i) us[i] = rec.samples[i].device_time_us;
     Handle d = w.create(file.get(), "device_time_us", H5T_STD_U64LE, n, 1);
     if (n > 0)
-      w.check(H5Dwrite(d.get(), H5T_NATIVE_UINT64, H5S_ALL, H5S_ALL, H5P_DEFAULT, us.data()), "device_time_us");
+      w.check(H5Dwrite(d.get(), H5T_NATIVE_UINT64, H5S_ALL, H5S_ALL, H5P_DEFAULT, us.data()),
+              "device_time_us");
   }
   if (rec.has_temperature) {
     for (std::size_t i = 0; i < n; ++i) col[i] = rec.samples[i].temperature_c;
@@ -440,8 +446,8 @@ void write_broad_hdf5(const std::string& path, const Recording& rec) {
     Handle group(H5Gcreate2(file.get(), kExtraGroup, H5P_DEFAULT, gcpl.get(), H5P_DEFAULT), H5Gclose);
     for (const auto& e : rec.extra) {
       if (e.values.size() != n)
-        throw std::runtime_error(fmt::format("{}: extra column '{}' has {} values for {} samples", path, e.name,
-                                             e.values.size(), n));
+        throw std::runtime_error(fmt::format("{}: extra column '{}' has {} values for {} samples", path,
+                                             e.name, e.values.size(), n));
       std::string name = e.name;
       std::replace(name.begin(), name.end(), '/', '_');
       if (name.empty() || name == ".") name = "_";

@@ -24,7 +24,8 @@ LogFormat format_for_output(const std::string& path) {
 
 Recording load_recording(const std::string& path, const CsvReadOptions& csv_options) {
   if (!std::filesystem::exists(path)) throw InputError({path, 0, 0, {}, {}}, "no such file");
-  if (std::filesystem::is_directory(path)) throw InputError({path, 0, 0, {}, {}}, "is a directory, not a log file");
+  if (std::filesystem::is_directory(path))
+    throw InputError({path, 0, 0, {}, {}}, "is a directory, not a log file");
   return detect_format(path) == LogFormat::BroadHdf5 ? read_broad_hdf5(path) : read_csv(path, csv_options);
 }
 

@@ -138,7 +138,8 @@ LogStats compute_stats(const Recording& rec) {
 
   st.has_truth = rec.has_truth();
   for (const auto& q : rec.truth_q_earth_sensor) {
-    if (std::isfinite(q.w) && std::isfinite(q.x) && std::isfinite(q.y) && std::isfinite(q.z)) ++st.truth_valid;
+    if (std::isfinite(q.w) && std::isfinite(q.x) && std::isfinite(q.y) && std::isfinite(q.z))
+      ++st.truth_valid;
   }
   st.has_movement = !rec.movement.empty();
   for (auto m : rec.movement) st.movement_samples += m != 0 ? 1U : 0U;

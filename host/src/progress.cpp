@@ -37,8 +37,8 @@ void Progress::finish() {
 void Progress::draw(bool final) {
   const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
   if (total_ > 0 && !final) {
-    std::fprintf(stderr, "\r\033[K%s %5.1f %% (%.1f s)", label_.c_str(), 100.0 * double(done_) / double(total_),
-                 elapsed);
+    std::fprintf(stderr, "\r\033[K%s %5.1f %% (%.1f s)", label_.c_str(),
+                 100.0 * double(done_) / double(total_), elapsed);
   } else {
     std::fprintf(stderr, "\r\033[K%s%s (%.1f s)%s", label_.c_str(), final ? " done" : " …", elapsed,
                  final ? "\n" : "");

@@ -44,7 +44,8 @@ std::string describe(const InputError::Where& w, const std::string& message) {
     out += " (";
     if (!w.field.empty()) out += fmt::format("field '{}'", w.field);
     if (!w.field.empty() && !w.value.empty()) out += ", ";
-    if (!w.value.empty()) out += fmt::format("value '{}'", w.value.size() > 40 ? w.value.substr(0, 40) + "…" : w.value);
+    if (!w.value.empty())
+      out += fmt::format("value '{}'", w.value.size() > 40 ? w.value.substr(0, 40) + "…" : w.value);
     out += ")";
   }
   return out;

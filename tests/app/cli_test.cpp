@@ -20,7 +20,8 @@ struct Run {
 
 // Runs imulab with the given arguments (shell-quoted by the caller); stderr joins stdout if asked.
 Run imulab(const std::string& args, bool with_stderr = false) {
-  const std::string cmd = std::string("'") + IMULAB_BINARY + "' " + args + (with_stderr ? " 2>&1" : " 2>/dev/null");
+  const std::string cmd =
+      std::string("'") + IMULAB_BINARY + "' " + args + (with_stderr ? " 2>&1" : " 2>/dev/null");
   Run r;
   FILE* p = popen(cmd.c_str(), "r");
   if (p == nullptr) return r;

@@ -68,9 +68,10 @@ Recording synthetic(std::size_t n, bool uniform) {
     s.acc_sensor_mps2 = Vec3d(nd(rng), nd(rng), 9.81 + nd(rng));
     s.gyr_sensor_radps = Vec3d(nd(rng), nd(rng), nd(rng)) * 0.1;
     s.temperature_c = 25.0 + nd(rng);
-    s.sequence = std::uint32_t(4294967290ULL + i);  // wraps inside the recording
+    s.sequence = std::uint32_t(4294967290ULL + i);         // wraps inside the recording
     s.device_time_us = 9007199254740993ULL + i * 1000ULL;  // above 2^53: doubles would round it
-    rec.truth_q_earth_sensor[i] = i % 7 == 0 ? Quatd{NAN, NAN, NAN, NAN} : Quatd{nd(rng), nd(rng), nd(rng), nd(rng)};
+    rec.truth_q_earth_sensor[i] =
+        i % 7 == 0 ? Quatd{NAN, NAN, NAN, NAN} : Quatd{nd(rng), nd(rng), nd(rng), nd(rng)};
     rec.movement[i] = i % 3 == 0 ? 1 : 0;
     rec.extra[0].values.push_back(nd(rng));
     rec.extra[1].values.push_back(double(i % 65536) - 32768.0);

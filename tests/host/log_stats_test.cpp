@@ -67,7 +67,8 @@ TEST(LogStats, SequenceSkipsAndTimeJumpsAreGaps) {
 
 TEST(LogStats, SequenceWrapIsNotAGap) {
   Recording rec = regular(10, 100.0);
-  for (std::size_t i = 0; i < rec.samples.size(); ++i) rec.samples[i].sequence = std::uint32_t(0xFFFFFFFBU + i);
+  for (std::size_t i = 0; i < rec.samples.size(); ++i)
+    rec.samples[i].sequence = std::uint32_t(0xFFFFFFFBU + i);
   EXPECT_TRUE(compute_stats(rec).gaps.empty());
 }
 

@@ -14,11 +14,11 @@ inline std::string broad_dir() { return std::string(IMULAB_SHARED_DIR) + "/data/
 inline std::string broad_trial(const std::string& name) { return broad_dir() + "/" + name + ".hdf5"; }
 
 // Skips the calling test, saying what is missing and where it was looked for.
-#define IMULAB_REQUIRE_FILE(path)                                                                      \
-  do {                                                                                                 \
-    if (!std::filesystem::exists(path))                                                                \
-      GTEST_SKIP() << "BROAD data not found at " << (path)                                             \
-                   << " (the project's shared/ folder must sit beside the clone; see README.md)";      \
+#define IMULAB_REQUIRE_FILE(path)                                                                 \
+  do {                                                                                            \
+    if (!std::filesystem::exists(path))                                                           \
+      GTEST_SKIP() << "BROAD data not found at " << (path)                                        \
+                   << " (the project's shared/ folder must sit beside the clone; see README.md)"; \
   } while (0)
 
 // A fresh directory under the system temp dir, removed at the end of the test.
@@ -26,9 +26,8 @@ class TempDir {
  public:
   TempDir() {
     const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    path_ = std::filesystem::temp_directory_path() /
-            ("imulab-" + std::string(info->test_suite_name()) + "-" + info->name() + "-" +
-             std::to_string(::getpid()));
+    path_ = std::filesystem::temp_directory_path() / ("imulab-" + std::string(info->test_suite_name()) + "-" +
+                                                      info->name() + "-" + std::to_string(::getpid()));
     std::filesystem::remove_all(path_);
     std::filesystem::create_directories(path_);
   }

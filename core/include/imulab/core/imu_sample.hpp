@@ -10,12 +10,12 @@ namespace imulab {
 
 template <typename Scalar>
 struct ImuSample {
-  double time_s{0.0};                 // s, host time from the start of the stream
-  Vec3<Scalar> acc_sensor_mps2{Vec3<Scalar>::Zero()};  // m/s², specific force, sensor frame
-  Vec3<Scalar> gyr_sensor_radps{Vec3<Scalar>::Zero()}; // rad/s, angular rate, sensor frame
+  double time_s{0.0};                                   // s, host time from the start of the stream
+  Vec3<Scalar> acc_sensor_mps2{Vec3<Scalar>::Zero()};   // m/s², specific force, sensor frame
+  Vec3<Scalar> gyr_sensor_radps{Vec3<Scalar>::Zero()};  // rad/s, angular rate, sensor frame
   Scalar temperature_c{std::numeric_limits<Scalar>::quiet_NaN()};  // °C, die temperature; NaN = unknown
-  std::uint32_t sequence{0};          // device sequence number (wraps); gaps show lost samples
-  std::uint64_t device_time_us{0};    // µs, device clock at the sample
+  std::uint32_t sequence{0};        // device sequence number (wraps); gaps show lost samples
+  std::uint64_t device_time_us{0};  // µs, device clock at the sample
 };
 
 using ImuSampled = ImuSample<double>;

@@ -28,12 +28,12 @@ struct Gap {
 
 struct LogStats {
   std::size_t samples = 0;
-  double duration_s = 0.0;   // s, last time minus first
-  double rate_hz = 0.0;      // mean rate, (samples - 1) / duration
-  double dt_mean_s = 0.0;    // s
-  double dt_std_s = 0.0;     // s, timing jitter (standard deviation of the step)
-  double dt_min_s = 0.0;     // s
-  double dt_max_s = 0.0;     // s
+  double duration_s = 0.0;                // s, last time minus first
+  double rate_hz = 0.0;                   // mean rate, (samples - 1) / duration
+  double dt_mean_s = 0.0;                 // s
+  double dt_std_s = 0.0;                  // s, timing jitter (standard deviation of the step)
+  double dt_min_s = 0.0;                  // s
+  double dt_max_s = 0.0;                  // s
   std::optional<double> nominal_rate_hz;  // from metadata
   std::size_t time_backwards = 0;         // steps with dt <= 0
   std::vector<Gap> gaps;
