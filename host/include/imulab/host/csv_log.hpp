@@ -20,12 +20,23 @@ enum class CsvField {
   Time,
   Sequence,
   DeviceTime,
-  AccX, AccY, AccZ,
-  GyrX, GyrY, GyrZ,
+  AccX,
+  AccY,
+  AccZ,
+  GyrX,
+  GyrY,
+  GyrZ,
   Temperature,
-  MagX, MagY, MagZ,
-  TrueQw, TrueQx, TrueQy, TrueQz,
-  TruePosX, TruePosY, TruePosZ,
+  MagX,
+  MagY,
+  MagZ,
+  TrueQw,
+  TrueQx,
+  TrueQy,
+  TrueQz,
+  TruePosX,
+  TruePosY,
+  TruePosZ,
   Movement,
 };
 
@@ -44,11 +55,15 @@ struct CsvReadOptions {
   std::vector<CsvColumnMapping> mappings;  // override name matching for these fields
   char delimiter = '\0';                   // '\0': detect from the header (',', ';', '\t')
   std::optional<double> rate_hz;           // for files without a time column: t = i / rate
+  unsigned threads = 0;                    // parser threads; 0: by file size and core count
 };
 
 // Reads a whole CSV file. Throws InputError (file:line:column, field, value) on anything it cannot
 // take: unknown file, no accelerometer/gyroscope columns, text in a number field, a short or long
-// row, NaN or Inf in a sensor field.
+// row, NaN or Inf in a sensor field. What it tolerates it notes in Recording::meta:
+// `csv_dropped_partial_rows` (a last line cut short by a crash, without its newline),
+// `csv_time_backwards` (how many times time decreased), `csv_skipped_text_columns` (unknown
+// columns holding text, not numbers).
 Recording read_csv(const std::string& path, const CsvReadOptions& options = {});
 // Same on text already in memory; `name` stands for the file in messages.
 Recording read_csv_text(std::string_view text, std::string_view name, const CsvReadOptions& options = {});
