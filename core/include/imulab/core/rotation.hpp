@@ -174,4 +174,9 @@ TiltFromAccel<Scalar> tilt_from_accel(const Vec3<Scalar>& acc_sensor_mps2) {
           MathStatus::Ok};
 }
 
+template <typename Derived>
+TiltFromAccel<typename Derived::Scalar> tilt_from_accel(const Eigen::MatrixBase<Derived>& acc_sensor_mps2) {
+  return tilt_from_accel(Vec3<typename Derived::Scalar>(acc_sensor_mps2));
+}
+
 }  // namespace imulab
