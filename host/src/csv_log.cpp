@@ -815,6 +815,21 @@ void advise_huge(const std::vector<T>& v) {
   if (he > hb) ::madvise(reinterpret_cast<void*>(hb), he - hb, MADV_HUGEPAGE);
 }
 
+// Faults in the reserved storage of elements [first, first + count) (MADV_POPULATE_WRITE, Linux 5.14;
+// a no-op where it is missing).
+template <typename T>
+void prefault(const std::vector<T>& v, std::size_t first, std::size_t count) {
+#ifdef MADV_POPULATE_WRITE
+  constexpr std::uintptr_t kPage = 4096;
+  const auto base = reinterpret_cast<std::uintptr_t>(v.data());
+  const std::uintptr_t b = (base + first * sizeof(T)) & ~(kPage - 1);
+  const std::uintptr_t e = (base + std::min(first + count, v.capacity()) * sizeof(T)) & ~(kPage - 1);
+  if (e > b) ::madvise(reinterpret_cast<void*>(b), e - b, MADV_POPULATE_WRITE);
+#else
+  (void)v, (void)first, (void)count;
+#endif
+}
+
 template <typename T>
 void size_for_rows(std::vector<T>& v, std::size_t rows) {
   v.reserve(rows);
@@ -1333,7 +1348,13 @@ Recording parse_text(std::string_view text, const std::string& file, const CsvRe
       c.extra.clear();
       total += c.capacity;
     }
-    size_for_rows(rec.samples, total);
+    // Fault the samples' pages in on all threads: the kernel clears them, and serially that costs a
+    // third of the whole read on a virtual machine.
+    rec.samples.clear();
+    rec.samples.reserve(total);
+    advise_huge(rec.samples);
+    run_pieces([&](std::size_t k) { prefault(rec.samples, chunks[k].first, chunks[k].capacity); });
+    rec.samples.resize(total);
     if (plan.has_mag) size_for_rows(rec.mag_sensor_uT, total);
     if (plan.has_truth_q) size_for_rows(rec.truth_q_earth_sensor, total);
     if (plan.has_truth_pos) size_for_rows(rec.truth_pos_m, total);

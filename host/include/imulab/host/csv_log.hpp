@@ -16,29 +16,20 @@
 namespace imulab::host {
 
 // What a column of a CSV can feed. Axis fields are contiguous so code may index them.
+// clang-format off
 enum class CsvField {
   Time,
   Sequence,
   DeviceTime,
-  AccX,
-  AccY,
-  AccZ,
-  GyrX,
-  GyrY,
-  GyrZ,
+  AccX, AccY, AccZ,
+  GyrX, GyrY, GyrZ,
   Temperature,
-  MagX,
-  MagY,
-  MagZ,
-  TrueQw,
-  TrueQx,
-  TrueQy,
-  TrueQz,
-  TruePosX,
-  TruePosY,
-  TruePosZ,
+  MagX, MagY, MagZ,
+  TrueQw, TrueQx, TrueQy, TrueQz,
+  TruePosX, TruePosY, TruePosZ,
   Movement,
 };
+// clang-format on
 
 // An explicit column assignment, from the command line as "FIELD=COLUMN[:UNIT]", e.g.
 // "acc_x=AcX:lsb2g", "gyr_z=Gyro Z:dps", "time=millis:ms". FIELD names: time, seq, device_time,

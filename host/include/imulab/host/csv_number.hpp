@@ -32,11 +32,11 @@ constexpr std::array<long double, kMaxPow10 + 1> make_pow10() {
 }
 inline constexpr std::array<long double, kMaxPow10 + 1> kPow10 = make_pow10();
 
-// True if a long double holds a 64-bit-mantissa value that double rounding could get wrong.
+// True if a long double holds a 64-bit-mantissa value that double rounding could get wrong. x87 layout:
+// the explicit 64-bit mantissa comes first (only used where long double has 64 digits).
 inline bool on_double_midpoint(long double r) {
-  static_assert(std::numeric_limits<long double>::digits == 64, "needs x87 extended precision");
   std::uint64_t mantissa = 0;
-  std::memcpy(&mantissa, &r, sizeof mantissa);  // x86: the explicit 64-bit mantissa comes first
+  std::memcpy(&mantissa, &r, sizeof mantissa);
   return (mantissa & 0x7FFU) == 0x400U;
 }
 
@@ -71,6 +71,7 @@ inline const char* read_digits(const char* p, const char* end, std::uint64_t& m,
 
 // Parses a number at [p, end) like std::from_chars(p, end, value) (chars_format::general).
 inline std::from_chars_result parse_double(const char* p, const char* end, double& value) {
+  if constexpr (std::numeric_limits<long double>::digits != 64) return std::from_chars(p, end, value);
   const char* const start = p;
   bool negative = false;
   if (p < end && *p == '-') {
