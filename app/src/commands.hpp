@@ -22,5 +22,6 @@ struct InputOptions {
 
 void add_info_command(CLI::App& app);
 void add_convert_command(CLI::App& app);
+void add_simulate_command(CLI::App& app);
 
 }  // namespace imulab::app

@@ -37,6 +37,7 @@ int run(int argc, char** argv) {
   app.set_version_flag("--version", "imulab 0.1.0");
   imulab::app::add_info_command(app);
   imulab::app::add_convert_command(app);
+  imulab::app::add_simulate_command(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
