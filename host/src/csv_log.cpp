@@ -1185,6 +1185,39 @@ std::size_t line_number(std::string_view text, const char* at) {
   return 1 + static_cast<std::size_t>(std::count(text.data(), at, '\n'));
 }
 
+// A metadata value travels on one line: backslash, line feed and carriage return are escaped as
+// \\, \n and \r (BROAD's `info` attribute spans several lines).
+std::string escape_meta_value(std::string_view v) {
+  std::string out;
+  out.reserve(v.size());
+  for (char c : v) {
+    if (c == '\\') {
+      out += "\\\\";
+    } else if (c == '\n') {
+      out += "\\n";
+    } else if (c == '\r') {
+      out += "\\r";
+    } else {
+      out += c;
+    }
+  }
+  return out;
+}
+
+std::string unescape_meta_value(std::string_view v) {
+  std::string out;
+  out.reserve(v.size());
+  for (std::size_t i = 0; i < v.size(); ++i) {
+    if (v[i] == '\\' && i + 1 < v.size() && (v[i + 1] == 'n' || v[i + 1] == 'r' || v[i + 1] == '\\')) {
+      ++i;
+      out += v[i] == 'n' ? '\n' : v[i] == 'r' ? '\r' : '\\';
+    } else {
+      out += v[i];
+    }
+  }
+  return out;
+}
+
 bool parse_meta_line(std::string_view line, std::string& key, std::string& value) {
   line.remove_prefix(1);  // '#'
   const auto colon = line.find(':');
@@ -1197,7 +1230,7 @@ bool parse_meta_line(std::string_view line, std::string& key, std::string& value
     if (!ok) return false;
   }
   key = std::string(k);
-  value = std::string(trim(line.substr(colon + 1)));
+  value = unescape_meta_value(trim(line.substr(colon + 1)));
   return true;
 }
 
@@ -1542,13 +1575,12 @@ std::string metadata_block(const Metadata& meta) {
   std::string out = fmt::format("# format: {}\n# format_version: {}\n", kFormatName, kFormatVersion);
   for (const auto& [k, v] : meta.entries()) {
     if (k == "format" || k == "format_version") continue;
-    std::string ignored_key, ignored_value;
-    const std::string line = "# " + k + ": " + v;
-    if (v.find_first_of("\r\n") != std::string::npos || !parse_meta_line(line, ignored_key, ignored_value) ||
-        ignored_key != k)
+    std::string read_key, read_value;
+    const std::string line = "# " + k + ": " + escape_meta_value(v);
+    if (!parse_meta_line(line, read_key, read_value) || read_key != k || read_value != v)
       throw std::invalid_argument(
           fmt::format("metadata entry '{}' cannot be written (a key is letters, digits, "
-                      "'_', '-', '.'; a value is one line)",
+                      "'_', '-', '.'; a value has no leading or trailing spaces)",
                       k));
     out += line;
     out += '\n';

@@ -758,12 +758,27 @@ TEST(CsvLogWriter, RefusesWhatItCouldNotReadBack) {
   r.samples[0].acc_sensor_mps2.x() = kNaN;
   EXPECT_THROW(write_csv(dir.file("nan.csv"), r), std::invalid_argument);
   r.samples[0].acc_sensor_mps2.x() = 0.0;
-  r.meta.set("bad", "two\nlines");
+  r.meta.set("bad", "  padded");  // the reader trims values, so this could not come back
   EXPECT_THROW(write_csv(dir.file("meta.csv"), r), std::invalid_argument);
   Recording e;
   e.samples.resize(1);
   e.extra = {{"acc_x_mps2", {1.0}}};  // would read back as the accelerometer
   EXPECT_THROW(write_csv(dir.file("extra.csv"), e), std::invalid_argument);
+}
+
+TEST(CsvLogWriter, MultiLineMetadataTravelsEscaped) {
+  // BROAD's `info` attribute spans lines; in the raw log it is one line with \n, \r and \\ escaped.
+  TempDir dir;
+  Recording r;
+  r.samples.resize(1);
+  const std::string info = "Trial: 02\nline two\r\nback\\slash \\n literal";
+  r.meta.set("info", info);
+  write_csv(dir.file("m.csv"), r);
+  std::ifstream in(dir.file("m.csv"));
+  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  EXPECT_NE(text.find("# info: Trial: 02\\nline two\\r\\nback\\\\slash \\\\n literal\n"), std::string::npos)
+      << text;
+  EXPECT_EQ(read_csv(dir.file("m.csv")).meta.get("info").value_or(""), info);
 }
 
 TEST(CsvLogWriter, OpenErrorNamesPathAndReason) {
