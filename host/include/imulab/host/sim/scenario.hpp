@@ -93,9 +93,11 @@ void validate(const Scenario& scenario, const std::string& file = "scenario");
 // Options of the ready scenarios; unset = the scenario's default. An option a scenario does not use
 // is an error (so a typo in a script does not go unnoticed).
 struct ScenarioOptions {
-  std::optional<double> roll_deg, pitch_deg, yaw_deg;
-  std::optional<double> duration_s;
-  std::optional<double> height_m;
+  std::optional<double> roll_deg{};    // °
+  std::optional<double> pitch_deg{};   // °
+  std::optional<double> yaw_deg{};     // °
+  std::optional<double> duration_s{};  // s
+  std::optional<double> height_m{};    // m (drop)
 };
 
 // The ready scenarios (docs/simulator.md): static-tilt, constant-rate, cooling, six-position,
