@@ -8,7 +8,8 @@ target_include_directories(imulab_host PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_include_directories(imulab_host SYSTEM PRIVATE ${HDF5_INCLUDE_DIRS})
-target_link_libraries(imulab_host PUBLIC imulab::core fmt::fmt PRIVATE ${HDF5_C_LIBRARIES} Threads::Threads)
+target_link_libraries(imulab_host PUBLIC imulab::core fmt::fmt
+  PRIVATE nlohmann_json::nlohmann_json ${HDF5_C_LIBRARIES} Threads::Threads)
 imulab_warnings(imulab_host)
 install(TARGETS imulab_host EXPORT imulabTargets)
 install(DIRECTORY include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})

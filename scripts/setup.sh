@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # imulab set-up: installs what is missing (Debian packages), builds, then runs the main job or the tests.
 #
-#   scripts/setup.sh run [FILE]   install + build (release) + the main job
+#   scripts/setup.sh run [FILE]   install + build (release) + the main job (simulated MPU6050, or FILE)
 #   scripts/setup.sh test         install + build (release, and debug with ASan/UBSan) + every test
 #   scripts/setup.sh build        install + build (release) only
 #
@@ -46,24 +46,30 @@ build() {  # build PRESET
   cmake --build --preset "$1"
 }
 
-main_job() {
-  local bin="$ROOT/build/release/app/imulab"
-  local trial=${1:-"$ROOT/../shared/data/broad/02_undisturbed_slow_rotation_B.hdf5"}
-  if [ ! -e "$trial" ]; then
-    echo "setup: the default recording $trial is not there." >&2
-    echo "       Give one: scripts/setup.sh run FILE (an imulab CSV, another CSV, or a BROAD HDF5 file)." >&2
-    exit 1
-  fi
-  local out="$ROOT/build/release/demo"
+main_job() {  # main_job [FILE]
+  local bin="$ROOT/build/release/app/imulab" out="$ROOT/build/release/demo"
   mkdir -p "$out"
-  say "imulab info $trial"
-  "$bin" info "$trial"
-  say "imulab convert → CSV and back, statistics compared"
-  "$bin" convert "$trial" "$out/trial.csv"
-  "$bin" info --json "$trial" > "$out/info_in.json"
-  "$bin" info --json "$out/trial.csv" > "$out/info_csv.json"
-  "$bin" convert "$out/trial.csv" "$out/trial.hdf5"
-  say "done: $out/trial.csv and $out/trial.hdf5; try '$bin --help'"
+  if [ $# -gt 0 ]; then
+    say "imulab info $1"
+    "$bin" info "$1"
+    local ext=hdf5
+    [ "$(head -c 4 "$1" | od -An -c | tr -d ' ')" = "211HDF" ] && ext=csv
+    say "imulab convert $1 → $out/converted.$ext"
+    "$bin" convert "$1" "$out/converted.$ext"
+    return
+  fi
+  # The embedded default: the simulated MPU6050 (no hardware, no data needed).
+  say "imulab simulate: 60 s of random motion on a simulated MPU6050 (datasheet error model, seed 1)"
+  "$bin" simulate --scenario random-motion --model mpu6050 --seed 1 --rate 200 --out "$out/sim.csv"
+  say "imulab info $out/sim.csv"
+  "$bin" info "$out/sim.csv"
+  "$bin" convert "$out/sim.csv" "$out/sim.hdf5"
+  local trial="$ROOT/../shared/data/broad/02_undisturbed_slow_rotation_B.hdf5"
+  if [ -e "$trial" ]; then
+    say "imulab info on a BROAD benchmark trial: $trial"
+    "$bin" info "$trial"
+  fi
+  say "done: logs in $out; try '$bin --help' or 'scripts/setup.sh run FILE' on your own recording"
 }
 
 install_packages

@@ -1,5 +1,7 @@
 // imulab simulate — a simulated MPU6050 run (motion scenario + chip error model) written as a raw log
 // with the truth beside the measurements (docs/simulator.md).
+#include <array>
+#include <chrono>
 #include <filesystem>
 #include <fstream>
 #include <memory>
@@ -11,6 +13,7 @@
 #include <fmt/format.h>
 
 #include "commands.hpp"
+#include "imulab/host/csv_log.hpp"
 #include "imulab/host/log_io.hpp"
 #include "imulab/host/progress.hpp"
 #include "imulab/host/sim/simulator.hpp"
@@ -77,14 +80,36 @@ void run(const SimulateArgs& a) {
   if (a.earth_rate) cfg.earth_rate = true;
   cfg.latitude_deg = a.latitude;
 
-  host::Progress progress("simulating " + scenario.name);
-  const host::Recording rec = host::sim::simulate(
-      scenario, model, cfg, [&](std::size_t done, std::size_t total) { progress.update(total ? done : 0); });
-  progress.finish();
-  host::save_recording(a.out, rec);
-  const double duration = rec.samples.empty() ? 0.0 : rec.samples.back().time_s;
-  fmt::print("wrote {} samples ({:.3f} s at {} Hz, model {}, seed {}) to {}\n", rec.size(), duration,
-             a.rate_hz, model.name, a.seed, a.out);
+  std::size_t rows = 0;
+  double last_time_s = 0.0;
+  if (host::format_for_output(a.out) == host::LogFormat::Csv) {
+    // Streamed sample by sample: memory stays flat however long the run.
+    host::sim::Simulator sim(scenario, model, cfg);
+    host::Progress progress("simulating " + scenario.name, sim.total_ticks());
+    const auto& names = host::sim::sim_extra_column_names();
+    host::CsvLogWriter::Layout layout;
+    layout.truth_q = layout.truth_pos = true;
+    layout.extra_columns.assign(names.begin(), names.end());
+    host::CsvLogWriter writer(a.out, sim.metadata(), layout, std::chrono::milliseconds(500));
+    std::array<double, host::sim::kSimExtraColumns> extra{};
+    while (auto s = sim.next()) {
+      host::sim::sim_extra_values(*s, extra);
+      writer.append_with_truth(s->measured, {s->true_q_earth_sensor, s->true_pos_earth_m}, extra);
+      last_time_s = s->measured.time_s;
+      if ((++rows & 0x3FFFU) == 0) progress.update(sim.ticks_done());
+    }
+    writer.close();
+    progress.finish();
+  } else {
+    host::Progress progress("simulating " + scenario.name);
+    const host::Recording rec = host::sim::simulate(scenario, model, cfg);
+    progress.finish();
+    host::save_recording(a.out, rec);
+    rows = rec.size();
+    last_time_s = rec.samples.empty() ? 0.0 : rec.samples.back().time_s;
+  }
+  fmt::print("wrote {} samples ({:.3f} s at {} Hz, model {}, seed {}) to {}\n", rows, last_time_s, a.rate_hz,
+             model.name, a.seed, a.out);
 }
 
 }  // namespace

@@ -1796,6 +1796,8 @@ CsvLogWriter::CsvLogWriter(const std::string& path, const Metadata& meta, Layout
   l.sequence = layout_.sequence;
   l.device_time = layout_.device_time;
   l.temperature = layout_.temperature;
+  l.truth_q = layout_.truth_q;
+  l.truth_pos = layout_.truth_pos;
   l.extra = layout_.extra_columns;
   buffer_ = metadata_block(meta) + header_row(l);
   fd_ = open_for_writing(path_);
@@ -1810,12 +1812,33 @@ CsvLogWriter::~CsvLogWriter() {
 }
 
 void CsvLogWriter::append(const ImuSampled& sample, std::span<const double> extra) {
+  if (layout_.truth_q || layout_.truth_pos)
+    throw std::logic_error(
+        fmt::format("CsvLogWriter {}: the layout has truth columns; pass the truth", path_));
+  append_with_truth(sample, Truth{}, extra);
+}
+
+void CsvLogWriter::append_with_truth(const ImuSampled& sample, const Truth& truth,
+                                     std::span<const double> extra) {
   if (fd_ < 0) throw std::logic_error(fmt::format("CsvLogWriter {}: append after close", path_));
   if (extra.size() != layout_.extra_columns.size())
     throw std::invalid_argument(fmt::format("CsvLogWriter {}: {} extra values for {} extra columns", path_,
                                             extra.size(), layout_.extra_columns.size()));
   check_sample(sample, layout_.temperature, rows_);
   append_sample(buffer_, sample, layout_.sequence, layout_.device_time, layout_.temperature);
+  if (layout_.truth_q) {
+    const Quatd& q = truth.q_earth_sensor;
+    for (double v : {q.w, q.x, q.y, q.z}) {
+      buffer_ += ',';
+      append_number(buffer_, v);
+    }
+  }
+  if (layout_.truth_pos) {
+    for (int k = 0; k < 3; ++k) {
+      buffer_ += ',';
+      append_number(buffer_, truth.pos_m[k]);
+    }
+  }
   for (double v : extra) {
     buffer_ += ',';
     append_number(buffer_, v);

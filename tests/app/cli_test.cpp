@@ -1,6 +1,4 @@
 // The `imulab` command end to end: the real binary, real files.
-#include <sys/wait.h>
-
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -9,34 +7,21 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include "run_imulab.hpp"
 #include "shared_data.hpp"
 
 namespace {
 
-struct Run {
-  int status = -1;
-  std::string out;
-};
+using imulab::test::quote;
+using imulab::test::Run;
 
-// Runs imulab with the given arguments (shell-quoted by the caller); stderr joins stdout if asked.
+// stdout only, unless asked: --json output must parse.
 Run imulab(const std::string& args, bool with_stderr = false) {
-  const std::string cmd =
-      std::string("'") + IMULAB_BINARY + "' " + args + (with_stderr ? " 2>&1" : " 2>/dev/null");
-  Run r;
-  FILE* p = popen(cmd.c_str(), "r");
-  if (p == nullptr) return r;
-  char buf[4096];
-  std::size_t n = 0;
-  while ((n = fread(buf, 1, sizeof buf, p)) > 0) r.out.append(buf, n);
-  const int st = pclose(p);
-  r.status = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-  return r;
+  return imulab::test::imulab(args, with_stderr);
 }
 
-std::string quote(const std::string& s) { return "'" + s + "'"; }
-
 TEST(Cli, EveryVerbHasHelp) {
-  for (const char* verb : {"info", "convert"}) {
+  for (const char* verb : {"info", "convert", "simulate"}) {
     const auto r = imulab(std::string(verb) + " --help");
     EXPECT_EQ(r.status, 0) << verb;
     EXPECT_NE(r.out.find("Usage"), std::string::npos) << verb << ":\n" << r.out;

@@ -1,6 +1,4 @@
 // `imulab simulate` end to end: the real binary writes a log that the CSV reader and `imulab info` take.
-#include <sys/wait.h>
-
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -11,30 +9,15 @@
 #include <nlohmann/json.hpp>
 
 #include "imulab/host/csv_log.hpp"
+#include "imulab/host/log_io.hpp"
 #include "imulab/host/sim/sensor_model.hpp"
+#include "run_imulab.hpp"
 #include "shared_data.hpp"
 
 namespace {
 
-struct Run {
-  int status = -1;
-  std::string out;
-};
-
-Run imulab(const std::string& args) {
-  const std::string cmd = std::string("'") + IMULAB_BINARY + "' " + args + " 2>&1";
-  Run r;
-  FILE* p = popen(cmd.c_str(), "r");
-  if (p == nullptr) return r;
-  char buf[4096];
-  std::size_t n = 0;
-  while ((n = fread(buf, 1, sizeof buf, p)) > 0) r.out.append(buf, n);
-  const int st = pclose(p);
-  r.status = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-  return r;
-}
-
-std::string quote(const std::string& s) { return "'" + s + "'"; }
+using imulab::test::imulab;
+using imulab::test::quote;
 
 const imulab::host::ExtraColumn* column(const imulab::host::Recording& r, const std::string& name) {
   for (const auto& e : r.extra)
@@ -135,6 +118,37 @@ TEST(SimCli, ShowModelPrintsTheParameters) {
   const auto j = nlohmann::json::parse(r.out);
   EXPECT_NEAR(j["gyr"]["noise_density"].get<double>(), 0.005 * std::numbers::pi / 180.0, 1e-18);
   EXPECT_NEAR(j["acc"]["noise_density"].get<double>(), 400e-6 * 9.80665, 1e-15);
+}
+
+// The CSV path streams sample by sample; the HDF5 path collects the run in memory first. Both must
+// hold the same run, bit for bit (the CSV's numbers are shortest round-trip).
+TEST(SimCli, StreamedCsvEqualsTheInMemoryRun) {
+  imulab::test::TempDir dir;
+  const std::string csv = dir.file("r.csv");
+  const std::string h5 = dir.file("r.hdf5");
+  const std::string args =
+      "simulate --scenario random-motion --duration 3 --rate 500 --model mpu6050 --seed 11 ";
+  ASSERT_EQ(imulab(args + "--out " + quote(csv)).status, 0);
+  ASSERT_EQ(imulab(args + "--out " + quote(h5)).status, 0);
+  const auto a = imulab::host::read_csv(csv);
+  const auto b = imulab::host::load_recording(h5);
+  ASSERT_EQ(a.size(), b.size());
+  ASSERT_GT(a.size(), 1000U);
+  ASSERT_EQ(a.extra.size(), b.extra.size());
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    ASSERT_EQ(a.samples[i].time_s, b.samples[i].time_s) << i;
+    ASSERT_EQ(a.samples[i].sequence, b.samples[i].sequence) << i;
+    ASSERT_EQ(a.samples[i].acc_sensor_mps2, b.samples[i].acc_sensor_mps2) << i;
+    ASSERT_EQ(a.samples[i].gyr_sensor_radps, b.samples[i].gyr_sensor_radps) << i;
+    ASSERT_EQ(a.samples[i].temperature_c, b.samples[i].temperature_c) << i;
+    ASSERT_EQ(a.truth_q_earth_sensor[i], b.truth_q_earth_sensor[i]) << i;
+    ASSERT_EQ(a.truth_pos_m[i], b.truth_pos_m[i]) << i;
+  }
+  for (std::size_t c = 0; c < a.extra.size(); ++c) {
+    EXPECT_EQ(a.extra[c].name, b.extra[c].name);
+    EXPECT_EQ(a.extra[c].values, b.extra[c].values) << a.extra[c].name;
+  }
+  EXPECT_EQ(a.meta.get("chip_gyr_bias_radps"), b.meta.get("chip_gyr_bias_radps"));
 }
 
 }  // namespace

@@ -71,7 +71,14 @@ class CsvLogWriter {
     bool sequence = true;
     bool device_time = true;
     bool temperature = true;
+    bool truth_q = false;                    // true_qw..true_qz columns (reference orientation)
+    bool truth_pos = false;                  // true_pos_x_m..true_pos_z_m columns (reference position)
     std::vector<std::string> extra_columns;  // names, unit included
+  };
+  // The reference of one row, for layouts with truth_q / truth_pos (NaN where it dropped out).
+  struct Truth {
+    Quatd q_earth_sensor = Quatd::identity();
+    Vec3d pos_m = Vec3d::Zero();
   };
   CsvLogWriter(const std::string& path, const Metadata& meta, Layout layout,
                std::chrono::milliseconds flush_interval = std::chrono::milliseconds(100));
@@ -81,6 +88,8 @@ class CsvLogWriter {
 
   // Appends one row; `extra` has one value per Layout::extra_columns entry.
   void append(const ImuSampled& sample, std::span<const double> extra = {});
+  // Same, with the reference columns the layout asks for.
+  void append_with_truth(const ImuSampled& sample, const Truth& truth, std::span<const double> extra = {});
   void flush();  // hands buffered rows to the OS now
   void close();  // flush and close; further appends throw
   std::size_t rows() const { return rows_; }
