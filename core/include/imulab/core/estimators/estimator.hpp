@@ -1,0 +1,118 @@
+// What every orientation estimator of imulab shares: the input check, the update status, the
+// diagnostics, the parameter table, and the concept the host side (pipeline, CLI, dashboard) relies on.
+//
+// Shape of an estimator (style.md; VQF's Params/State/Coefficients):
+//   struct Params  — every tunable, default, unit and meaning in its comment; plus a constexpr table
+//                    `kParams` of ParamInfo so tools can list, validate and set them by name;
+//   struct State   — copyable: save, log, restore;
+//   coefficients   — derived from Params in one place (rebuilt by set_params), never by update();
+//   update(sample, dt) per sample; set_params() keeps the state, so the output does not jump when a
+//   user drags a slider; diagnostics() returns a struct the dashboard can plot.
+// Header only, Scalar = float or double, no heap, no exceptions, no I/O.
+#pragma once
+
+#include <cmath>
+#include <concepts>
+#include <cstdint>
+#include <span>
+#include <string_view>
+
+#include "imulab/core/imu_sample.hpp"
+#include "imulab/core/quaternion.hpp"
+#include "imulab/core/types.hpp"
+
+namespace imulab::est {
+
+// What update() did with a sample.
+enum class UpdateStatus : std::uint8_t {
+  Ok,               // predicted and (if the estimator corrects) corrected
+  AccRejected,      // predicted; the accelerometer correction was not applied (|a| far from g, saturated)
+  SkippedNonFinite, // NaN/Inf in gyro or accel: the sample was not used, state unchanged
+  SkippedBadDt,     // dt <= 0, NaN, or above InputLimits::max_dt_s: a gap, not integrated over
+};
+
+// Limits applied at the input boundary, the same for every estimator.
+template <typename Scalar>
+struct InputLimits {
+  Scalar max_dt_s = Scalar(0.5);  // s; a longer step is a gap: skipped and counted, never integrated
+};
+
+// Counters and last-sample values every estimator keeps; estimators may extend it by composition.
+template <typename Scalar>
+struct Diagnostics {
+  std::uint64_t samples = 0;             // update() calls
+  std::uint64_t skipped_nonfinite = 0;   // samples with NaN/Inf
+  std::uint64_t skipped_dt = 0;          // samples with a bad or too long dt
+  std::uint64_t acc_rejected = 0;        // samples whose accel correction was not applied
+  UpdateStatus last_status = UpdateStatus::Ok;
+  Scalar acc_norm_rel_error = Scalar(0);  // | |a| − g | / g of the last used sample
+  Vec3<Scalar> innovation = Vec3<Scalar>::Zero();  // last correction signal (estimator-specific, stated)
+  Vec3<Scalar> gyr_bias_radps = Vec3<Scalar>::Zero();  // current bias estimate, rad/s (0 if none)
+  bool rest = false;  // rest detected (estimators that detect it)
+};
+
+// The check every update() starts with; returns Ok or the Skipped* status to return at once.
+template <typename Scalar>
+constexpr UpdateStatus check_input(const ImuSample<Scalar>& s, Scalar dt, const InputLimits<Scalar>& lim) {
+  if (!is_finite(s.gyr_sensor_radps) || !is_finite(s.acc_sensor_mps2)) return UpdateStatus::SkippedNonFinite;
+  if (!(dt > Scalar(0)) || !(dt <= lim.max_dt_s)) return UpdateStatus::SkippedBadDt;  // NaN fails both
+  return UpdateStatus::Ok;
+}
+
+// Counts a skipped or rejected sample in the diagnostics.
+template <typename Scalar>
+constexpr void count(Diagnostics<Scalar>& d, UpdateStatus st) {
+  d.last_status = st;
+  if (st == UpdateStatus::SkippedNonFinite) ++d.skipped_nonfinite;
+  if (st == UpdateStatus::SkippedBadDt) ++d.skipped_dt;
+  if (st == UpdateStatus::AccRejected) ++d.acc_rejected;
+}
+
+// One tunable of a Params struct, for listing (README table, `--help`, the dashboard) and for setting
+// by name (`--param beta=0.03`). `field` points into Params; only Scalar fields are tunable by name.
+template <typename Params, typename Scalar>
+struct ParamInfo {
+  std::string_view name;     // as on the command line, e.g. "beta"
+  std::string_view unit;     // e.g. "rad/s", "1", "s"
+  std::string_view meaning;  // one line
+  Scalar Params::*field;
+  Scalar min;  // valid range, inclusive
+  Scalar max;
+};
+
+// Sets one parameter by name in `p`; false if the name is unknown or the value outside [min, max]
+// or not finite (p unchanged then).
+template <typename Params, typename Scalar, std::size_t N>
+constexpr bool set_param(Params& p, std::span<const ParamInfo<Params, Scalar>, N> table, std::string_view name,
+                         Scalar value) {
+  for (const auto& info : table) {
+    if (info.name != name) continue;
+    if (!(value >= info.min && value <= info.max)) return false;  // NaN fails
+    p.*(info.field) = value;
+    return true;
+  }
+  return false;
+}
+
+// What the host side relies on. Every estimator in core satisfies it (a static_assert beside each).
+template <typename E>
+concept OrientationEstimator = requires(E e, const E ce, const ImuSample<typename E::ScalarType>& s,
+                                        typename E::ScalarType dt, const typename E::Params& p,
+                                        const typename E::State& st, const Quaternion<typename E::ScalarType>& q) {
+  typename E::ScalarType;
+  typename E::Params;
+  typename E::State;
+  { E::kName } -> std::convertible_to<std::string_view>;  // e.g. "madgwick"
+  { E::kParams.size() } -> std::convertible_to<std::size_t>;
+  { e.update(s, dt) } -> std::same_as<UpdateStatus>;
+  { ce.orientation() } -> std::convertible_to<Quaternion<typename E::ScalarType>>;  // q_earth_sensor, ENU
+  { ce.params() } -> std::convertible_to<typename E::Params>;
+  e.set_params(p);  // keeps the state: no jump in the output
+  { ce.state() } -> std::convertible_to<typename E::State>;
+  e.set_state(st);
+  e.reset();   // back to the initial state (identity, or initialised from the first sample)
+  e.reset(q);  // start from a given orientation
+  { ce.diagnostics() } -> std::convertible_to<Diagnostics<typename E::ScalarType>>;
+};
+
+}  // namespace imulab::est
