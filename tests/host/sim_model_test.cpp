@@ -9,6 +9,7 @@
 #include <gtest/gtest.h>
 
 #include "imulab/host/sim/simulator.hpp"
+#include "sim_support.hpp"
 
 namespace {
 
@@ -20,11 +21,7 @@ constexpr double kDeg = std::numbers::pi / 180.0;
 constexpr double kG = 9.80665;
 
 std::vector<SimSample> run(const Scenario& sc, const SensorModel& m, const SimConfig& cfg) {
-  Simulator sim(sc, m, cfg);
-  std::vector<SimSample> out;
-  out.reserve(sim.total_ticks());
-  while (auto s = sim.next()) out.push_back(*s);
-  return out;
+  return imulab::test::run_simulator(sc, m, cfg);
 }
 
 Scenario still(double seconds, double temp_c = 25.0) {

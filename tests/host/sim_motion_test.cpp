@@ -9,6 +9,7 @@
 #include "imulab/core/quaternion.hpp"
 #include "imulab/core/rotation.hpp"
 #include "imulab/host/sim/simulator.hpp"
+#include "sim_support.hpp"
 
 namespace {
 
@@ -19,11 +20,7 @@ using host::Vec3d;
 constexpr double kDeg = std::numbers::pi / 180.0;
 
 std::vector<SimSample> run(const Scenario& sc, const SensorModel& m, const SimConfig& cfg) {
-  Simulator sim(sc, m, cfg);
-  std::vector<SimSample> out;
-  out.reserve(sim.total_ticks());
-  while (auto s = sim.next()) out.push_back(*s);
-  return out;
+  return imulab::test::run_simulator(sc, m, cfg);
 }
 
 SimConfig at_rate(double hz) {
