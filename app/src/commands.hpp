@@ -23,5 +23,8 @@ struct InputOptions {
 void add_info_command(CLI::App& app);
 void add_convert_command(CLI::App& app);
 void add_simulate_command(CLI::App& app);
+void add_filter_command(CLI::App& app);
+void add_eval_command(CLI::App& app);
+void add_estimators_command(CLI::App& app);
 
 }  // namespace imulab::app

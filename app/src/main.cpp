@@ -38,6 +38,9 @@ int run(int argc, char** argv) {
   imulab::app::add_info_command(app);
   imulab::app::add_convert_command(app);
   imulab::app::add_simulate_command(app);
+  imulab::app::add_filter_command(app);
+  imulab::app::add_eval_command(app);
+  imulab::app::add_estimators_command(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -1,0 +1,266 @@
+// imulab eval --dataset DIR --estimator NAME [--param KEY=VALUE ...] [--json] [--tune KEY=V1,V2,...]
+// — an estimator over every BROAD-layout file of a folder, the benchmark's RMSE per trial and mean
+// (../shared/data/broad/README.md), and the benchmark's grid search: one parameter set for all trials,
+// the one minimising the mean of the chosen metric.
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <exception>
+#include <filesystem>
+#include <memory>
+#include <mutex>
+#include <stdexcept>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+
+#include "commands.hpp"
+#include "imulab/host/broad_hdf5.hpp"
+#include "imulab/host/estimator_registry.hpp"
+#include "imulab/host/evaluation.hpp"
+#include "imulab/host/log_io.hpp"
+#include "imulab/host/progress.hpp"
+
+namespace imulab::app {
+namespace {
+
+struct EvalArgs {
+  std::string dataset;
+  std::string estimator{host::kDefaultEstimator};
+  std::vector<std::string> params;
+  std::vector<std::string> tune;
+  std::string metric = "inclination";
+  std::string precision = "double";
+  unsigned threads = 2;
+  bool json = false;
+};
+
+struct Trial {
+  std::string name;  // file stem
+  host::Recording rec;
+  std::vector<double> dt;
+};
+
+std::vector<std::string> dataset_files(const std::string& dir) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  if (!fs::is_directory(dir, ec))
+    throw std::invalid_argument(fmt::format("--dataset {}: no such directory", dir));
+  std::vector<std::string> files;
+  for (const auto& e : fs::directory_iterator(dir)) {
+    if (!e.is_regular_file()) continue;
+    const std::string p = e.path().string();
+    if (host::is_hdf5_file(p)) files.push_back(p);
+  }
+  if (files.empty())
+    throw std::invalid_argument(fmt::format("--dataset {}: no BROAD-layout HDF5 files in it", dir));
+  std::sort(files.begin(), files.end());
+  return files;
+}
+
+// One tuning axis: KEY=V1,V2,...
+struct Axis {
+  std::string key;
+  std::vector<double> values;
+};
+
+Axis parse_axis(const std::string& text) {
+  const auto eq = text.find('=');
+  if (eq == std::string::npos || eq == 0 || eq + 1 == text.size())
+    throw std::invalid_argument(fmt::format("--tune '{}': expected KEY=V1,V2,...", text));
+  Axis a{text.substr(0, eq), {}};
+  std::size_t start = eq + 1;
+  while (start <= text.size()) {
+    const auto comma = std::min(text.find(',', start), text.size());
+    a.values.push_back(host::parse_param_assignment(a.key + "=" + text.substr(start, comma - start)).value);
+    start = comma + 1;
+  }
+  return a;
+}
+
+double pick(const host::TrialErrors& e, const std::string& metric) {
+  return metric == "heading" ? e.heading_deg : metric == "total" ? e.total_deg : e.inclination_deg;
+}
+
+host::TrialErrors mean_of(const std::vector<host::TrialErrors>& v) {
+  host::TrialErrors m;
+  for (const auto& e : v) {
+    m.inclination_deg += e.inclination_deg;
+    m.heading_deg += e.heading_deg;
+    m.total_deg += e.total_deg;
+    m.samples += e.samples;
+  }
+  const auto n = static_cast<double>(v.size());
+  m.inclination_deg /= n;
+  m.heading_deg /= n;
+  m.total_deg /= n;
+  return m;
+}
+
+nlohmann::json number(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); }
+
+nlohmann::json errors_json(const host::TrialErrors& e) {
+  return {{"inclination_deg", number(e.inclination_deg)},
+          {"heading_deg", number(e.heading_deg)},
+          {"total_deg", number(e.total_deg)}};
+}
+
+// Every (parameter set, trial) pair, spread over `threads` workers; the trials are shared read-only.
+std::vector<std::vector<host::TrialErrors>> evaluate_grid(
+    const EvalArgs& args, host::Precision precision, const std::vector<std::vector<host::ParamValue>>& sets,
+    const std::vector<Trial>& trials) {
+  // Build every set once here, so a bad value fails before any thread starts.
+  for (const auto& s : sets) (void)host::make_estimator(args.estimator, s, precision);
+  const std::size_t jobs = sets.size() * trials.size();
+  std::vector<std::vector<host::TrialErrors>> out(sets.size(), std::vector<host::TrialErrors>(trials.size()));
+  std::atomic<std::size_t> next{0}, done{0};
+  std::exception_ptr failure;
+  std::mutex failure_mutex;
+  auto worker = [&] {
+    std::vector<Quatd> q;
+    for (std::size_t j = next++; j < jobs; j = next++) {
+      try {
+        const std::size_t si = j / trials.size(), ti = j % trials.size();
+        const Trial& t = trials[ti];
+        auto est = host::make_estimator(args.estimator, sets[si], precision);
+        q.resize(t.rec.size());
+        est->run(t.rec.samples, t.dt, q);
+        out[si][ti] = host::broad_errors(q, t.rec.truth_q_earth_sensor, t.rec.movement);
+      } catch (...) {
+        const std::lock_guard lock(failure_mutex);
+        if (!failure) failure = std::current_exception();
+      }
+      ++done;
+    }
+  };
+  const unsigned n_threads = std::max(1U, std::min<unsigned>(args.threads, static_cast<unsigned>(jobs)));
+  std::vector<std::thread> pool;
+  for (unsigned k = 0; k < n_threads; ++k) pool.emplace_back(worker);
+  {
+    host::Progress progress(fmt::format("evaluating {} ({} runs)", args.estimator, jobs), jobs);
+    while (done.load() < jobs) {
+      progress.update(done.load());
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    }
+    progress.finish();
+  }
+  for (auto& t : pool) t.join();
+  if (failure) std::rethrow_exception(failure);
+  return out;
+}
+
+std::string params_text(const std::vector<host::ParamValue>& p) {
+  std::string s;
+  for (const auto& v : p) s += fmt::format("{}{}={}", s.empty() ? "" : " ", v.name, v.value);
+  return s.empty() ? "(defaults)" : s;
+}
+
+void run_eval(const EvalArgs& args) {
+  const host::Precision precision =
+      args.precision == "float" ? host::Precision::Float : host::Precision::Double;
+  const auto base = host::parse_param_assignments(args.params);
+  (void)host::make_estimator(args.estimator, base, precision);  // fail early on a bad name or value
+  std::vector<Axis> axes;
+  for (const auto& t : args.tune) axes.push_back(parse_axis(t));
+
+  const auto files = dataset_files(args.dataset);
+  std::vector<Trial> trials;
+  {
+    host::Progress progress("reading " + args.dataset, files.size());
+    for (const auto& f : files) {
+      Trial t{std::filesystem::path(f).stem().string(), host::load_recording(f), {}};
+      if (!t.rec.has_truth()) throw std::invalid_argument(f + ": no reference orientation (opt_quat)");
+      t.dt = host::sample_steps(t.rec);
+      trials.push_back(std::move(t));
+      progress.update(trials.size());
+    }
+    progress.finish();
+  }
+
+  // The grid: the cartesian product of the tuning axes on top of the --param values.
+  std::vector<std::vector<host::ParamValue>> sets{base};
+  for (const auto& a : axes) {
+    std::vector<std::vector<host::ParamValue>> next;
+    for (const auto& s : sets)
+      for (double v : a.values) {
+        auto s2 = s;
+        s2.push_back({a.key, v});
+        next.push_back(std::move(s2));
+      }
+    sets = std::move(next);
+  }
+  const auto results = evaluate_grid(args, precision, sets, trials);
+  std::size_t best = 0;
+  std::vector<host::TrialErrors> means;
+  for (const auto& r : results) means.push_back(mean_of(r));
+  for (std::size_t i = 1; i < means.size(); ++i)
+    if (pick(means[i], args.metric) < pick(means[best], args.metric)) best = i;
+
+  // The effective parameter values of the chosen set (defaults included).
+  const auto chosen = host::make_estimator(args.estimator, sets[best], precision)->params();
+  if (args.json) {
+    nlohmann::json j;
+    j["estimator"] = args.estimator;
+    auto& jp = j["params"] = nlohmann::json::object();
+    for (const auto& p : chosen) jp[p.name] = p.value;
+    auto& jt = j["trials"] = nlohmann::json::object();
+    for (std::size_t t = 0; t < trials.size(); ++t) jt[trials[t].name] = errors_json(results[best][t]);
+    j["mean"] = errors_json(means[best]);
+    if (!axes.empty()) {
+      j["tune"]["metric"] = args.metric;
+      auto& grid = j["tune"]["grid"] = nlohmann::json::array();
+      for (std::size_t i = 0; i < sets.size(); ++i) {
+        nlohmann::json g{{"params", nlohmann::json::object()}, {"mean", errors_json(means[i])}};
+        for (const auto& p : sets[i]) g["params"][p.name] = p.value;
+        grid.push_back(g);
+      }
+    }
+    fmt::print("{}\n", j.dump(2));
+    return;
+  }
+  if (!axes.empty()) {
+    fmt::print("grid search over {} parameter sets, mean {} RMSE (deg):\n", sets.size(), args.metric);
+    for (std::size_t i = 0; i < sets.size(); ++i)
+      fmt::print("  {:<40} {:9.4f}{}\n", params_text(sets[i]), pick(means[i], args.metric),
+                 i == best ? "  <- best" : "");
+    fmt::print("\n");
+  }
+  fmt::print("{} with {} on {} trials of {}\n", args.estimator, params_text(chosen), trials.size(),
+             args.dataset);
+  fmt::print("  {:<48} {:>12} {:>12} {:>12}\n", "trial", "incl_deg", "head_deg", "total_deg");
+  for (std::size_t t = 0; t < trials.size(); ++t) {
+    const auto& e = results[best][t];
+    fmt::print("  {:<48} {:12.4f} {:12.4f} {:12.4f}\n", trials[t].name, e.inclination_deg, e.heading_deg,
+               e.total_deg);
+  }
+  const auto& m = means[best];
+  fmt::print("  {:<48} {:12.4f} {:12.4f} {:12.4f}\n", "mean", m.inclination_deg, m.heading_deg, m.total_deg);
+}
+
+}  // namespace
+
+void add_eval_command(CLI::App& app) {
+  auto args = std::make_shared<EvalArgs>();
+  auto* cmd = app.add_subcommand("eval",
+                                 "Benchmark an estimator on every BROAD-layout HDF5 file of a folder: "
+                                 "inclination, heading and total RMSE (deg) per trial and mean");
+  cmd->add_option("--dataset", args->dataset, "Folder of BROAD-layout HDF5 files")->required();
+  cmd->add_option("--estimator", args->estimator,
+                  fmt::format("Estimator (see `imulab estimators`; default {})", host::kDefaultEstimator));
+  cmd->add_option("--param", args->params, "Estimator parameter KEY=VALUE (repeatable)");
+  cmd->add_option("--tune", args->tune,
+                  "Grid search axis KEY=V1,V2,... (repeatable): one set for all trials, minimising --metric");
+  cmd->add_option("--metric", args->metric, "What --tune minimises: mean inclination, heading or total RMSE")
+      ->check(CLI::IsMember({"inclination", "heading", "total"}));
+  cmd->add_option("--threads", args->threads, "Worker threads (default 2)")->check(CLI::Range(1U, 64U));
+  cmd->add_option("--precision", args->precision, "Arithmetic of the estimator: double or float")
+      ->check(CLI::IsMember({"double", "float"}));
+  cmd->add_flag("--json", args->json, "Print the result as JSON");
+  cmd->callback([args] { run_eval(*args); });
+}
+
+}  // namespace imulab::app

@@ -1,0 +1,128 @@
+// ns/sample of each estimator (per-sample update(), the core class itself, no type erasure) over the
+// samples of the 22 BROAD trials loaded once; over 10 min of simulated random motion when
+// ../shared/data/broad is absent. Target (issue 4): ≤ 25 ns for Complementary/Mahony/Madgwick, double.
+#include <benchmark/benchmark.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "imulab/core/estimators/complementary.hpp"
+#include "imulab/core/estimators/gyro_integration.hpp"
+#include "imulab/core/estimators/madgwick.hpp"
+#include "imulab/core/estimators/mahony.hpp"
+#include "imulab/host/broad_hdf5.hpp"
+#include "imulab/host/estimator_registry.hpp"
+#include "imulab/host/evaluation.hpp"
+#include "imulab/host/log_io.hpp"
+#include "imulab/host/sim/simulator.hpp"
+
+namespace {
+
+using namespace imulab;
+
+struct Data {
+  std::vector<ImuSampled> samples;
+  std::vector<double> dt;
+  std::string source;
+};
+
+const Data& data() {
+  static const Data d = [] {
+    Data out;
+    std::vector<std::string> files;
+    // $IMULAB_SHARED_DIR, else the shared/ folder beside the clone (this file is bench/ of the clone).
+    const char* env = std::getenv("IMULAB_SHARED_DIR");
+    const std::string dir =
+        (env ? std::filesystem::path(env) : std::filesystem::path(__FILE__).parent_path() / "../../shared")
+            .string() +
+        "/data/broad";
+    std::error_code ec;
+    if (std::filesystem::is_directory(dir, ec))
+      for (const auto& e : std::filesystem::directory_iterator(dir))
+        if (host::is_hdf5_file(e.path().string())) files.push_back(e.path().string());
+    std::vector<host::Recording> recs;
+    if (files.empty()) {
+      host::sim::SimConfig cfg;
+      cfg.rate_hz = 285.7;
+      recs.push_back(host::sim::simulate(host::sim::builtin_scenario("random-motion", {.duration_s = 600.0}),
+                                         host::sim::named_model("mpu6050"), cfg));
+      out.source = "simulated random motion";
+    } else {
+      for (const auto& f : files) recs.push_back(host::load_recording(f));
+      out.source = std::to_string(files.size()) + " BROAD trials";
+    }
+    for (const auto& r : recs) {
+      const auto dt = host::sample_steps(r);
+      out.samples.insert(out.samples.end(), r.samples.begin(), r.samples.end());
+      out.dt.insert(out.dt.end(), dt.begin(), dt.end());
+    }
+    return out;
+  }();
+  return d;
+}
+
+template <typename S>
+std::vector<ImuSample<S>> samples_as() {
+  std::vector<ImuSample<S>> out;
+  for (const auto& s : data().samples) {
+    ImuSample<S> o;
+    o.time_s = s.time_s;
+    o.acc_sensor_mps2 = s.acc_sensor_mps2.cast<S>();
+    o.gyr_sensor_radps = s.gyr_sensor_radps.cast<S>();
+    out.push_back(o);
+  }
+  return out;
+}
+
+template <typename E>
+void BM_Estimator(benchmark::State& state) {
+  using S = typename E::ScalarType;
+  static const std::vector<ImuSample<S>> samples = samples_as<S>();
+  static const std::vector<S> dt = [] {
+    std::vector<S> v;
+    for (double x : data().dt) v.push_back(static_cast<S>(x));
+    return v;
+  }();
+  std::int64_t n = 0;
+  for (auto _ : state) {
+    E e;
+    for (std::size_t i = 0; i < samples.size(); ++i) e.update(samples[i], dt[i]);
+    benchmark::DoNotOptimize(e.orientation());
+    n += static_cast<std::int64_t>(samples.size());
+  }
+  state.SetItemsProcessed(n);
+  state.SetLabel(data().source);
+  state.counters["ns_per_sample"] =
+      benchmark::Counter(static_cast<double>(n), benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+}
+
+// The host path the CLI uses (AnyEstimator::run, type-erased, double), for comparison.
+void BM_AnyEstimatorRun(benchmark::State& state, const char* name) {
+  const auto& d = data();
+  std::vector<Quatd> q(d.samples.size());
+  std::int64_t n = 0;
+  for (auto _ : state) {
+    auto e = host::make_estimator(name);
+    e->run(d.samples, d.dt, q);
+    benchmark::DoNotOptimize(q.data());
+    n += static_cast<std::int64_t>(d.samples.size());
+  }
+  state.SetItemsProcessed(n);
+  state.counters["ns_per_sample"] =
+      benchmark::Counter(static_cast<double>(n), benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+}
+
+BENCHMARK(BM_Estimator<est::GyroIntegration<double>>)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Estimator<est::Complementary<double>>)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Estimator<est::Mahony<double>>)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Estimator<est::Madgwick<double>>)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Estimator<est::Complementary<float>>)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Estimator<est::Mahony<float>>)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Estimator<est::Madgwick<float>>)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_AnyEstimatorRun, madgwick, "madgwick")->Unit(benchmark::kMillisecond);
+
+}  // namespace
+
+BENCHMARK_MAIN();

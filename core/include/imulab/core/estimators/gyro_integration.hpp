@@ -1,0 +1,126 @@
+// Gyroscope integration only: q ← q ⊗ exp(ω·dt) (conventions.hpp). The baseline every estimator that
+// corrects with the accelerometer must beat (issue 4: 22.23° mean inclination RMSE on BROAD).
+// Also the helpers the classic filters share (accelerometer check, body-rate step).
+// Header only, Scalar = float or double, no heap, no exceptions.
+#pragma once
+
+#include <array>
+#include <cmath>
+#include <string_view>
+
+#include "imulab/core/estimators/estimator.hpp"
+
+namespace imulab::est {
+namespace detail {
+
+template <typename Scalar>
+inline constexpr Scalar kStandardGravity = Scalar(9.80665);  // m/s², for the |a| diagnostics
+
+// q ⊗ exp(ω·dt) renormalised (the closed-form step, exact for a rate constant over the step). A
+// result that cannot be normalised keeps q, so the state never takes a NaN.
+template <typename Scalar>
+Quaternion<Scalar> integrate_body_rate(const Quaternion<Scalar>& q, const Vec3<Scalar>& w_radps, Scalar dt) {
+  const QuatResult<Scalar> r = normalise(multiply(q, exp_map(Vec3<Scalar>(w_radps * dt))));
+  return r.ok() ? r.q : q;
+}
+
+// q + q̇·dt renormalised (first-order step of the reference codes of Madgwick and Mahony).
+template <typename Scalar>
+Quaternion<Scalar> euler_step(const Quaternion<Scalar>& q, const Quaternion<Scalar>& qdot, Scalar dt) {
+  const QuatResult<Scalar> r = normalise(
+      Quaternion<Scalar>{q.w + qdot.w * dt, q.x + qdot.x * dt, q.y + qdot.y * dt, q.z + qdot.z * dt});
+  return r.ok() ? r.q : q;
+}
+
+// ½ q ⊗ [0, ω]: the quaternion derivative of a body rate (Madgwick 2010, eq. 3).
+template <typename Scalar>
+constexpr Quaternion<Scalar> half_rate_product(const Quaternion<Scalar>& q, const Vec3<Scalar>& w) {
+  const Scalar h = Scalar(0.5);
+  return {h * (-q.x * w.x() - q.y * w.y() - q.z * w.z()), h * (q.w * w.x() + q.y * w.z() - q.z * w.y()),
+          h * (q.w * w.y() - q.x * w.z() + q.z * w.x()), h * (q.w * w.z() + q.x * w.y() - q.y * w.x())};
+}
+
+// What the accelerometer sample is good for: its direction when |a| is above rounding level and no
+// axis reaches the full scale `sat_mps2` (0 = no saturation check).
+template <typename Scalar>
+struct AccUse {
+  bool usable = false;
+  Vec3<Scalar> dir = Vec3<Scalar>::Zero();  // unit, sensor frame
+  Scalar rel_error = Scalar(0);             // | |a| − g | / g
+};
+
+template <typename Scalar>
+AccUse<Scalar> check_acc(const Vec3<Scalar>& a, Scalar sat_mps2) {
+  AccUse<Scalar> u;
+  const Scalar n = a.norm();
+  u.rel_error = std::fabs(n - kStandardGravity<Scalar>) / kStandardGravity<Scalar>;
+  if (!(n > Scalar(1e-6) * kStandardGravity<Scalar>)) return u;  // zero: free fall or a dead sensor
+  if (sat_mps2 > Scalar(0) && a.cwiseAbs().maxCoeff() >= sat_mps2) return u;
+  u.usable = true;
+  u.dir = a / n;
+  return u;
+}
+
+// A unit start orientation, or the identity when q cannot be normalised.
+template <typename Scalar>
+Quaternion<Scalar> unit_or_identity(const Quaternion<Scalar>& q) {
+  const QuatResult<Scalar> r = normalise(q);
+  return r.ok() ? r.q : Quaternion<Scalar>::identity();
+}
+
+// The tilt that maps the measured specific-force direction (sensor) onto earth up (ENU z), heading 0.
+template <typename Scalar>
+Quaternion<Scalar> tilt_from_acc(const Vec3<Scalar>& acc_dir_sensor) {
+  const QuatResult<Scalar> r = from_two_vectors(acc_dir_sensor, specific_force_at_rest_enu_dir<Scalar>());
+  return r.ok() ? r.q : Quaternion<Scalar>::identity();
+}
+
+}  // namespace detail
+
+template <typename Scalar>
+class GyroIntegration {
+ public:
+  using ScalarType = Scalar;
+  static constexpr std::string_view kName = "gyro";
+  static constexpr std::string_view kSummary = "gyroscope integration only, q ← q ⊗ exp(ω·dt) (baseline)";
+
+  struct Params {
+    InputLimits<Scalar> limits{};  // dt bounds (not tunable by name)
+  };
+  static constexpr std::array<ParamInfo<Params, Scalar>, 0> kParams{};
+
+  struct State {
+    Quaternion<Scalar> q_earth_sensor = Quaternion<Scalar>::identity();
+  };
+
+  GyroIntegration() = default;
+  explicit GyroIntegration(const Params& p) : params_(p) {}
+
+  UpdateStatus update(const ImuSample<Scalar>& s, Scalar dt) {
+    ++diag_.samples;
+    const UpdateStatus st = check_input(s, dt, params_.limits);
+    if (st == UpdateStatus::Ok)
+      state_.q_earth_sensor = detail::integrate_body_rate(state_.q_earth_sensor, s.gyr_sensor_radps, dt);
+    count(diag_, st);
+    return st;
+  }
+
+  Quaternion<Scalar> orientation() const { return state_.q_earth_sensor; }
+  const Params& params() const { return params_; }
+  void set_params(const Params& p) { params_ = p; }
+  const State& state() const { return state_; }
+  void set_state(const State& s) { state_.q_earth_sensor = detail::unit_or_identity(s.q_earth_sensor); }
+  void reset() { state_ = State{}; }
+  void reset(const Quaternion<Scalar>& q) { state_.q_earth_sensor = detail::unit_or_identity(q); }
+  const Diagnostics<Scalar>& diagnostics() const { return diag_; }
+
+ private:
+  Params params_{};
+  State state_{};
+  Diagnostics<Scalar> diag_{};
+};
+
+static_assert(OrientationEstimator<GyroIntegration<double>>);
+static_assert(OrientationEstimator<GyroIntegration<float>>);
+
+}  // namespace imulab::est

@@ -1,0 +1,157 @@
+// End to end through the real binary: `imulab eval` on the BROAD subset against the peers' figures
+// (issue 4), `imulab filter`, `imulab estimators`, the grid search and the errors users see.
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <fstream>
+#include <sstream>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "run_imulab.hpp"
+#include "shared_data.hpp"
+
+namespace imulab::test {
+namespace {
+
+struct Timed {
+  test::Run run;
+  double seconds = 0.0;
+};
+
+Timed timed(const std::string& args) {
+  const auto t0 = std::chrono::steady_clock::now();
+  test::Run r = imulab(args, false);
+  return {r, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()};
+}
+
+// Mean inclination RMSE over the 22 trials, as the peers measured it with their own code (issue 4).
+void expect_broad_mean(const std::string& estimator_args, double expected_deg, double tol_deg) {
+  IMULAB_REQUIRE_FILE(broad_trial("02_undisturbed_slow_rotation_B"));
+  const Timed t = timed("eval --json --dataset " + quote(broad_dir()) + " " + estimator_args);
+  ASSERT_EQ(t.run.status, 0) << t.run.out;
+  const auto j = nlohmann::json::parse(t.run.out);
+  EXPECT_EQ(j["trials"].size(), 22U);
+  const double mean = j["mean"]["inclination_deg"].get<double>();
+  EXPECT_NEAR(mean, expected_deg, tol_deg) << estimator_args;
+  std::cout << "[ figures  ] " << estimator_args << ": mean inclination " << mean << " deg, heading "
+            << j["mean"]["heading_deg"] << ", total " << j["mean"]["total_deg"] << " (" << t.seconds
+            << " s)\n";
+  // The issue asks for ≤ 2 s per estimator in release; this bound only catches gross regressions on a
+  // shared machine (the measured figure is printed above and in docs/estimators.md).
+  EXPECT_LT(t.seconds, 20.0);
+}
+
+TEST(EvalBroad, MadgwickBeta003MatchesThePeer) {
+  expect_broad_mean("--estimator madgwick --param beta=0.03", 1.743, 0.05);
+}
+TEST(EvalBroad, MahonyKp03Ki0MatchesThePeer) {
+  expect_broad_mean("--estimator mahony --param kp=0.3 --param ki=0", 2.512, 0.05);
+}
+// Pure integration accumulates the gyro bias: the figure depends on every rounding of the integration
+// scheme over ~10⁵ steps, so a wider tolerance (±0.2°, 1 %) is stated for it.
+TEST(EvalBroad, GyroIntegrationMatchesThePeer) { expect_broad_mean("--estimator gyro", 22.23, 0.2); }
+
+TEST(EvalCli, MissingOrEmptyDatasetIsAClearError) {
+  TempDir dir;
+  const test::Run missing = imulab("eval --dataset " + quote(dir.file("nope")));
+  EXPECT_NE(missing.status, 0);
+  EXPECT_NE(missing.out.find("no such directory"), std::string::npos) << missing.out;
+  const test::Run empty = imulab("eval --dataset " + quote(dir.path().string()));
+  EXPECT_NE(empty.status, 0);
+  EXPECT_NE(empty.out.find("no BROAD-layout HDF5 files"), std::string::npos) << empty.out;
+}
+
+TEST(EvalCli, BadEstimatorOrParameterIsAClearError) {
+  TempDir dir;
+  const test::Run unknown = imulab("eval --dataset " + quote(dir.path().string()) + " --estimator kalmann");
+  EXPECT_NE(unknown.status, 0);
+  EXPECT_NE(unknown.out.find("unknown estimator 'kalmann'"), std::string::npos) << unknown.out;
+  const test::Run range =
+      imulab("eval --dataset " + quote(dir.path().string()) + " --estimator mahony --param kp=-1");
+  EXPECT_NE(range.status, 0);
+  EXPECT_NE(range.out.find("kp = -1 is outside the valid range"), std::string::npos) << range.out;
+}
+
+// Two simulated recordings in BROAD layout: the grid search picks the best of the values and the
+// whole run works without movement flags (every sample counts).
+TEST(EvalCli, TuneFindsTheBestOfTheGrid) {
+  TempDir dir;
+  for (const char* s : {"static-tilt --roll 40", "random-motion --duration 10"}) {
+    const std::string out = dir.file(std::string(s).substr(0, 6) + ".hdf5");
+    ASSERT_EQ(imulab(std::string("simulate --model ideal --scenario ") + s + " --out " + quote(out)).status,
+              0);
+  }
+  const test::Run r = imulab("eval --json --dataset " + quote(dir.path().string()) +
+                                 " --estimator madgwick --tune beta=0,0.05,0.5 --tune init_from_acc=0,1",
+                             false);
+  ASSERT_EQ(r.status, 0) << r.out;
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["trials"].size(), 2U);
+  EXPECT_EQ(j["tune"]["grid"].size(), 6U);
+  double best = 1e9;
+  for (const auto& g : j["tune"]["grid"]) best = std::min(best, g["mean"]["inclination_deg"].get<double>());
+  EXPECT_DOUBLE_EQ(j["mean"]["inclination_deg"].get<double>(), best);
+  EXPECT_EQ(j["params"]["init_from_acc"].get<double>(), 1.0);  // starting from the tilt beats identity
+  const test::Run text =
+      imulab("eval --dataset " + quote(dir.path().string()) + " --estimator mahony --tune kp=0.5,2");
+  EXPECT_EQ(text.status, 0) << text.out;
+  EXPECT_NE(text.out.find("<- best"), std::string::npos) << text.out;
+}
+
+TEST(FilterCli, WritesTheOrientationCsv) {
+  TempDir dir;
+  const std::string log = dir.file("tilt.csv"), out = dir.file("orient.csv");
+  ASSERT_EQ(imulab("simulate --scenario static-tilt --roll 30 --pitch 10 --model ideal --duration 20 --out " +
+                   quote(log))
+                .status,
+            0);
+  const test::Run r =
+      imulab("filter --in " + quote(log) + " --estimator mahony --param kp=2 --out " + quote(out));
+  ASSERT_EQ(r.status, 0) << r.out;
+  std::ifstream f(out);
+  std::string header, line, last;
+  std::getline(f, header);
+  EXPECT_EQ(header, "time_s,qw,qx,qy,qz,roll_deg,pitch_deg,yaw_deg");
+  std::size_t rows = 0;
+  while (std::getline(f, line)) {
+    last = line;
+    ++rows;
+  }
+  EXPECT_GT(rows, 3000U);
+  std::stringstream ss(last);
+  std::string cell;
+  std::vector<double> v;
+  while (std::getline(ss, cell, ',')) v.push_back(std::stod(cell));
+  ASSERT_EQ(v.size(), 8U);
+  EXPECT_NEAR(v[5], 30.0, 0.1);  // roll
+  EXPECT_NEAR(v[6], 10.0, 0.1);  // pitch
+  const test::Run bad =
+      imulab("filter --in " + quote(log) + " --estimator madgwick --param beta=x --out " + quote(out));
+  EXPECT_NE(bad.status, 0);
+  EXPECT_NE(bad.out.find("not a number"), std::string::npos) << bad.out;
+}
+
+TEST(EstimatorsCli, ListsEveryEstimatorWithParameters) {
+  const test::Run text = imulab("estimators");
+  ASSERT_EQ(text.status, 0) << text.out;
+  for (const char* s : {"madgwick", "mahony", "complementary", "gyro", "beta", "rad/s", "tau_s", "(default)"})
+    EXPECT_NE(text.out.find(s), std::string::npos) << s;
+  const test::Run js = imulab("estimators --json", false);
+  ASSERT_EQ(js.status, 0);
+  const auto j = nlohmann::json::parse(js.out);
+  EXPECT_EQ(j["default"], "madgwick");
+  bool found = false;
+  for (const auto& e : j["estimators"])
+    if (e["name"] == "mahony") {
+      found = true;
+      EXPECT_EQ(e["params"][0]["name"], "kp");
+      EXPECT_EQ(e["params"][0]["default"].get<double>(), 0.5);
+      EXPECT_FALSE(e["params"][0]["meaning"].get<std::string>().empty());
+    }
+  EXPECT_TRUE(found);
+}
+
+}  // namespace
+}  // namespace imulab::test
