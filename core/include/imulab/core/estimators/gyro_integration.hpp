@@ -24,12 +24,16 @@ Quaternion<Scalar> integrate_body_rate(const Quaternion<Scalar>& q, const Vec3<S
   return r.ok() ? r.q : q;
 }
 
-// q + q̇·dt renormalised (first-order step of the reference codes of Madgwick and Mahony).
+// q + q̇·dt renormalised (first-order step of the reference codes of Madgwick and Mahony). One
+// reciprocal square root instead of normalise()'s four divisions (the per-sample cost matters); a
+// sum that is not finite or has lost its length keeps q, so the state never takes a NaN.
 template <typename Scalar>
 Quaternion<Scalar> euler_step(const Quaternion<Scalar>& q, const Quaternion<Scalar>& qdot, Scalar dt) {
-  const QuatResult<Scalar> r = normalise(
-      Quaternion<Scalar>{q.w + qdot.w * dt, q.x + qdot.x * dt, q.y + qdot.y * dt, q.z + qdot.z * dt});
-  return r.ok() ? r.q : q;
+  const Quaternion<Scalar> p{q.w + qdot.w * dt, q.x + qdot.x * dt, q.y + qdot.y * dt, q.z + qdot.z * dt};
+  const Scalar n2 = squared_norm(p);
+  if (!(n2 > Scalar(1e-6) && n2 < Scalar(1e6))) return q;  // NaN fails too; |q| = 1 before the step
+  const Scalar inv = Scalar(1) / std::sqrt(n2);
+  return {p.w * inv, p.x * inv, p.y * inv, p.z * inv};
 }
 
 // ½ q ⊗ [0, ω]: the quaternion derivative of a body rate (Madgwick 2010, eq. 3).
@@ -57,7 +61,7 @@ AccUse<Scalar> check_acc(const Vec3<Scalar>& a, Scalar sat_mps2) {
   if (!(n > Scalar(1e-6) * kStandardGravity<Scalar>)) return u;  // zero: free fall or a dead sensor
   if (sat_mps2 > Scalar(0) && a.cwiseAbs().maxCoeff() >= sat_mps2) return u;
   u.usable = true;
-  u.dir = a / n;
+  u.dir = a * (Scalar(1) / n);
   return u;
 }
 
