@@ -25,10 +25,10 @@ namespace imulab::est {
 
 // What update() did with a sample.
 enum class UpdateStatus : std::uint8_t {
-  Ok,               // predicted and (if the estimator corrects) corrected
-  AccRejected,      // predicted; the accelerometer correction was not applied (|a| far from g, saturated)
-  SkippedNonFinite, // NaN/Inf in gyro or accel: the sample was not used, state unchanged
-  SkippedBadDt,     // dt <= 0, NaN, or above InputLimits::max_dt_s: a gap, not integrated over
+  Ok,                // predicted and (if the estimator corrects) corrected
+  AccRejected,       // predicted; the accelerometer correction was not applied (|a| far from g, saturated)
+  SkippedNonFinite,  // NaN/Inf in gyro or accel: the sample was not used, state unchanged
+  SkippedBadDt,      // dt <= 0, NaN, or above InputLimits::max_dt_s: a gap, not integrated over
 };
 
 // Limits applied at the input boundary, the same for every estimator.
@@ -40,15 +40,15 @@ struct InputLimits {
 // Counters and last-sample values every estimator keeps; estimators may extend it by composition.
 template <typename Scalar>
 struct Diagnostics {
-  std::uint64_t samples = 0;             // update() calls
-  std::uint64_t skipped_nonfinite = 0;   // samples with NaN/Inf
-  std::uint64_t skipped_dt = 0;          // samples with a bad or too long dt
-  std::uint64_t acc_rejected = 0;        // samples whose accel correction was not applied
+  std::uint64_t samples = 0;            // update() calls
+  std::uint64_t skipped_nonfinite = 0;  // samples with NaN/Inf
+  std::uint64_t skipped_dt = 0;         // samples with a bad or too long dt
+  std::uint64_t acc_rejected = 0;       // samples whose accel correction was not applied
   UpdateStatus last_status = UpdateStatus::Ok;
-  Scalar acc_norm_rel_error = Scalar(0);  // | |a| − g | / g of the last used sample
-  Vec3<Scalar> innovation = Vec3<Scalar>::Zero();  // last correction signal (estimator-specific, stated)
+  Scalar acc_norm_rel_error = Scalar(0);               // | |a| − g | / g of the last used sample
+  Vec3<Scalar> innovation = Vec3<Scalar>::Zero();      // last correction signal (estimator-specific, stated)
   Vec3<Scalar> gyr_bias_radps = Vec3<Scalar>::Zero();  // current bias estimate, rad/s (0 if none)
-  bool rest = false;  // rest detected (estimators that detect it)
+  bool rest = false;                                   // rest detected (estimators that detect it)
 };
 
 // The check every update() starts with; returns Ok or the Skipped* status to return at once.
@@ -83,8 +83,8 @@ struct ParamInfo {
 // Sets one parameter by name in `p`; false if the name is unknown or the value outside [min, max]
 // or not finite (p unchanged then).
 template <typename Params, typename Scalar, std::size_t N>
-constexpr bool set_param(Params& p, std::span<const ParamInfo<Params, Scalar>, N> table, std::string_view name,
-                         Scalar value) {
+constexpr bool set_param(Params& p, std::span<const ParamInfo<Params, Scalar>, N> table,
+                         std::string_view name, Scalar value) {
   for (const auto& info : table) {
     if (info.name != name) continue;
     if (!(value >= info.min && value <= info.max)) return false;  // NaN fails
@@ -98,7 +98,8 @@ constexpr bool set_param(Params& p, std::span<const ParamInfo<Params, Scalar>, N
 template <typename E>
 concept OrientationEstimator = requires(E e, const E ce, const ImuSample<typename E::ScalarType>& s,
                                         typename E::ScalarType dt, const typename E::Params& p,
-                                        const typename E::State& st, const Quaternion<typename E::ScalarType>& q) {
+                                        const typename E::State& st,
+                                        const Quaternion<typename E::ScalarType>& q) {
   typename E::ScalarType;
   typename E::Params;
   typename E::State;
