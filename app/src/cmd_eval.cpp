@@ -172,7 +172,10 @@ void run_eval(const EvalArgs& args) {
   {
     host::Progress progress("reading " + args.dataset, files.size());
     for (const auto& f : files) {
-      Trial t{std::filesystem::path(f).stem().string(), host::load_recording(f), {}};
+      // Only what the metrics need: samples, reference orientation, movement flags.
+      Trial t{std::filesystem::path(f).stem().string(),
+              host::read_broad_hdf5(f, {.magnetometer = false, .position = false, .extra = false}),
+              {}};
       if (!t.rec.has_truth()) throw std::invalid_argument(f + ": no reference orientation (opt_quat)");
       t.dt = host::sample_steps(t.rec);
       trials.push_back(std::move(t));

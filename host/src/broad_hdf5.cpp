@@ -181,7 +181,9 @@ bool is_hdf5_file(const std::string& path) {
   return std::memcmp(sig.data(), "\x89HDF\r\n\x1a\n", 8) == 0;
 }
 
-Recording read_broad_hdf5(const std::string& path) {
+Recording read_broad_hdf5(const std::string& path) { return read_broad_hdf5(path, BroadReadOptions{}); }
+
+Recording read_broad_hdf5(const std::string& path, const BroadReadOptions& options) {
   silence_hdf5();
   if (!is_hdf5_file(path)) {
     std::ifstream probe(path);
@@ -268,8 +270,8 @@ Recording read_broad_hdf5(const std::string& path) {
     dst.resize(n);
     for (std::size_t i = 0; i < n; ++i) dst[i] = Vec3d(m[3 * i], m[3 * i + 1], m[3 * i + 2]);
   };
-  read_vec3("imu_mag", rec.mag_sensor_uT);
-  read_vec3("opt_pos", rec.truth_pos_m);
+  if (options.magnetometer) read_vec3("imu_mag", rec.mag_sensor_uT);
+  if (options.position) read_vec3("opt_pos", rec.truth_pos_m);
   if (has_link(root, "opt_quat")) {
     const auto m = read_matrix(path, root, "opt_quat", 4, rows);
     check_rows("opt_quat", rows);
@@ -281,7 +283,7 @@ Recording read_broad_hdf5(const std::string& path) {
     rec.movement = read_flags(path, root, "movement", rows);
     check_rows("movement", rows);
   }
-  if (has_link(root, kExtraGroup)) {
+  if (options.extra && has_link(root, kExtraGroup)) {
     Handle group(H5Gopen2(root, kExtraGroup, H5P_DEFAULT), H5Gclose);
     H5G_info_t ginfo{};
     H5Gget_info(group.get(), &ginfo);

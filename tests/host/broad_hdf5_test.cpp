@@ -122,6 +122,27 @@ TEST(BroadHdf5, WriteThenReadGivesTheRecordingBackBitForBit) {
   }
 }
 
+TEST(BroadHdf5, ReadOptionsLeaveOutWhatIsNotAskedFor) {
+  test::TempDir dir;
+  Recording in = synthetic(100, true);
+  in.mag_sensor_uT.assign(100, Vec3d(1.0, 2.0, 3.0));
+  in.truth_pos_m.assign(100, Vec3d(4.0, 5.0, 6.0));
+  const std::string path = dir.file("o.hdf5");
+  write_broad_hdf5(path, in);
+  const Recording all = read_broad_hdf5(path);
+  EXPECT_EQ(all.mag_sensor_uT.size(), 100U);
+  EXPECT_EQ(all.truth_pos_m.size(), 100U);
+  EXPECT_EQ(all.extra.size(), 2U);
+  const Recording lean = read_broad_hdf5(path, {.magnetometer = false, .position = false, .extra = false});
+  EXPECT_TRUE(lean.mag_sensor_uT.empty());
+  EXPECT_TRUE(lean.truth_pos_m.empty());
+  EXPECT_TRUE(lean.extra.empty());
+  ASSERT_EQ(lean.size(), 100U);
+  EXPECT_EQ(lean.truth_q_earth_sensor.size(), 100U);
+  EXPECT_EQ(lean.movement, in.movement);
+  EXPECT_EQ(lean.samples[42].acc_sensor_mps2, in.samples[42].acc_sensor_mps2);
+}
+
 TEST(BroadHdf5, RefusesWhatIsNotHdf5OrNotBroad) {
   test::TempDir dir;
   const std::string text = dir.file("not.hdf5");

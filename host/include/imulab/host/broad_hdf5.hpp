@@ -18,6 +18,15 @@ bool is_hdf5_file(const std::string& path);
 // become extra columns. Throws InputError naming the file and dataset.
 Recording read_broad_hdf5(const std::string& path);
 
+// What to read besides the samples, truth orientation and movement flags. Orientation evaluation
+// needs none of these, and leaving them out skips a third of the decompression.
+struct BroadReadOptions {
+  bool magnetometer = true;  // imu_mag
+  bool position = true;      // opt_pos
+  bool extra = true;         // the imulab_extra columns
+};
+Recording read_broad_hdf5(const std::string& path, const BroadReadOptions& options);
+
 // Writes a recording in the BROAD layout (gzip-compressed, chunked), so BROAD tools read it. What the
 // layout has no place for (time, sequence, device time, temperature, extra columns, metadata) is
 // kept in additional datasets and attributes, so read_broad_hdf5 gives the recording back.
