@@ -10,8 +10,11 @@
 
 #include "imulab/core/estimators/complementary.hpp"
 #include "imulab/core/estimators/gyro_integration.hpp"
+#include "imulab/core/estimators/kalman1d.hpp"
 #include "imulab/core/estimators/madgwick.hpp"
 #include "imulab/core/estimators/mahony.hpp"
+#include "imulab/core/estimators/quaternion_ekf.hpp"
+#include "imulab/core/estimators/thesis_ekf.hpp"
 
 namespace imulab::host {
 namespace {
@@ -160,6 +163,9 @@ const Registry& registry() {
     reg.add<est::Mahony>();
     reg.add<est::Complementary>();
     reg.add<est::GyroIntegration>();
+    reg.add<est::Kalman1D>();
+    reg.add<est::ThesisEkf>();
+    reg.add<est::QuaternionEkf>();
     // REGISTRY: add estimators here (one line each: reg.add<est::YourFilter>();)
     return reg;
   }();

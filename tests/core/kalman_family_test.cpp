@@ -308,7 +308,8 @@ TEST(QuaternionEkf, UpsideDownStartRecoversAfterGateReset) {
 }
 
 // At rest with exact data the corrected EKF converges to the tilt from any start (synthetic; the
-// simulator version is in tests/host). 20 s at 200 Hz, K ≈ 0.03 per sample → error e^(−120).
+// simulator version is in tests/host). From the identity (36° off) with P0 = 0.1 rad² the first gains are
+// near 1; 20 s at 200 Hz leave well under 0.01°.
 TYPED_TEST(KalmanFamilyTyped, QuaternionEkfConvergesAtRest) {
   using S = TypeParam;
   QuaternionEkf<S> f;

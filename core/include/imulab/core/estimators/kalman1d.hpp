@@ -32,6 +32,8 @@ class Kalman1D {
  public:
   using ScalarType = Scalar;
   static constexpr std::string_view kName = "kalman1d";
+  static constexpr std::string_view kSummary =
+      "thesis ch. 4: 1-D Kalman filter of the roll angle (rate prediction, accel roll correction)";
 
   struct Params {
     Scalar q = Scalar(1e-6);  // unit² per step, system variance Q ("Systemvarianz"; rad² in update())

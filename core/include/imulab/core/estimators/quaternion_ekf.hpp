@@ -13,7 +13,8 @@
 //             H = ∂h(q ⊗ exp(δθ))/∂δθ = [h]×   (R(q Exp δθ)ᵀ = (I − [δθ]×)·R(q)ᵀ)
 //   adaptive  e = | |a| − g | / g,  R = σ_a²·(1 + k_a·e²)·I; e > acc_reject → no update
 //   gate      d² = νᵀS⁻¹ν > gate → no update (ν = z − h(q), S = H P Hᵀ + R, LDLT)
-//   update    δθ = K·ν, q ← normalise(q ⊗ exp(δθ)),  P ← Joseph form, reset Jacobian G = I − ½[δθ]×,
+//   update    δθ = K·ν without its component along h (no heading from gravity), q ← normalise(q ⊗ exp(δθ)),
+//   P ← Joseph form, reset Jacobian G = I − ½[δθ]×,
 //             symmetrised
 //   yaw cap   the variance along h (rotation about earth vertical: yaw, unobservable from gravity) is
 //             capped at yaw_var_max, and trace(P) at 3·p_max, so P stays well conditioned for 24 h.
@@ -41,9 +42,11 @@ class QuaternionEkf {
   using ScalarType = Scalar;
   using Mat34 = Eigen::Matrix<Scalar, 3, 4>;
   static constexpr std::string_view kName = "quaternion-ekf";
+  static constexpr std::string_view kSummary =
+      "multiplicative quaternion EKF, gravity-direction measurement, adaptive R, gate";
 
   struct Params {
-    Scalar gyr_noise = Scalar(0.005);     // rad/s/√Hz, gyro noise density σ_g (covers small bias errors)
+    Scalar gyr_noise = Scalar(0.001);     // rad/s/√Hz, gyro noise density σ_g (covers small bias errors)
     Scalar acc_noise = Scalar(0.05);      // 1 (unit vector, ≈ rad), σ_a of the normalised accel direction
     Scalar acc_adapt_gain = Scalar(400);  // 1, k_a in R = σ_a²(1 + k_a·e²), e = | |a| − g |/g
     Scalar acc_reject = Scalar(0.5);      // 1, e above this: no accel update
@@ -157,7 +160,10 @@ class QuaternionEkf {
     const Mat3<Scalar> hp = hj * st_.p;
     Mat3<Scalar> k;
     for (int j = 0; j < 3; ++j) k.row(j) = ldlt.solve(Vec3<Scalar>(hp.col(j))).transpose();
-    const Vec3<Scalar> dtheta = k * nu;
+    // Gravity carries no heading: the component of K·ν along h (about the vertical) comes only from
+    // cross-covariances of the linearisation and would turn yaw with every tilt correction; dropped.
+    const Vec3<Scalar> dtheta_full = k * nu;
+    const Vec3<Scalar> dtheta = dtheta_full - dtheta_full.dot(hq) * hq;
     const QuatResult<Scalar> qn = normalise(multiply(st_.q, exp_map(dtheta)));
     if (!qn.ok()) return reject();
     st_.q = qn.q;

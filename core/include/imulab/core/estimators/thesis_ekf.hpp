@@ -42,6 +42,8 @@ class ThesisEkf {
   using Mat4 = Eigen::Matrix<Scalar, 4, 4>;
   using Vec4 = Eigen::Matrix<Scalar, 4, 1>;
   static constexpr std::string_view kName = "thesis-ekf";
+  static constexpr std::string_view kSummary =
+      "thesis ch. 5 quaternion EKF as printed (accel roll/pitch quaternion, yaw = 0, H = I)";
 
   // The thesis' GUI edits the diagonals of Q and R (ch. 5.4.1.1, fig. 33); one value for all four
   // quaternion components here, which keeps P a multiple of I (F is orthogonal).
