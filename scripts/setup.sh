@@ -80,6 +80,8 @@ case "$MODE" in
     build release
     say "tests (release)"
     ctest --preset release
+    say "clang-tidy on the project's own sources"
+    scripts/check-tidy build/release
     build debug
     say "tests (debug, AddressSanitizer + UndefinedBehaviorSanitizer)"
     ctest --preset debug

@@ -199,6 +199,7 @@ void run_eval(const EvalArgs& args) {
   const auto results = evaluate_grid(args, precision, sets, trials);
   std::size_t best = 0;
   std::vector<host::TrialErrors> means;
+  means.reserve(results.size());
   for (const auto& r : results) means.push_back(mean_of(r));
   for (std::size_t i = 1; i < means.size(); ++i)
     if (pick(means[i], args.metric) < pick(means[best], args.metric)) best = i;

@@ -74,7 +74,8 @@ void add_filter_command(CLI::App& app) {
     const auto d = est->diagnostics();
     if (d.skipped_nonfinite + d.skipped_dt > 0)
       std::fprintf(stderr, "imulab filter: %llu samples skipped (%llu NaN/Inf, %llu bad dt)\n",
-                   static_cast<unsigned long long>(d.skipped_nonfinite + d.skipped_dt),
+                   static_cast<unsigned long long>(d.skipped_nonfinite) +
+                       static_cast<unsigned long long>(d.skipped_dt),
                    static_cast<unsigned long long>(d.skipped_nonfinite),
                    static_cast<unsigned long long>(d.skipped_dt));
   });

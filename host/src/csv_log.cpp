@@ -212,7 +212,6 @@ std::string normalise_unit_text(std::string_view u) {
 bool unit_fits(Quantity q, Unit u) {
   switch (q) {
     case Quantity::Time:
-      return u == Unit::Seconds || u == Unit::Millis || u == Unit::Micros;
     case Quantity::DeviceTime:
       return u == Unit::Seconds || u == Unit::Millis || u == Unit::Micros;
     case Quantity::Acc:
@@ -812,7 +811,9 @@ void advise_huge(const std::vector<T>& v) {
   const std::uintptr_t e = b + v.capacity() * sizeof(T);
   const std::uintptr_t hb = (b + kHuge - 1) & ~(kHuge - 1);
   const std::uintptr_t he = e & ~(kHuge - 1);
-  if (he > hb) ::madvise(reinterpret_cast<void*>(hb), he - hb, MADV_HUGEPAGE);
+  // madvise takes page-aligned addresses, which only integer arithmetic can make.
+  if (he > hb)
+    ::madvise(reinterpret_cast<void*>(hb), he - hb, MADV_HUGEPAGE);  // NOLINT(performance-no-int-to-ptr)
 }
 
 // Faults in the reserved storage of elements [first, first + count) (MADV_POPULATE_WRITE, Linux 5.14;
@@ -824,7 +825,8 @@ void prefault(const std::vector<T>& v, std::size_t first, std::size_t count) {
   const auto base = reinterpret_cast<std::uintptr_t>(v.data());
   const std::uintptr_t b = (base + first * sizeof(T)) & ~(kPage - 1);
   const std::uintptr_t e = (base + std::min(first + count, v.capacity()) * sizeof(T)) & ~(kPage - 1);
-  if (e > b) ::madvise(reinterpret_cast<void*>(b), e - b, MADV_POPULATE_WRITE);
+  if (e > b)
+    ::madvise(reinterpret_cast<void*>(b), e - b, MADV_POPULATE_WRITE);  // NOLINT(performance-no-int-to-ptr)
 #else
   (void)v, (void)first, (void)count;
 #endif
@@ -1042,7 +1044,7 @@ Plan make_plan(const std::string& file, const Header& h, char delim, const CsvRe
   std::vector<bool> mapped(n, false);
   for (std::size_t i = 0; i < n; ++i) cls[i] = classify(h.names[i]);
 
-  auto header_error = [&](std::size_t col, std::string message) {
+  auto header_error = [&](std::size_t col, const std::string& message) {
     return InputError({file, h.line, col + 1, h.names[col], h.names[col]}, message);
   };
 

@@ -102,6 +102,7 @@ class Erased final : public AnyEstimator {
   }
   std::vector<ParamValue> params() const override {
     std::vector<ParamValue> out;
+    out.reserve(E::kParams.size());
     const typename E::Params p = e_.params();
     for (const auto& info : E::kParams)
       out.push_back({std::string(info.name), static_cast<double>(p.*(info.field))});

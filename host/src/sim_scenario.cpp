@@ -74,7 +74,10 @@ class ObjectReader {
   ObjectReader(const json& j, std::string file, std::string path, std::initializer_list<const char*> keys)
       : j_(j), file_(std::move(file)), path_(std::move(path)) {
     if (!j.is_object()) fail(file_, path_, shown(j), "expected an object {...}");
-    for (const auto& [k, v] : j.items()) {
+    for (const auto& item : j.items()) {
+      // Named copies: clang 14 (clang-tidy) cannot capture structured bindings in a lambda.
+      const std::string& k = item.key();
+      const json& v = item.value();
       if (std::find_if(keys.begin(), keys.end(), [&](const char* key) { return k == key; }) == keys.end()) {
         std::string list;
         for (const char* key : keys) list += (list.empty() ? "" : ", ") + std::string(key);

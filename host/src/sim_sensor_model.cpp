@@ -191,9 +191,14 @@ nlohmann::json sensor_json(SensorErrorParams p) {
 void read_sensor_json(const nlohmann::json& j, const std::string& file, const std::string& path,
                       SensorErrorParams& p) {
   if (!j.is_object()) model_fail(file, path, j, "expected an object");
-  for (const auto& [key, v] : j.items()) {
+  for (const auto& item : j.items()) {
+    // Named copies: clang 14 (clang-tidy) cannot capture structured bindings in a lambda.
+    const std::string& key = item.key();
+    const nlohmann::json& v = item.value();
     bool known = false;
-    const std::string where = path + "." + key;
+    std::string where = path;
+    where += '.';
+    where += key;
     for_each_field(p, [&](const char* name, double& field) {
       if (key != name) return;
       known = true;
