@@ -79,6 +79,34 @@ Quaternion<Scalar> tilt_from_acc(const Vec3<Scalar>& acc_dir_sensor) {
   return r.ok() ? r.q : Quaternion<Scalar>::identity();
 }
 
+// The start every classic filter's update() shares: the input check (skipped samples are counted and
+// returned as the status), the accelerometer check, and the first-sample initialisation from the
+// accelerometer tilt when Params::init_from_acc is set. `State` needs q_earth_sensor and started.
+template <typename Scalar>
+struct UpdateStart {
+  UpdateStatus status = UpdateStatus::Ok;  // not Ok: return it at once
+  AccUse<Scalar> acc{};
+};
+
+template <typename Scalar, typename Params, typename State>
+UpdateStart<Scalar> begin_update(const ImuSample<Scalar>& s, Scalar dt, const Params& p, State& state,
+                                 Diagnostics<Scalar>& diag) {
+  ++diag.samples;
+  UpdateStart<Scalar> out;
+  out.status = check_input(s, dt, p.limits);
+  if (out.status != UpdateStatus::Ok) {
+    count(diag, out.status);
+    return out;
+  }
+  out.acc = check_acc(s.acc_sensor_mps2, p.acc_sat_mps2);
+  diag.acc_norm_rel_error = out.acc.rel_error;
+  if (!state.started && out.acc.usable) {
+    state.started = true;
+    if (p.init_from_acc > Scalar(0.5)) state.q_earth_sensor = tilt_from_acc(out.acc.dir);
+  }
+  return out;
+}
+
 }  // namespace detail
 
 template <typename Scalar>

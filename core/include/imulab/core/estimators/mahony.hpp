@@ -53,18 +53,10 @@ class Mahony {
   explicit Mahony(const Params& p) : params_(p) {}
 
   UpdateStatus update(const ImuSample<Scalar>& s, Scalar dt) {
-    ++diag_.samples;
-    UpdateStatus st = check_input(s, dt, params_.limits);
-    if (st != UpdateStatus::Ok) {
-      count(diag_, st);
-      return st;
-    }
-    const detail::AccUse<Scalar> acc = detail::check_acc(s.acc_sensor_mps2, params_.acc_sat_mps2);
-    diag_.acc_norm_rel_error = acc.rel_error;
-    if (!state_.started && acc.usable) {
-      state_.started = true;
-      if (params_.init_from_acc > Scalar(0.5)) state_.q_earth_sensor = detail::tilt_from_acc(acc.dir);
-    }
+    const detail::UpdateStart<Scalar> start = detail::begin_update(s, dt, params_, state_, diag_);
+    if (start.status != UpdateStatus::Ok) return start.status;
+    const detail::AccUse<Scalar>& acc = start.acc;
+    UpdateStatus st = UpdateStatus::Ok;
     const Quaternion<Scalar>& q = state_.q_earth_sensor;
     Vec3<Scalar> w = s.gyr_sensor_radps;
     if (acc.usable) {
