@@ -11,6 +11,13 @@ option(IMULAB_BUILD_BENCH "Build the Google Benchmark programs" ON)
 option(IMULAB_WERROR "Treat warnings as errors in the project's own targets" ON)
 
 include(GNUInstallDirs)
+
+# ccache speeds up rebuilds when it is installed; it is never required.
+find_program(IMULAB_CCACHE ccache)
+if(IMULAB_CCACHE AND NOT CMAKE_CXX_COMPILER_LAUNCHER)
+  set(CMAKE_C_COMPILER_LAUNCHER ${IMULAB_CCACHE})
+  set(CMAKE_CXX_COMPILER_LAUNCHER ${IMULAB_CCACHE})
+endif()
 include(cmake/imulabWarnings.cmake)
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
