@@ -20,6 +20,7 @@ PACKAGES=(
   googletest libgtest-dev libgmock-dev libbenchmark-dev
   gcc-arm-none-eabi libstdc++-arm-none-eabi-newlib libnewlib-arm-none-eabi
   clang-format clang-tidy
+  clang-14 libclang-rt-14-dev
 )
 
 say() { printf '\033[1m== %s\033[0m\n' "$*" >&2; }

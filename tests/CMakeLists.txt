@@ -41,3 +41,11 @@ if(IMULAB_TIDY)
   add_test(NAME lint.clang_tidy COMMAND ${PROJECT_SOURCE_DIR}/scripts/check-tidy ${PROJECT_BINARY_DIR})
   set_tests_properties(lint.clang_tidy PROPERTIES LABELS lint TIMEOUT 900)
 endif()
+
+# A short libFuzzer run of the wire decoder (the 10^7-input run is in docs/protocol.md).
+find_program(IMULAB_CLANGXX NAMES clang++-14 clang++)
+if(IMULAB_CLANGXX)
+  add_test(NAME fuzz.decoder_smoke
+    COMMAND ${PROJECT_SOURCE_DIR}/scripts/fuzz-decoder ${PROJECT_BINARY_DIR}/fuzz -runs=100000)
+  set_tests_properties(fuzz.decoder_smoke PROPERTIES LABELS fuzz TIMEOUT 300)
+endif()
