@@ -1,0 +1,244 @@
+// The live pipeline: a replayed simulated recording gives bit for bit what the batch path gives
+// (same dt rule, same estimator), every sample reaches the recorder and the sinks, a live parameter
+// change does not make the orientation jump, the stream hub drops for a stalled client without
+// slowing the others, and the simulated board keeps real-time pace.
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "imulab/core/quaternion.hpp"
+#include "imulab/host/csv_log.hpp"
+#include "imulab/host/estimator_registry.hpp"
+#include "imulab/host/evaluation.hpp"
+#include "imulab/host/pipeline.hpp"
+#include "imulab/host/sim/scenario.hpp"
+#include "imulab/host/sim/sensor_model.hpp"
+#include "imulab/host/sim/simulator.hpp"
+
+namespace imulab::host {
+namespace {
+
+using namespace std::chrono_literals;
+
+Recording sim_recording(double duration_s, double rate_hz = 200.0) {
+  sim::ScenarioOptions so;
+  so.duration_s = duration_s;
+  sim::SimConfig cfg;
+  cfg.rate_hz = rate_hz;
+  cfg.seed = 7;
+  return sim::simulate(sim::builtin_scenario("random-motion", so), sim::named_model("mpu6050"), cfg);
+}
+
+// Collects what the pipeline hands its sinks.
+class Collect final : public SampleSink {
+ public:
+  void on_samples(std::span<const ProcessedSample> s) override {
+    std::lock_guard lock(mutex);
+    samples.insert(samples.end(), s.begin(), s.end());
+  }
+  std::size_t size() {
+    std::lock_guard lock(mutex);
+    return samples.size();
+  }
+  std::mutex mutex;
+  std::vector<ProcessedSample> samples;
+};
+
+void wait_for(const std::function<bool()>& done, std::chrono::seconds limit = 20s) {
+  const auto end = std::chrono::steady_clock::now() + limit;
+  while (!done() && std::chrono::steady_clock::now() < end) std::this_thread::sleep_for(5ms);
+}
+
+double angle_deg(const Quatd& a, const Quatd& b) {
+  const double d = std::abs(a.w * b.w + a.x * b.x + a.y * b.y + a.z * b.z);
+  return 2.0 * std::acos(std::min(1.0, d)) * 180.0 / M_PI;
+}
+
+TEST(Pipeline, ReplayEqualsTheBatchPathBitForBit) {
+  const Recording rec = sim_recording(10.0);
+  auto batch_est = make_estimator(kDefaultEstimator);
+  const std::vector<Quatd> expected = run_estimator(*batch_est, rec);
+
+  Pipeline p;
+  auto sink = std::make_shared<Collect>();
+  p.add_sink(sink);
+  p.set_source(std::make_unique<ReplaySource>(rec, 1000.0));
+  p.start();
+  wait_for([&] { return sink->size() >= rec.size() && !p.status().running; });
+  const PipelineStatus st = p.status();
+  p.stop();
+  ASSERT_EQ(sink->size(), rec.size());
+  for (std::size_t i = 0; i < rec.size(); ++i) {
+    const auto& s = sink->samples[i];
+    ASSERT_EQ(s.estimators, 1U);
+    ASSERT_EQ(s.raw.imu.sequence, rec.samples[i].sequence) << i;
+    ASSERT_EQ(s.q_earth_sensor[0].w, expected[i].w) << i;
+    ASSERT_EQ(s.q_earth_sensor[0].x, expected[i].x) << i;
+    ASSERT_EQ(s.q_earth_sensor[0].y, expected[i].y) << i;
+    ASSERT_EQ(s.q_earth_sensor[0].z, expected[i].z) << i;
+    ASSERT_TRUE(s.raw.has_truth());
+  }
+  EXPECT_EQ(st.samples, rec.size());
+  EXPECT_EQ(st.sequence_gaps, 0U);
+  EXPECT_FALSE(st.running);  // the replay has ended
+  EXPECT_EQ(st.last_error, "the source has ended");
+}
+
+TEST(Pipeline, RecordsEverySampleAsALogTheReaderAccepts) {
+  const Recording rec = sim_recording(5.0);
+  const auto path = std::filesystem::temp_directory_path() / "imulab_pipeline_rec.csv";
+  Pipeline p;
+  auto replay = std::make_unique<ReplaySource>(rec, 1000.0);
+  replay->set_paused(true);
+  p.set_source(std::move(replay));
+  p.start_recording(path.string());
+  p.start();
+  p.with_source([](Source& s) { dynamic_cast<ReplaySource&>(s).set_paused(false); });
+  wait_for([&] { return p.status().samples >= rec.size(); });
+  EXPECT_EQ(p.stop_recording(), path.string());
+  p.stop();
+  const Recording back = read_csv(path.string());
+  ASSERT_EQ(back.size(), rec.size());
+  for (std::size_t i = 0; i < rec.size(); i += 97) {
+    EXPECT_EQ(back.samples[i].sequence, rec.samples[i].sequence);
+    EXPECT_DOUBLE_EQ(back.samples[i].time_s, rec.samples[i].time_s);
+    EXPECT_DOUBLE_EQ(back.samples[i].acc_sensor_mps2.z(), rec.samples[i].acc_sensor_mps2.z());
+  }
+  ASSERT_TRUE(back.has_truth());
+  EXPECT_NEAR(angle_deg(back.truth_q_earth_sensor[100], rec.truth_q_earth_sensor[100]), 0.0, 1e-6);
+  EXPECT_EQ(back.meta.get("calibration_applied").value_or(""), "none");
+  std::filesystem::remove(path);
+}
+
+TEST(Pipeline, LiveParameterChangeDoesNotJump) {
+  const Recording rec = sim_recording(20.0);
+  Pipeline p;
+  auto sink = std::make_shared<Collect>();
+  p.add_sink(sink);
+  p.set_source(std::make_unique<ReplaySource>(rec, 200.0));
+  p.start();
+  wait_for([&] { return sink->size() >= rec.size() / 2; });
+  const auto slots = p.estimators();
+  ASSERT_EQ(slots.size(), 1U);
+  const ParamDesc& first = estimator_info(slots[0].name).params.at(0);
+  const double value =
+      first.default_value == first.max ? first.min : std::min(first.max, first.default_value * 2.0 + 0.01);
+  p.set_estimator_param(slots[0].id, first.name, value);
+  EXPECT_THROW(p.set_estimator_param(slots[0].id, first.name, first.max + 1.0 + std::abs(first.max)),
+               std::invalid_argument);
+  EXPECT_THROW(p.set_estimator_param(999, first.name, value), std::invalid_argument);
+  wait_for([&] { return sink->size() >= rec.size(); });
+  p.stop();
+  ASSERT_EQ(sink->size(), rec.size());
+  // The orientation moves at most what the motion turns it between two samples (random motion stays
+  // well below 720 °/s, i.e. 3.6° per 5 ms sample) plus a correction step: a jump would exceed it.
+  double worst = 0.0;
+  for (std::size_t i = 201; i < sink->samples.size(); ++i)
+    worst = std::max(worst,
+                     angle_deg(sink->samples[i].q_earth_sensor[0], sink->samples[i - 1].q_earth_sensor[0]));
+  EXPECT_LT(worst, 4.0);
+  const auto after = p.estimators();
+  EXPECT_EQ(after[0].params[0].value, value);
+}
+
+TEST(Pipeline, RunsSeveralEstimatorsAndRejectsBadOnes) {
+  Pipeline p;
+  EXPECT_THROW(p.add_estimator({"no-such-filter", {}}), std::invalid_argument);
+  EXPECT_THROW(p.replace_estimators({}), std::invalid_argument);
+  const auto& all = list_estimators();
+  std::vector<EstimatorSpec> specs;
+  for (std::size_t i = 0; i < all.size() && i < kMaxEstimators; ++i) specs.push_back({all[i].name, {}});
+  p.replace_estimators(specs);
+  EXPECT_EQ(p.estimators().size(), specs.size());
+  const Recording rec = sim_recording(3.0);
+  auto sink = std::make_shared<Collect>();
+  p.add_sink(sink);
+  p.set_source(std::make_unique<ReplaySource>(rec, 1000.0));
+  p.start();
+  wait_for([&] { return sink->size() >= rec.size(); });
+  p.stop();
+  ASSERT_EQ(sink->size(), rec.size());
+  for (std::size_t k = 0; k < specs.size(); ++k) {
+    const Quatd q = sink->samples.back().q_earth_sensor[k];
+    EXPECT_NEAR(q.w * q.w + q.x * q.x + q.y * q.y + q.z * q.z, 1.0, 1e-6) << specs[k].name;
+  }
+}
+
+TEST(StreamHub, StalledClientIsDroppedWithoutBlockingOthers) {
+  StreamHub hub;
+  auto stalled = hub.subscribe(8, 0.0);
+  auto reader = hub.subscribe(8, 0.0);
+  std::size_t got = 0;
+  const auto t0 = std::chrono::steady_clock::now();
+  for (int i = 0; i < 1000; ++i) {
+    hub.publish(std::make_shared<const std::string>(std::to_string(i)));
+    while (auto m = reader->pop(0ms)) ++got;
+  }
+  const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  EXPECT_EQ(got, 1000U);
+  EXPECT_EQ(stalled->dropped(), 1000U - 8U);
+  EXPECT_EQ(reader->dropped(), 0U);
+  EXPECT_LT(elapsed, 1.0);  // 1000 publishes never waited on the stalled client
+  EXPECT_EQ(hub.dropped_total(), 992U);
+  // The stalled client still holds the newest 8.
+  EXPECT_EQ(*stalled->pop(0ms), "992");
+  hub.unsubscribe(stalled);
+  EXPECT_EQ(hub.clients(), 1U);
+  EXPECT_EQ(hub.dropped_total(), 992U);
+}
+
+TEST(StreamHub, DecimatesToTheClientsRate) {
+  StreamHub hub;
+  auto slow = hub.subscribe(1000, 10.0);  // at most 10 messages per second
+  const auto t0 = std::chrono::steady_clock::now();
+  while (std::chrono::steady_clock::now() - t0 < 500ms) {
+    hub.publish(std::make_shared<const std::string>("x"));
+    std::this_thread::sleep_for(2ms);
+  }
+  std::size_t got = 0;
+  while (slow->pop(0ms)) ++got;
+  EXPECT_GE(got, 4U);
+  EXPECT_LE(got, 7U);  // 10/s over 0.5 s, with the 0.9 margin
+}
+
+TEST(SimulatedSource, KeepsRealTimePace) {
+  SimulatedSource::Options o;
+  o.duration_s = 60.0;
+  o.config.rate_hz = 1000.0;
+  SimulatedSource src(o);
+  std::vector<SourceSample> out;
+  const auto t0 = std::chrono::steady_clock::now();
+  while (std::chrono::steady_clock::now() - t0 < 500ms) src.read(out, 10ms);
+  // 0.5 s of wall time releases 0.5 s of samples at 1 kHz (±20 for the read granularity).
+  EXPECT_NEAR(static_cast<double>(out.size()), 500.0, 20.0);
+  for (std::size_t i = 1; i < out.size(); ++i) ASSERT_GT(out[i].imu.time_s, out[i - 1].imu.time_s);
+}
+
+TEST(ReplaySource, ValidatesSpeedAndPauses) {
+  const Recording rec = sim_recording(2.0);
+  ReplaySource r(rec, 1.0);
+  EXPECT_THROW(r.set_speed(0.0), std::invalid_argument);
+  EXPECT_THROW(r.set_speed(-1.0), std::invalid_argument);
+  EXPECT_THROW(r.set_speed(NAN), std::invalid_argument);
+  EXPECT_THROW(r.set_speed(5000.0), std::invalid_argument);
+  r.set_paused(true);
+  std::vector<SourceSample> out;
+  for (int i = 0; i < 5; ++i) EXPECT_EQ(r.read(out, 10ms), ReadStatus::Ok);
+  EXPECT_TRUE(out.empty());
+  r.set_paused(false);
+  r.set_speed(1000.0);
+  while (r.read(out, 10ms) == ReadStatus::Ok) {
+  }
+  EXPECT_EQ(out.size(), rec.size());
+  EXPECT_THROW(ReplaySource(Recording{}, 1.0), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace imulab::host
