@@ -29,7 +29,7 @@ void add_convert_command(CLI::App& app) {
   cmd->callback([args] {
     host::format_for_output(args->out);  // refuse an unknown extension before reading anything
     host::Progress reading("reading " + args->in);
-    const auto rec = host::load_recording(args->in, args->input.csv());
+    const auto rec = args->input.load(args->in);
     reading.finish();
     host::Progress writing("writing " + args->out);
     host::save_recording(args->out, rec);

@@ -67,7 +67,7 @@ void add_filter_command(CLI::App& app) {
     const auto params = host::parse_param_assignments(args->params);
     auto est = host::make_estimator(args->estimator, params, parse_precision(args->precision));
     host::Progress progress("reading " + args->in);
-    const auto rec = host::load_recording(args->in, args->input.csv());
+    const auto rec = args->input.load(args->in);
     progress.finish();
     const auto q = host::run_estimator(*est, rec);
     write_orientation_csv(args->out, rec, q);

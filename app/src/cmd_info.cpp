@@ -151,7 +151,7 @@ void add_info_command(CLI::App& app) {
   cmd->callback([args] {
     const auto format = host::detect_format(args->file);
     host::Progress progress("reading " + args->file);
-    const auto rec = host::load_recording(args->file, args->input.csv());
+    const auto rec = args->input.load(args->file);
     progress.finish();
     const auto st = host::compute_stats(rec);
     if (args->json) {

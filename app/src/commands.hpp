@@ -7,6 +7,7 @@
 #include <CLI/CLI.hpp>
 
 #include "imulab/host/csv_log.hpp"
+#include "imulab/host/recording.hpp"
 
 namespace imulab::app {
 
@@ -15,9 +16,12 @@ struct InputOptions {
   std::vector<std::string> columns;  // "FIELD=COLUMN[:UNIT]"
   double rate_hz = 0.0;              // for files without a time column
   std::string delimiter;             // "," ";" "tab"; empty = detect
+  std::string calibration;           // --calibration FILE: applied to every sample after loading
 
   void add_to(CLI::App& cmd);
   host::CsvReadOptions csv() const;  // validates; throws InputError on a bad mapping
+  // Loads a recording with these options and applies --calibration if given (warnings to stderr).
+  host::Recording load(const std::string& path) const;
 };
 
 void add_info_command(CLI::App& app);

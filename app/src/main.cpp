@@ -6,6 +6,8 @@
 #include <CLI/CLI.hpp>
 
 #include "commands.hpp"
+#include "imulab/host/calibration_file.hpp"
+#include "imulab/host/log_io.hpp"
 #include "imulab/host/recording.hpp"
 
 namespace imulab::app {
@@ -18,6 +20,9 @@ void InputOptions::add_to(CLI::App& cmd) {
       ->check(CLI::PositiveNumber);
   cmd.add_option("--delimiter", delimiter, "CSV delimiter: ',', ';' or 'tab' (default: detect)")
       ->check(CLI::IsMember({",", ";", "tab", "\t"}));
+  cmd.add_option("--calibration", calibration,
+                 "Calibration file (JSON, from `imulab calibrate`) applied to every sample as it is read")
+      ->check(CLI::ExistingFile);
 }
 
 host::CsvReadOptions InputOptions::csv() const {
@@ -26,6 +31,17 @@ host::CsvReadOptions InputOptions::csv() const {
   if (rate_hz > 0.0) o.rate_hz = rate_hz;
   if (!delimiter.empty()) o.delimiter = delimiter == "tab" ? '\t' : delimiter[0];
   return o;
+}
+
+host::Recording InputOptions::load(const std::string& path) const {
+  host::Recording rec = host::load_recording(path, csv());
+  if (!calibration.empty()) {
+    const auto cal = host::load_calibration(calibration);
+    const auto rep = host::apply_calibration(rec, cal, calibration);
+    if (const auto w = rep.warning(); !w.empty())
+      fmt::print(stderr, "imulab: warning: {}: {}\n", calibration, w);
+  }
+  return rec;
 }
 
 }  // namespace imulab::app

@@ -1,0 +1,109 @@
+// The calibration file: round trip, every error names file and field, applying to a recording.
+#include "imulab/host/calibration_file.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <string>
+
+namespace imulab::host {
+namespace {
+
+CalibrationFile example() {
+  CalibrationFile c;
+  c.sensor_id = "sim seed 7";
+  c.created_utc = "2026-12-14T05:00:00Z";
+  c.source = "mp.csv";
+  c.acc_method = "multi-position";
+  c.gyr_method = "rest";
+  c.cal.acc.bias = Vec3d(0.21, -0.1, 0.35);
+  c.cal.acc.correction << 1.01, -0.002, 0.001, 0.0, 0.99, 0.003, 0.0, 0.0, 1.005;
+  c.cal.acc.cubic = Vec3d(1e-5, -2e-5, 0.0);
+  c.cal.gyr.bias = Vec3d(-0.0366, 0.01, 0.002);
+  c.cal.gyr.bias_tc = Vec3d(-2.6e-4, 1e-5, 0.0);
+  c.cal.gyr.bias_tc_above_knee = Vec3d(-1.2e-4, 0.0, 0.0);
+  c.cal.gyr.knee_c = Vec3d(42.0, 1000.0, 1000.0);
+  c.cal.temperature = {true, 23.1, 57.0};
+  c.report_json = R"({"residual_rms_mps2": 0.0012})";
+  return c;
+}
+
+TEST(CalibrationFile, RoundTripKeepsEveryParameterExactly) {
+  const CalibrationFile a = example();
+  const CalibrationFile b = parse_calibration_json(calibration_to_json(a), "x.json");
+  EXPECT_EQ(b.sensor_id, a.sensor_id);
+  EXPECT_EQ(b.acc_method, "multi-position");
+  EXPECT_EQ(b.gyr_method, "rest");
+  EXPECT_EQ(b.cal.acc.bias, a.cal.acc.bias);  // shortest round-trip numbers: exact
+  EXPECT_EQ(b.cal.acc.correction, a.cal.acc.correction);
+  EXPECT_EQ(b.cal.acc.cubic, a.cal.acc.cubic);
+  EXPECT_EQ(b.cal.gyr.bias_tc_above_knee, a.cal.gyr.bias_tc_above_knee);
+  EXPECT_EQ(b.cal.gyr.knee_c, a.cal.gyr.knee_c);
+  EXPECT_TRUE(b.cal.temperature.has_model);
+  EXPECT_EQ(b.cal.temperature.max_c, 57.0);
+  EXPECT_NE(b.report_json.find("residual_rms_mps2"), std::string::npos);
+}
+
+std::string error_of(const std::string& text) {
+  try {
+    parse_calibration_json(text, "cal.json");
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(CalibrationFile, ErrorsNameTheFileAndTheField) {
+  const std::string head = R"({"format": "imulab-calibration", "version": 1, )";
+  EXPECT_NE(error_of(head + R"("gyroscope": {"bias_radps": [1, 2]}})").find("gyroscope.bias_radps"),
+            std::string::npos);
+  EXPECT_NE(error_of(head + R"("gyroscope": {"bias_radps": [1, "a", 2]}})").find("gyroscope.bias_radps[1]"),
+            std::string::npos);
+  EXPECT_NE(error_of(head + R"("gyroscope": {"bias_dps": [1, 2, 3]}})").find("unknown key"),
+            std::string::npos);
+  EXPECT_NE(
+      error_of(head + R"("accelerometer": {"correction": [[1,0,0],[0,-1,0],[0,0,1]]}})").find("determinant"),
+      std::string::npos);
+  EXPECT_NE(error_of(R"({"format": "imulab-calibration", "version": 1})").find("nothing to apply"),
+            std::string::npos);
+  EXPECT_NE(error_of(R"({"format": "imulab-calibration", "version": 2, "gyroscope": {}})").find("version"),
+            std::string::npos);
+  const std::string broken = error_of("{\n  \"format\": \n}");
+  EXPECT_NE(broken.find("cal.json:3:"), std::string::npos) << broken;
+  EXPECT_NE(
+      error_of(head + R"("temperature_range_c": [50, 20], "gyroscope": {}})").find("temperature_range_c"),
+      std::string::npos);
+}
+
+TEST(CalibrationFile, ApplyCalibratesEverySampleWarnsOutsideTheRangeAndRefusesTwice) {
+  Recording rec;
+  rec.has_temperature = true;
+  for (int i = 0; i < 10; ++i) {
+    ImuSampled s;
+    s.temperature_c = 20.0 + 4.0 * i;  // 20 … 56 °C: 20 lies below the range 23.1 … 57
+    s.gyr_sensor_radps = Vec3d(-0.0366 - 2.6e-4 * (s.temperature_c - 25.0), 0.01, 0.002);
+    if (s.temperature_c > 42.0) s.gyr_sensor_radps[0] += -1.2e-4 * (s.temperature_c - 42.0);
+    rec.samples.push_back(s);
+  }
+  CalibrationFile cal = example();
+  cal.cal.gyr.bias_tc[1] = 0.0;
+  const ApplyReport rep = apply_calibration(rec, cal, "cal.json");
+  EXPECT_EQ(rep.out_of_range, 1U);
+  EXPECT_NE(rep.warning().find("outside the temperature model"), std::string::npos);
+  for (const auto& s : rec.samples) EXPECT_NEAR(s.gyr_sensor_radps.norm(), 0.0, 1e-15);
+  EXPECT_EQ(rec.meta.get("calibration").value_or(""), "cal.json");
+  EXPECT_THROW(apply_calibration(rec, cal, "cal.json"), InputError);
+}
+
+TEST(CalibrationFile, SaveAndLoadThroughTheFileSystem) {
+  const auto path = (std::filesystem::temp_directory_path() / "imulab_cal_file_test.json").string();
+  save_calibration(path, example());
+  const auto c = load_calibration(path);
+  EXPECT_EQ(c.cal.gyr.bias, example().cal.gyr.bias);
+  std::filesystem::remove(path);
+  EXPECT_THROW(load_calibration(path), InputError);
+}
+
+}  // namespace
+}  // namespace imulab::host
