@@ -32,6 +32,7 @@ struct SimulateArgs {
   int dlpf = 0;
   bool earth_rate = false;
   std::optional<double> latitude;
+  int chips = 1;
   bool show_model = false;
   std::string out;
 };
@@ -79,12 +80,13 @@ void run(const SimulateArgs& a) {
     if (mpu6050::full_scale_dps(r) == a.gyro_range_dps) cfg.gyro_range = r;
   if (a.earth_rate) cfg.earth_rate = true;
   cfg.latitude_deg = a.latitude;
+  cfg.chips = a.chips;
 
   std::size_t rows = 0;
   double last_time_s = 0.0;
   if (host::format_for_output(a.out) == host::LogFormat::Csv) {
     // Streamed sample by sample: memory stays flat however long the run.
-    host::sim::Simulator sim(scenario, model, cfg);
+    host::sim::RedundantSimulator sim(scenario, model, cfg);
     host::Progress progress("simulating " + scenario.name, sim.total_ticks());
     const auto& names = host::sim::sim_extra_column_names();
     host::CsvLogWriter::Layout layout;
@@ -120,9 +122,10 @@ void add_simulate_command(CLI::App& app) {
       "simulate",
       "Simulate an MPU6050 (motion scenario + the chip's error model) and write a raw log with the ground "
       "truth as extra columns (see docs/simulator.md)");
-  cmd->add_option("--scenario", a->scenario,
-                  "static-tilt, constant-rate, cooling, six-position, multi-position, drop, random-motion, "
-                  "or a FILE.json")
+  cmd->add_option(
+         "--scenario", a->scenario,
+         "static-tilt, constant-rate, cooling, six-position, multi-position, drop, random-motion, walk, "
+         "or a FILE.json")
       ->required();
   cmd->add_option("--roll", a->roll,
                   "Roll of the pose, deg (static-tilt, constant-rate, cooling, drop, "
@@ -136,7 +139,8 @@ void add_simulate_command(CLI::App& app) {
   cmd->add_option("--rate", a->rate_hz, "Output data rate, Hz")
       ->capture_default_str()
       ->check(CLI::Range(1.0, 1e5));
-  cmd->add_option("--model", a->model, "Error model: ideal, mpu6050, thesis-unit, or a FILE.json")
+  cmd->add_option("--model", a->model,
+                  "Error model: ideal, mpu6050, thesis-unit, mpu6050-calibrated, tactical, or a FILE.json")
       ->capture_default_str();
   cmd->add_option("--seed", a->seed, "Seed: draws the chip (same seed, same chip) and the noise")
       ->capture_default_str();
@@ -149,6 +153,10 @@ void add_simulate_command(CLI::App& app) {
   cmd->add_option("--dlpf", a->dlpf, "DLPF_CFG 0..6 (applied when its bandwidth is below Nyquist)")
       ->capture_default_str()
       ->check(CLI::Range(0, 6));
+  cmd->add_option("--chips", a->chips,
+                  "Redundant chips on the board, fused by their mean into one stream (noise / √N)")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 64));
   cmd->add_flag("--earth-rate", a->earth_rate, "Add the earth's rotation to the gyro (needs --latitude)");
   cmd->add_option("--latitude", a->latitude, "Latitude, deg: WGS84 normal gravity and the earth rate")
       ->check(CLI::Range(-90.0, 90.0));

@@ -30,5 +30,6 @@ void add_simulate_command(CLI::App& app);
 void add_filter_command(CLI::App& app);
 void add_eval_command(CLI::App& app);
 void add_estimators_command(CLI::App& app);
+void add_navigate_command(CLI::App& app);
 
 }  // namespace imulab::app

@@ -71,8 +71,9 @@ Motion::Motion(const Scenario& sc, std::uint64_t seed, double gravity_mps2) : g_
       case SegmentType::Translate:
         pc.axis = s.direction.normalized();
         pc.profile = s.profile;
-        pc.amplitude_m = s.amplitude_m;
-        pc.omega = 2.0 * std::numbers::pi * s.frequency_hz;
+        pc.amplitude_m = s.profile == TranslateProfile::Move ? s.bob_amplitude_m : s.amplitude_m;
+        pc.omega = 2.0 * std::numbers::pi *
+                   (s.profile == TranslateProfile::Move ? s.bob_frequency_hz : s.frequency_hz);
         pc.distance_m = s.distance_m;
         break;
       case SegmentType::FreeFall:
@@ -134,6 +135,11 @@ MotionState Motion::eval(const Piece& p, double tau) const {
         x = p.amplitude_m * (1.0 - c);
         v = p.amplitude_m * p.omega * s;
         a = p.amplitude_m * p.omega * p.omega * c;
+      } else if (p.profile == TranslateProfile::Move) {
+        const MinJerk m = min_jerk(tau / p.duration);
+        x = p.distance_m * m.s;
+        v = p.distance_m * m.ds / p.duration;
+        a = p.distance_m * m.dds / (p.duration * p.duration);
       } else {
         const double h = p.duration / 2.0;
         if (tau < h) {
@@ -151,6 +157,13 @@ MotionState Motion::eval(const Piece& p, double tau) const {
       st.pos_earth_m = p.p0 + x * p.axis;
       st.vel_earth_mps = v * p.axis;
       st.acc_earth_mps2 = a * p.axis;
+      if (p.profile == TranslateProfile::Move && p.amplitude_m != 0.0) {  // the bob of the steps
+        const double c = std::cos(p.omega * tau), sn = std::sin(p.omega * tau);
+        // z = A/2·(1 − cos ωt)²: position, velocity and acceleration all start and end at 0.
+        st.pos_earth_m.z() += 0.5 * p.amplitude_m * (1.0 - c) * (1.0 - c);
+        st.vel_earth_mps.z() += p.amplitude_m * (1.0 - c) * p.omega * sn;
+        st.acc_earth_mps2.z() += p.amplitude_m * p.omega * p.omega * (1.0 + c - 2.0 * c * c);
+      }
       break;
     }
     case SegmentType::FreeFall: {

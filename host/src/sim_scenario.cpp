@@ -169,9 +169,9 @@ Segment read_segment(const json& j, const std::string& file, const std::string& 
       fail(file, r.sub("frame"), frame, "expected \"sensor\" or \"earth\"");
     }
   } else if (type == "translate") {
-    const ObjectReader r(
-        j, file, path,
-        {"type", "profile", "axis", "amplitude_m", "frequency_hz", "cycles", "duration", "distance_m"});
+    const ObjectReader r(j, file, path,
+                         {"type", "profile", "axis", "amplitude_m", "frequency_hz", "cycles", "duration",
+                          "distance_m", "bob_amplitude_m", "bob_frequency_hz"});
     s.type = SegmentType::Translate;
     s.direction = r.vec3("axis").value_or(Vec3d(1.0, 0.0, 0.0));
     const std::string profile = r.string("profile").value_or("");
@@ -199,8 +199,14 @@ Segment read_segment(const json& j, const std::string& file, const std::string& 
       s.profile = TranslateProfile::Slide;
       s.distance_m = r.required_number("distance_m", "m");
       s.duration_s = r.required_number("duration", "s");
+    } else if (profile == "move") {
+      s.profile = TranslateProfile::Move;
+      s.distance_m = r.required_number("distance_m", "m");
+      s.duration_s = r.required_number("duration", "s");
+      s.bob_amplitude_m = r.number_or("bob_amplitude_m", 0.0);
+      s.bob_frequency_hz = r.number_or("bob_frequency_hz", 2.0);
     } else {
-      fail(file, r.sub("profile"), profile, "expected \"shake\" or \"slide\"");
+      fail(file, r.sub("profile"), profile, "expected \"shake\", \"slide\" or \"move\"");
     }
   } else if (type == "free_fall") {
     const ObjectReader r(j, file, path, {"type", "duration", "height_m", "impact_s"});
@@ -334,6 +340,14 @@ void validate(const Scenario& sc, const std::string& file) {
       } else {
         check_range(file, p + ".distance_m", s.distance_m, -1e4, 1e4, "must be within ±1e4 m");
       }
+      if (s.profile == TranslateProfile::Move && s.bob_amplitude_m != 0.0) {
+        check_range(file, p + ".bob_amplitude_m", s.bob_amplitude_m, -10.0, 10.0, "must be within ±10 m");
+        check_positive(file, p + ".bob_frequency_hz", s.bob_frequency_hz);
+        const double cycles = s.duration_s * s.bob_frequency_hz;
+        if (std::fabs(cycles - std::round(cycles)) > 1e-9 || cycles < 1.0)
+          fail(file, p + ".bob_frequency_hz", fmt::format("{}", s.bob_frequency_hz),
+               "duration × bob_frequency_hz must be a whole number of steps (so the walk ends at rest)");
+      }
     }
     if (s.type == SegmentType::Random) {
       check_range(file, p + ".gyro_rms_dps", s.gyro_rms_dps, 0.0, 1e4, "must be in [0, 1e4] °/s");
@@ -408,7 +422,8 @@ Scenario load_scenario_file(const std::string& path) {
 
 const std::vector<std::string>& builtin_scenario_names() {
   static const std::vector<std::string> names{
-      "static-tilt", "constant-rate", "cooling", "six-position", "multi-position", "drop", "random-motion"};
+      "static-tilt",    "constant-rate", "cooling",       "six-position",
+      "multi-position", "drop",          "random-motion", "walk"};
   return names;
 }
 
@@ -472,6 +487,33 @@ Scenario builtin_scenario(std::string_view name, const ScenarioOptions& o) {
     r.acc_rms_mps2 = 1.0;
     r.bandwidth_hz = 2.0;
     sc.segments = {hold(2.0, pose), r, hold(2.0)};
+  } else if (name == "walk") {  // hand-carried back and forth (navigation, ZUPT): 4 × 5 m with rests, 60 s
+    refuse(o.height_m.has_value(), "height");
+    refuse(o.duration_s.has_value(), "duration");
+    refuse(pose_given, "roll/--pitch/--yaw");
+    // Each leg: 5 m in 8 s by minimum jerk (peak 1.17 m/s, a walking pace) with the steps' vertical
+    // bob (without it constant speed is indistinguishable from rest), a 2 s rest, a 2 s turn
+    // on the spot (yaw 180° or back to 0°), a 2 s rest; the walk ends where it started.
+    auto leg = [](double distance_m) {
+      Segment m;
+      m.type = SegmentType::Translate;
+      m.profile = TranslateProfile::Move;
+      m.direction = Vec3d(1.0, 0.0, 0.0);
+      m.distance_m = distance_m;
+      m.duration_s = 8.0;
+      m.bob_amplitude_m = 0.01;  // 0..2 cm at 2 steps/s: up to 1.8 m/s² vertical, the steps a hand feels
+      m.bob_frequency_hz = 2.0;
+      return m;
+    };
+    sc.segments = {hold(3.0, EulerZyxDeg<double>{0.0, 0.0, 0.0})};
+    for (int i = 0; i < 4; ++i) {
+      sc.segments.push_back(leg(i % 2 == 0 ? 5.0 : -5.0));
+      if (i == 3) break;
+      sc.segments.push_back(hold(2.0));
+      sc.segments.push_back(rotate_to(2.0, EulerZyxDeg<double>{0.0, 0.0, i % 2 == 0 ? 180.0 : 0.0}));
+      sc.segments.push_back(hold(2.0));
+    }
+    sc.segments.push_back(hold(7.0));
   } else {
     std::string list;
     for (const auto& n : builtin_scenario_names()) list += (list.empty() ? "" : ", ") + n;

@@ -55,6 +55,51 @@ SensorModel mpu6050_model() {
   return m;
 }
 
+// A tactical-grade IMU for the earth-rate experiment (the thesis' outlook): figures of the order of
+// the Honeywell HG1700 / KVH 1750 class — angle random walk 0.1 °/√h, bias 1 °/h, accelerometer 50 µg/√Hz,
+// 1 mg bias. Not an MPU6050: its output is not quantised to the chip's 16-bit words (such units send
+// 24–32-bit increments), so an earth rate far below the MPU6050's LSB stays visible.
+SensorModel tactical_model() {
+  SensorModel m;
+  m.name = "tactical";
+  m.quantise = false;
+  m.dlpf = false;
+  constexpr double kDegPerHour = kDeg / 3600.0;  // rad/s per °/h
+  SensorErrorParams& g = m.gyr;
+  g.noise_density = 0.1 * kDeg / 60.0;                // ARW 0.1 °/√h = 0.1/60 (°/s)/√Hz
+  g.bias_limit = Vec3d::Constant(1.0 * kDegPerHour);  // turn-on bias ±1 °/h
+  g.bias_instability = 0.1 * kDegPerHour;
+  g.scale_limit = 150e-6;
+  g.cross_axis_limit = 0.1e-3;
+  SensorErrorParams& a = m.acc;
+  a.noise_density = 50e-6 * kG;               // 50 µg/√Hz
+  a.bias_limit = Vec3d::Constant(1e-3 * kG);  // ±1 mg
+  a.bias_instability = 0.05e-3 * kG;
+  a.scale_limit = 300e-6;
+  a.cross_axis_limit = 0.1e-3;
+  return m;
+}
+
+// An MPU6050 after a full calibration: the deterministic terms a calibration fits (turn-on bias,
+// temperature coefficients, scale, cross-axis, nonlinearity, g-sensitivity) are gone; what no
+// calibration removes stays — white noise, bias instability, bias random walk, quantisation.
+SensorModel mpu6050_calibrated_model() {
+  SensorModel m = mpu6050_model();
+  m.name = "mpu6050-calibrated";
+  for (SensorErrorParams* p : {&m.gyr, &m.acc}) {
+    p->bias_limit = Vec3d::Zero();
+    p->bias_tc_limit = 0.0;
+    p->bias_tc_above_knee_limit = 0.0;
+    p->scale_limit = 0.0;
+    p->scale_tc_limit = 0.0;
+    p->cross_axis_limit = 0.0;
+    p->nonlinearity = 0.0;
+    p->g_sensitivity_limit = 0.0;
+  }
+  m.temp_offset_limit_c = 0.0;
+  return m;
+}
+
 SensorModel ideal_model() {
   SensorModel m;
   m.name = "ideal";
@@ -229,7 +274,8 @@ void read_sensor_json(const nlohmann::json& j, const std::string& file, const st
 }  // namespace
 
 const std::vector<std::string>& named_model_names() {
-  static const std::vector<std::string> names{"ideal", "mpu6050", "thesis-unit"};
+  static const std::vector<std::string> names{"ideal", "mpu6050", "thesis-unit", "mpu6050-calibrated",
+                                              "tactical"};
   return names;
 }
 
@@ -242,12 +288,14 @@ SensorModel named_model(std::string_view name) {
     m.thesis_unit = true;
     return m;
   }
-  throw std::invalid_argument(
-      fmt::format("unknown model '{}' (ideal, mpu6050, thesis-unit, or FILE.json)", name));
+  if (name == "tactical") return tactical_model();
+  if (name == "mpu6050-calibrated") return mpu6050_calibrated_model();
+  throw std::invalid_argument(fmt::format(
+      "unknown model '{}' (ideal, mpu6050, thesis-unit, mpu6050-calibrated, tactical, or FILE.json)", name));
 }
 
-Chip draw_chip(const SensorModel& model, std::uint64_t seed) {
-  Rng rng(seed, Stream::Chip);
+Chip draw_chip(const SensorModel& model, std::uint64_t seed, std::uint32_t chip_index) {
+  Rng rng(seed, Stream::Chip, chip_index);
   Chip c;
   draw_sensor(rng, model.gyr, c.gyr);
   draw_sensor(rng, model.acc, c.acc);

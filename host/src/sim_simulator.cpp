@@ -45,7 +45,7 @@ double gravity_for(const Scenario& sc, const SimConfig& cfg) {
 }  // namespace
 
 Simulator::Simulator(const Scenario& scenario, const SensorModel& model, const SimConfig& config)
-    : Simulator(scenario, model, draw_chip(model, config.seed), config) {}
+    : Simulator(scenario, model, draw_chip(model, config.seed, config.chip_index), config) {}
 
 Simulator::Simulator(const Scenario& scenario, const SensorModel& model, const Chip& chip,
                      const SimConfig& config)
@@ -53,7 +53,7 @@ Simulator::Simulator(const Scenario& scenario, const SensorModel& model, const C
       config_(config),
       chip_(chip),
       motion_((validate(scenario, scenario.name), scenario), config.seed, gravity_for(scenario, config)),
-      noise_(config.seed, Stream::Noise),
+      noise_(config.seed, Stream::Noise, config.chip_index),
       timing_(config.seed, Stream::Timing) {
   setup(scenario);
 }
@@ -254,9 +254,66 @@ void sim_extra_values(const SimSample& s, std::span<double, kSimExtraColumns> ou
   out[16] = s.true_temperature_c;
 }
 
+RedundantSimulator::RedundantSimulator(const Scenario& scenario, const SensorModel& model,
+                                       const SimConfig& config) {
+  if (config.chips < 1 || config.chips > 64)
+    throw std::invalid_argument(fmt::format("chips must be 1..64 (got {})", config.chips));
+  sims_.reserve(std::size_t(config.chips));
+  for (int i = 0; i < config.chips; ++i) {
+    SimConfig c = config;
+    c.chip_index = config.chip_index + static_cast<std::uint32_t>(i);
+    sims_.emplace_back(scenario, model, c);
+  }
+}
+
+std::optional<SimSample> RedundantSimulator::next() {
+  std::optional<SimSample> s = sims_.front().next();
+  if (!s || sims_.size() == 1) return s;
+  // The timing stream is the board's (same seed, no sub-stream), so every chip drops the same samples.
+  Vec3d acc = s->measured.acc_sensor_mps2, gyr = s->measured.gyr_sensor_radps;
+  double temp = s->measured.temperature_c;
+  std::array<double, 7> words{};
+  auto add_words = [&words](const mpu6050::RawWords& w) {
+    for (std::size_t a = 0; a < 3; ++a) {
+      words[a] += w.acc[a];
+      words[3 + a] += w.gyr[a];
+    }
+    words[6] += w.temp;
+  };
+  add_words(s->raw);
+  for (std::size_t i = 1; i < sims_.size(); ++i) {
+    const std::optional<SimSample> o = sims_[i].next();
+    if (!o) throw std::logic_error("redundant chips out of step");
+    acc += o->measured.acc_sensor_mps2;
+    gyr += o->measured.gyr_sensor_radps;
+    temp += o->measured.temperature_c;
+    add_words(o->raw);
+  }
+  const double n = static_cast<double>(sims_.size());
+  s->measured.acc_sensor_mps2 = acc / n;
+  s->measured.gyr_sensor_radps = gyr / n;
+  s->measured.temperature_c = temp / n;
+  auto word = [n](double sum) { return static_cast<std::int16_t>(std::lround(sum / n)); };
+  for (std::size_t a = 0; a < 3; ++a) {
+    s->raw.acc[a] = word(words[a]);
+    s->raw.gyr[a] = word(words[3 + a]);
+  }
+  s->raw.temp = word(words[6]);
+  return s;
+}
+
+Metadata RedundantSimulator::metadata() const {
+  Metadata m = sims_.front().metadata();
+  if (sims_.size() > 1) {
+    m.set("chips", std::to_string(sims_.size()));
+    m.set("fusion", fmt::format("mean of {} chips (chip_* keys describe the first)", sims_.size()));
+  }
+  return m;
+}
+
 Recording simulate(const Scenario& scenario, const SensorModel& model, const SimConfig& config,
                    const std::function<void(std::size_t, std::size_t)>& progress) {
-  Simulator sim(scenario, model, config);
+  RedundantSimulator sim(scenario, model, config);
   Recording r;
   r.source = "simulator:" + scenario.name;
   r.meta = sim.metadata();

@@ -16,7 +16,7 @@ namespace imulab::host::sim {
 
 enum class SegmentType { Hold, RotateTo, Rotate, Translate, FreeFall, Random };
 enum class RotateFrame { Sensor, Earth };
-enum class TranslateProfile { Shake, Slide };
+enum class TranslateProfile { Shake, Slide, Move };
 
 // One piece of motion. Which fields count depends on `type`; the rest keep their defaults. Every
 // segment starts from the pose and position where the previous one ended, at rest.
@@ -34,7 +34,12 @@ struct Segment {
   Vec3d direction{1.0, 0.0, 0.0};
   double amplitude_m = 0.0;   // shake: p = A·(1 − cos 2πft), so the board moves between 0 and 2A
   double frequency_hz = 0.0;  // shake: Hz; duration is a whole number of cycles
-  double distance_m = 0.0;    // slide: out (minimum jerk) over duration/2, back over duration/2
+  double distance_m = 0.0;    // slide: out (minimum jerk) over duration/2, back over duration/2;
+                              // move: one way (minimum jerk) over the whole duration
+  // move: the vertical bob of a hand-carried walk, z += A/2·(1 − cos 2πft)² (earth up, 0..2A, smooth
+  // at both ends); duration·f whole
+  double bob_amplitude_m = 0.0;   // m, 0 = none
+  double bob_frequency_hz = 2.0;  // Hz, the step frequency
   // free_fall
   std::optional<double> height_m;  // m; sets the fall time √(2h/g)
   double impact_s = 0.02;          // s, half-sine deceleration pulse that brings the board to rest
@@ -101,7 +106,7 @@ struct ScenarioOptions {
 };
 
 // The ready scenarios (docs/simulator.md): static-tilt, constant-rate, cooling, six-position,
-// multi-position, drop, random-motion. Throws std::invalid_argument for an unknown name or option.
+// multi-position, drop, random-motion, walk. Throws std::invalid_argument for an unknown name or option.
 Scenario builtin_scenario(std::string_view name, const ScenarioOptions& options = {});
 const std::vector<std::string>& builtin_scenario_names();
 

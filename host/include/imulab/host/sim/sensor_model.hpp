@@ -49,7 +49,8 @@ struct SensorModel {
   bool thesis_unit = false;       // after drawing, pin the x-axis offsets to the thesis' figures
 };
 
-// The named models: "ideal", "mpu6050", "thesis-unit". Throws std::invalid_argument otherwise.
+// The named models: "ideal", "mpu6050", "thesis-unit", "mpu6050-calibrated", "tactical". Throws
+// std::invalid_argument otherwise.
 SensorModel named_model(std::string_view name);
 const std::vector<std::string>& named_model_names();
 
@@ -80,7 +81,9 @@ inline constexpr double kReferenceTemperatureC = 25.0;
 
 // Draws a chip: the same seed gives the same chip whatever the scenario or the model's switches (all
 // parameters are drawn every time, in a fixed order, from the seed's own stream, then scaled).
-Chip draw_chip(const SensorModel& model, std::uint64_t seed);
+// `chip_index` picks one of several chips on one board (redundant IMUs): each index has its own
+// sub-stream; index 0 is the single chip of every earlier run.
+Chip draw_chip(const SensorModel& model, std::uint64_t seed, std::uint32_t chip_index = 0);
 
 // Writes the chip into metadata as chip_* keys (one-line JSON arrays, SI units), and reads it back.
 void write_chip_metadata(const Chip& chip, Metadata& meta);

@@ -30,6 +30,11 @@ struct SimConfig {
   int dlpf_cfg = 0;                    // DLPF_CFG 0..6 (mpu6050::kDlpf); applied when below Nyquist
   std::optional<bool> earth_rate;      // unset: the scenario's setting
   std::optional<double> latitude_deg;  // °, unset: the scenario's
+  // Redundant IMUs (the thesis' outlook): `chips` chips of the model on one board, fused into one
+  // stream by RedundantSimulator / simulate(); `chip_index` is the chip a Simulator models (its own chip
+  // and noise sub-streams of the seed; 0 is the single chip of every earlier run).
+  int chips = 1;
+  std::uint32_t chip_index = 0;
 };
 
 // Second-order Butterworth low-pass by the bilinear transform, prewarped at the cut-off (−3 dB at fc
@@ -125,14 +130,35 @@ class Simulator {
   Rng noise_, timing_;
 };
 
+// Several chips of one model on one board, read at the same instants and fused into one stream by
+// the mean of their SI outputs (each chip quantised on its own, as real chips are): independent noise
+// falls as 1/√N. The motion, timing and dropped samples are the board's, common to all chips; the raw
+// words are the rounded mean words; the truth is the board's. With chips = 1 it is the Simulator.
+class RedundantSimulator {
+ public:
+  RedundantSimulator(const Scenario& scenario, const SensorModel& model, const SimConfig& config);
+  std::optional<SimSample> next();
+  std::size_t total_ticks() const { return sims_.front().total_ticks(); }
+  std::size_t ticks_done() const { return sims_.front().ticks_done(); }
+  double duration_s() const { return sims_.front().duration_s(); }
+  std::size_t chips() const { return sims_.size(); }
+  const Simulator& chip_simulator(std::size_t i) const { return sims_.at(i); }
+  // The first chip's metadata (its chip_* keys); with several chips also `chips` and `fusion`.
+  Metadata metadata() const;
+
+ private:
+  std::vector<Simulator> sims_;
+};
+
 // Names of the extra columns simulate() adds, in order: raw words acc_x_lsb..gyr_z_lsb, temp_lsb; truth
 // true_gyr_*_radps, true_acc_*_mps2, true_vel_*_mps, true_temp_c.
 inline constexpr std::size_t kSimExtraColumns = 17;
 const std::array<std::string, kSimExtraColumns>& sim_extra_column_names();
 void sim_extra_values(const SimSample& s, std::span<double, kSimExtraColumns> out);
 
-// Runs the whole scenario into a Recording (samples, truth orientation and position, the extra
-// columns, metadata). `progress(done, total)` is called every few thousand ticks if given.
+// Runs the whole scenario (config.chips chips, fused) into a Recording (samples, truth orientation and
+// position, the extra columns, metadata). `progress(done, total)` is called every few thousand ticks if
+// given.
 Recording simulate(const Scenario& scenario, const SensorModel& model, const SimConfig& config,
                    const std::function<void(std::size_t, std::size_t)>& progress = {});
 

@@ -1,0 +1,221 @@
+// imulab navigate — strapdown navigation of a recording (position and velocity in ENU from the start
+// point), the thesis' error-growth table (figure 2 and the tilt coupling) and the drop test
+// (docs/navigation.md).
+#include <cmath>
+#include <cstdio>
+#include <memory>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+
+#include "commands.hpp"
+#include "imulab/host/estimator_registry.hpp"
+#include "imulab/host/log_io.hpp"
+#include "imulab/host/navigation.hpp"
+#include "imulab/host/progress.hpp"
+
+namespace imulab::app {
+namespace {
+
+struct NavigateArgs {
+  std::string in;
+  std::string out;
+  std::string estimator{host::kDefaultEstimator};
+  std::vector<std::string> params;
+  bool truth_orientation = false;
+  bool zupt = false;
+  bool earth_rate = false;
+  std::optional<double> latitude;
+  double height_m = 0.0;
+  double align_s = 1.0;
+  bool no_align_gyro = false;
+  double yaw_deg = 0.0;
+  double rest_acc = host::nav::RestParams{}.acc_rms_mps2;
+  double rest_gyr = host::nav::RestParams{}.gyr_rms_radps;
+  double rest_window = host::nav::RestParams{}.window_s;
+  bool error_growth = false;
+  double bias = 0.1, tilt_deg = 1.0, duration_s = 10.0, step_s = 1.0;
+  bool drop = false;
+  bool json = false;
+  InputOptions input;
+};
+
+void print_error_growth(const NavigateArgs& a) {
+  host::nav::ErrorGrowthParams p;
+  p.bias_mps2 = a.bias;
+  p.tilt_deg = a.tilt_deg;
+  p.duration_s = a.duration_s;
+  p.step_s = a.step_s;
+  const auto rows = host::nav::error_growth(p);
+  if (a.json) {
+    nlohmann::json j;
+    j["bias_mps2"] = a.bias;
+    j["tilt_deg"] = a.tilt_deg;
+    for (const auto& r : rows)
+      j["rows"].push_back({{"t_s", r.t_s},
+                           {"bias_error_m", r.bias_error_m},
+                           {"bias_analytic_m", r.bias_analytic_m},
+                           {"tilt_error_m", r.tilt_error_m},
+                           {"tilt_analytic_m", r.tilt_analytic_m}});
+    fmt::print("{}\n", j.dump(2));
+    return;
+  }
+  fmt::print(
+      "Position error of an ideal sensor lying still (thesis figure 2; strapdown, trapezoidal rule)\n");
+  fmt::print("  bias: accelerometer bias {} m/s² on x, true orientation      -> ½·b·t²\n", a.bias);
+  fmt::print("  tilt: no bias, orientation tilted {}° about x (uncorrected)  -> ½·g·sin θ·t² (horizontal)\n",
+             a.tilt_deg);
+  fmt::print("{:>8} {:>14} {:>14} {:>9} {:>14} {:>14} {:>9}\n", "t_s", "bias_err_m", "½·b·t²_m", "ratio",
+             "tilt_err_m", "½·g·sinθ·t²_m", "ratio");
+  for (const auto& r : rows) {
+    const auto ratio = [](double x, double y) {
+      return y > 0.0 ? fmt::format("{:.5f}", x / y) : std::string("-");
+    };
+    fmt::print("{:>8.3f} {:>14.6f} {:>14.6f} {:>9} {:>14.6f} {:>14.6f} {:>9}\n", r.t_s, r.bias_error_m,
+               r.bias_analytic_m, ratio(r.bias_error_m, r.bias_analytic_m), r.tilt_error_m, r.tilt_analytic_m,
+               ratio(r.tilt_error_m, r.tilt_analytic_m));
+  }
+}
+
+void print_drop(const NavigateArgs& a, const host::Recording& rec) {
+  host::nav::DropParams p;
+  p.latitude_deg = a.latitude;
+  p.height_m = a.height_m;
+  const auto d = host::nav::analyse_drop(rec, p);
+  if (a.json) {
+    const nlohmann::json j{{"start_s", d.start_s},
+                           {"fall_time_s", d.fall_time_s},
+                           {"height_m", d.height_m},
+                           {"impact_speed_mps", d.impact_speed_mps},
+                           {"gravity_mps2", d.gravity_mps2},
+                           {"strapdown_drop_m", d.strapdown_drop_m},
+                           {"samples", d.samples}};
+    fmt::print("{}\n", j.dump(2));
+    return;
+  }
+  fmt::print("free fall from t = {:.4f} s: {} samples\n", d.start_s, d.samples);
+  fmt::print("  fall time      {:.4f} s\n", d.fall_time_s);
+  fmt::print("  height ½·g·T²  {:.4f} m (g = {:.6f} m/s²)\n", d.height_m, d.gravity_mps2);
+  fmt::print("  strapdown      {:.4f} m (specific force integrated twice over the fall)\n",
+             d.strapdown_drop_m);
+  fmt::print("  impact speed   {:.3f} m/s\n", d.impact_speed_mps);
+}
+
+void run(const NavigateArgs& a) {
+  if (a.error_growth) {
+    print_error_growth(a);
+    return;
+  }
+  if (a.in.empty()) throw std::invalid_argument("--in LOG is required (or --error-growth)");
+  if (a.earth_rate && !a.latitude) throw std::invalid_argument("--earth-rate needs --latitude DEG");
+  host::nav::NavParams p;
+  p.latitude_deg = a.latitude;
+  p.height_m = a.height_m;
+  p.earth_rate = a.earth_rate;
+  p.zupt = a.zupt;
+  p.align_s = a.align_s;
+  p.align_gyro_bias = !a.no_align_gyro;
+  p.initial_yaw_deg = a.yaw_deg;
+  p.rest.acc_rms_mps2 = a.rest_acc;
+  p.rest.gyr_rms_radps = a.rest_gyr;
+  p.rest.window_s = a.rest_window;
+  std::unique_ptr<host::AnyEstimator> est;
+  if (!a.truth_orientation && !a.drop)
+    est = host::make_estimator(a.estimator, host::parse_param_assignments(a.params));
+  if (a.out.empty() && !a.drop) throw std::invalid_argument("--out NAV.csv is required");
+  host::Progress progress("reading " + a.in);
+  const auto rec = host::load_recording(a.in, a.input.csv());
+  progress.finish();
+  if (a.drop) {
+    print_drop(a, rec);
+    if (a.out.empty()) return;
+    if (!est && !a.truth_orientation)
+      est = host::make_estimator(a.estimator, host::parse_param_assignments(a.params));
+  }
+  if (a.truth_orientation && !rec.has_truth())
+    throw std::invalid_argument(fmt::format("{}: --truth-orientation, but the recording has no truth", a.in));
+  const host::nav::NavResult r = a.truth_orientation ? host::nav::navigate(rec, rec.truth_q_earth_sensor, p)
+                                                     : host::nav::navigate(rec, *est, p);
+  host::nav::write_nav_csv(a.out, r.states);
+  const auto& rep = r.report;
+  std::fprintf(stderr, "imulab navigate: %zu samples, g = %.6f m/s², %s", r.states.size(), rep.gravity_mps2,
+               rep.aligned ? "aligned" : rep.alignment_note.c_str());
+  if (rep.aligned)
+    std::fprintf(stderr, " (gyro bias %.4g %.4g %.4g rad/s)", rep.gyr_bias_radps.x(), rep.gyr_bias_radps.y(),
+                 rep.gyr_bias_radps.z());
+  std::fprintf(stderr, ", %zu rest samples", rep.rest_samples);
+  if (a.zupt) std::fprintf(stderr, ", %zu zero-velocity updates", rep.zupt_updates);
+  if (rep.gaps + rep.skipped > 0) std::fprintf(stderr, ", %zu gaps, %zu skipped", rep.gaps, rep.skipped);
+  std::fprintf(stderr, "\n");
+  // With a truth position, the error at the end (what the tests and docs quote).
+  if (!rec.truth_pos_m.empty() && !r.states.empty()) {
+    const host::Vec3d e = r.states.back().pos_m - (rec.truth_pos_m.back() - rec.truth_pos_m.front());
+    if (std::isfinite(e.norm()))
+      fmt::print("final position error {:.4f} m (east {:.4f}, north {:.4f}, up {:.4f}) against the truth\n",
+                 e.norm(), e.x(), e.y(), e.z());
+  }
+}
+
+}  // namespace
+
+void add_navigate_command(CLI::App& app) {
+  auto a = std::make_shared<NavigateArgs>();
+  auto* cmd = app.add_subcommand(
+      "navigate",
+      "Strapdown navigation of a recording: position, velocity (ENU from the start) and orientation; "
+      "--error-growth prints the thesis' figure-2 table; --drop analyses a free fall (docs/navigation.md)");
+  cmd->add_option("--in", a->in, "Recording (imulab CSV, other CSV, BROAD HDF5)");
+  cmd->add_option("--out", a->out,
+                  "CSV to write: time_s,pos_x_m,pos_y_m,pos_z_m,vel_x_mps,vel_y_mps,vel_z_mps,qw,qx,qy,qz");
+  cmd->add_option(
+      "--estimator", a->estimator,
+      fmt::format("Orientation estimator (see `imulab estimators`; default {})", host::kDefaultEstimator));
+  cmd->add_option("--param", a->params, "Estimator parameter KEY=VALUE (repeatable)");
+  cmd->add_flag("--truth-orientation", a->truth_orientation,
+                "Use the recording's reference orientation instead of an estimator");
+  cmd->add_flag("--zupt", a->zupt, "Zero-velocity updates: reset the velocity at detected rest");
+  cmd->add_flag("--earth-rate", a->earth_rate,
+                "Remove the earth rate from the gyro, add Coriolis (needs --latitude)");
+  cmd->add_option("--latitude", a->latitude,
+                  "Latitude, deg: WGS84 normal gravity (default: standard gravity)")
+      ->check(CLI::Range(-90.0, 90.0));
+  cmd->add_option("--height", a->height_m, "Height above the ellipsoid, m (normal gravity's height term)")
+      ->capture_default_str();
+  cmd->add_option("--align", a->align_s, "Stationary alignment over the first S seconds (0 = off)")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 3600.0));
+  cmd->add_flag("--no-align-gyro", a->no_align_gyro, "Alignment: do not estimate the gyro bias");
+  cmd->add_option("--yaw", a->yaw_deg, "Initial heading, deg (ENU yaw; unobservable without a magnetometer)")
+      ->capture_default_str();
+  cmd->add_option("--rest-acc", a->rest_acc,
+                  "Rest detector: RMS limit of the gravity-free acceleration, m/s²")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  cmd->add_option("--rest-gyro", a->rest_gyr, "Rest detector: RMS limit of the rate, rad/s")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  cmd->add_option("--rest-window", a->rest_window, "Rest detector: centred window, s")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  cmd->add_flag(
+      "--error-growth", a->error_growth,
+      "Print the error-growth table (accelerometer bias and tilt coupling against ½·b·t², ½·g·sin θ·t²)");
+  cmd->add_option("--bias", a->bias, "--error-growth: accelerometer bias, m/s²")->capture_default_str();
+  cmd->add_option("--tilt", a->tilt_deg, "--error-growth: tilt error, deg")->capture_default_str();
+  cmd->add_option("--duration", a->duration_s, "--error-growth: duration, s")
+      ->capture_default_str()
+      ->check(CLI::Range(0.001, 3600.0));
+  cmd->add_option("--step", a->step_s, "--error-growth: table step, s")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  cmd->add_flag("--drop", a->drop, "Drop test: find the free fall, print its time and height");
+  cmd->add_flag("--json", a->json, "--error-growth / --drop: JSON output");
+  a->input.add_to(*cmd);
+  cmd->callback([a] { run(*a); });
+}
+
+}  // namespace imulab::app

@@ -1,0 +1,83 @@
+// `imulab navigate` end to end: the real binary on simulated logs — the output columns, the
+// error-growth table, the drop test and the refusal of bad options.
+#include <cmath>
+#include <fstream>
+#include <numbers>
+#include <string>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "run_imulab.hpp"
+#include "shared_data.hpp"
+
+namespace {
+
+using imulab::test::imulab;
+using imulab::test::quote;
+
+// The figure-2 criterion through the command: 5 m ± 1 % at 10 s, tilt ½·g·sin 1°·t² ± 2 %.
+TEST(NavigateCli, ErrorGrowthTable) {
+  const auto r = imulab("navigate --error-growth --json", false);
+  ASSERT_EQ(r.status, 0) << r.out;
+  const auto j = nlohmann::json::parse(r.out);
+  const auto& last = j["rows"].back();
+  EXPECT_NEAR(last["t_s"].get<double>(), 10.0, 1e-9);
+  EXPECT_NEAR(last["bias_error_m"].get<double>(), 5.0, 0.05);
+  const double tilt = 0.5 * 9.80665 * std::sin(std::numbers::pi / 180.0) * 100.0;
+  EXPECT_NEAR(last["tilt_error_m"].get<double>(), tilt, 0.02 * tilt);
+  const auto text = imulab("navigate --error-growth");
+  ASSERT_EQ(text.status, 0) << text.out;
+  EXPECT_NE(text.out.find("½·b·t²"), std::string::npos) << text.out;
+}
+
+TEST(NavigateCli, WritesTrajectoryColumns) {
+  imulab::test::TempDir dir;
+  const std::string log = dir.file("walk.csv"), out = dir.file("nav.csv");
+  ASSERT_EQ(imulab("simulate --scenario walk --model mpu6050-calibrated --out " + quote(log)).status, 0);
+  const auto r = imulab("navigate --in " + quote(log) + " --truth-orientation --zupt --out " + quote(out));
+  ASSERT_EQ(r.status, 0) << r.out;
+  EXPECT_NE(r.out.find("zero-velocity updates"), std::string::npos) << r.out;
+  std::ifstream in(out);
+  std::string header, line;
+  std::getline(in, header);
+  EXPECT_EQ(header, "time_s,pos_x_m,pos_y_m,pos_z_m,vel_x_mps,vel_y_mps,vel_z_mps,qw,qx,qy,qz");
+  std::size_t rows = 0;
+  while (std::getline(in, line)) ++rows;
+  EXPECT_EQ(rows, 12000U);  // 60 s at 200 Hz
+  // The default estimator (whatever the registry names) runs too.
+  const auto d = imulab("navigate --in " + quote(log) + " --out " + quote(out));
+  EXPECT_EQ(d.status, 0) << d.out;
+}
+
+// Drop from 30 m: time within 1 % of √(2h/g), height within 2 %.
+TEST(NavigateCli, DropTest) {
+  imulab::test::TempDir dir;
+  const std::string log = dir.file("drop.csv");
+  ASSERT_EQ(imulab("simulate --scenario drop --height 30 --out " + quote(log)).status, 0);
+  const auto r = imulab("navigate --in " + quote(log) + " --drop --json", false);
+  ASSERT_EQ(r.status, 0) << r.out;
+  const auto j = nlohmann::json::parse(r.out);
+  const double t = std::sqrt(2.0 * 30.0 / 9.80665);
+  EXPECT_NEAR(j["fall_time_s"].get<double>(), t, 0.01 * t);
+  EXPECT_NEAR(j["height_m"].get<double>(), 30.0, 0.6);
+}
+
+TEST(NavigateCli, BadOptions) {
+  imulab::test::TempDir dir;
+  const std::string log = dir.file("s.csv"), out = dir.file("nav.csv");
+  ASSERT_EQ(imulab("simulate --scenario static-tilt --duration 2 --out " + quote(log)).status, 0);
+  const auto e = imulab("navigate --in " + quote(log) + " --earth-rate --out " + quote(out));
+  EXPECT_NE(e.status, 0);
+  EXPECT_NE(e.out.find("--latitude"), std::string::npos) << e.out;
+  const auto n = imulab("navigate --in " + quote(log) + " --estimator nosuch --out " + quote(out));
+  EXPECT_NE(n.status, 0);
+  EXPECT_NE(n.out.find("nosuch"), std::string::npos) << n.out;
+  const auto d = imulab("navigate --in " + quote(log) + " --drop");
+  EXPECT_NE(d.status, 0);
+  EXPECT_NE(d.out.find("no free fall"), std::string::npos) << d.out;
+  const auto missing = imulab("navigate --out " + quote(out));
+  EXPECT_NE(missing.status, 0);
+}
+
+}  // namespace
