@@ -28,6 +28,7 @@ struct NavigateArgs {
   std::vector<std::string> params;
   bool truth_orientation = false;
   bool zupt = false;
+  bool no_rest_level = false;
   bool earth_rate = false;
   std::optional<double> latitude;
   double height_m = 0.0;
@@ -117,6 +118,7 @@ void run(const NavigateArgs& a) {
   p.height_m = a.height_m;
   p.earth_rate = a.earth_rate;
   p.zupt = a.zupt;
+  p.rest_level = !a.no_rest_level;
   p.align_s = a.align_s;
   p.align_gyro_bias = !a.no_align_gyro;
   p.initial_yaw_deg = a.yaw_deg;
@@ -148,7 +150,8 @@ void run(const NavigateArgs& a) {
     std::fprintf(stderr, " (gyro bias %.4g %.4g %.4g rad/s)", rep.gyr_bias_radps.x(), rep.gyr_bias_radps.y(),
                  rep.gyr_bias_radps.z());
   std::fprintf(stderr, ", %zu rest samples", rep.rest_samples);
-  if (a.zupt) std::fprintf(stderr, ", %zu zero-velocity updates", rep.zupt_updates);
+  if (a.zupt)
+    std::fprintf(stderr, ", %zu zero-velocity updates, %zu rests levelled", rep.zupt_updates, rep.levellings);
   if (rep.gaps + rep.skipped > 0) std::fprintf(stderr, ", %zu gaps, %zu skipped", rep.gaps, rep.skipped);
   std::fprintf(stderr, "\n");
   // With a truth position, the error at the end (what the tests and docs quote).
@@ -178,6 +181,8 @@ void add_navigate_command(CLI::App& app) {
   cmd->add_flag("--truth-orientation", a->truth_orientation,
                 "Use the recording's reference orientation instead of an estimator");
   cmd->add_flag("--zupt", a->zupt, "Zero-velocity updates: reset the velocity at detected rest");
+  cmd->add_flag("--no-rest-level", a->no_rest_level,
+                "With --zupt: do not level the orientation and re-estimate the gyro bias at each rest");
   cmd->add_flag("--earth-rate", a->earth_rate,
                 "Remove the earth rate from the gyro, add Coriolis (needs --latitude)");
   cmd->add_option("--latitude", a->latitude,

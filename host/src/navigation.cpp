@@ -201,6 +201,7 @@ void check_params(const NavParams& p) {
   if (!std::isfinite(p.initial_yaw_deg))
     throw std::invalid_argument(fmt::format("initial yaw must be finite (got {})", p.initial_yaw_deg));
   if (!(p.max_gap_s > 0.0)) throw std::invalid_argument("max gap must be > 0 s");
+  if (!(p.rest_level_min_s >= 0.0)) throw std::invalid_argument("rest_level_min_s must be ≥ 0 s");
 }
 
 }  // namespace
@@ -245,23 +246,69 @@ NavResult navigate(const Recording& rec, AnyEstimator& estimator, const NavParam
   std::vector<Quatd> q(n);
   std::vector<Vec3d> acc(n), gyr(n);
   const std::vector<double> dt = sample_steps(rec);
-  if (al.ok)
-    estimator.reset(al.q0);
-  else
-    estimator.reset();
-  for (std::size_t i = 0; i < n; ++i) {
-    ImuSampled s = rec.samples[i];
-    s.acc_sensor_mps2 -= al.acc_bias;
-    s.gyr_sensor_radps -= al.gyr_bias;
-    // The earth rate seen in the sensor frame, with the orientation so far (ENU is not inertial).
-    const Quatd before = estimator.orientation();
-    if (p.earth_rate) s.gyr_sensor_radps -= rotate_inverse(before, omega_e);
-    estimator.update(s, dt[i]);
-    // Before sample i's rate is applied, except at an unaligned start (the estimator's own first-sample
-    // initialisation).
-    q[i] = (i == 0 && !al.ok) ? estimator.orientation() : before;
-    acc[i] = s.acc_sensor_mps2;
-    gyr[i] = s.gyr_sensor_radps;
+  const auto min_level =
+      static_cast<std::size_t>(std::ceil(p.rest_level_min_s / std::max(nominal_dt(rec), 1e-9)));
+  // One pass of the estimator; `rest` (if given) marks where to level and re-estimate the gyro bias.
+  auto pass = [&](const std::vector<std::uint8_t>* rest) {
+    if (al.ok)
+      estimator.reset(al.q0);
+    else
+      estimator.reset();
+    Vec3d gyr_bias = al.gyr_bias, sum_f = Vec3d::Zero(), sum_w = Vec3d::Zero();
+    std::size_t run = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+      ImuSampled s = rec.samples[i];
+      s.acc_sensor_mps2 -= al.acc_bias;
+      const Vec3d raw_w = s.gyr_sensor_radps;
+      s.gyr_sensor_radps -= gyr_bias;
+      // The earth rate seen in the sensor frame, with the orientation so far (ENU is not inertial).
+      const Quatd before = estimator.orientation();
+      const Vec3d earth_s = p.earth_rate ? rotate_inverse(before, omega_e) : Vec3d::Zero();
+      s.gyr_sensor_radps -= earth_s;
+      estimator.update(s, dt[i]);
+      // Before sample i's rate is applied, except at an unaligned start (the estimator's own
+      // first-sample initialisation).
+      q[i] = (i == 0 && !al.ok) ? estimator.orientation() : before;
+      acc[i] = s.acc_sensor_mps2;
+      gyr[i] = s.gyr_sensor_radps;
+      if (rest == nullptr) continue;
+      const bool at_rest = (*rest)[i] != 0;
+      if (at_rest && finite(s.acc_sensor_mps2) && finite(raw_w)) {
+        sum_f += s.acc_sensor_mps2;
+        sum_w += raw_w - earth_s;
+        ++run;
+      }
+      const bool run_ends = at_rest && (i + 1 == n || (*rest)[i + 1] == 0);
+      if (run_ends && run >= min_level && run > 0) {
+        const double m = static_cast<double>(run);
+        const auto tilt = tilt_from_accel(Vec3d(sum_f / m));
+        if (tilt.status == MathStatus::Ok) {
+          const double yaw = to_euler_zyx(estimator.orientation()).yaw_rad;
+          estimator.reset(to_quaternion(EulerZyx<double>{tilt.roll_rad, tilt.pitch_rad, yaw}));
+          if (p.align_gyro_bias) gyr_bias = sum_w / m;
+          ++report.levellings;
+        }
+      }
+      if (!at_rest || run_ends) {
+        sum_f.setZero();
+        sum_w.setZero();
+        run = 0;
+      }
+    }
+  };
+  pass(nullptr);
+  if (p.zupt && p.rest_level) {
+    // Rest flags from the pass before, then a pass that levels at every rest; twice, because an
+    // unlevelled first pass can tilt enough (a turn through an uncalibrated chip's cross-axis error)
+    // to hide later rests from the detector.
+    const Vec3d g_enu(0.0, 0.0, -report.gravity_mps2);
+    std::vector<Vec3d> acc_nav(n);
+    for (int iteration = 0; iteration < 2; ++iteration) {
+      for (std::size_t i = 0; i < n; ++i) acc_nav[i] = rotate(q[i], acc[i]) + g_enu;
+      const std::vector<std::uint8_t> rest = detect_rest(acc_nav, gyr, nominal_dt(rec), p.rest);
+      report.levellings = 0;
+      pass(&rest);
+    }
   }
   return integrate(rec, q, acc, gyr, p, std::move(report), omega_e);
 }

@@ -108,6 +108,28 @@ TEST(Navigation, ZuptWalk) {
               e_without / e_with);
 }
 
+// The same walk with an estimator's orientation instead of the truth: the gyro integrator after the
+// alignment, ZUPT levelling the attitude and re-estimating the gyro bias at every rest. What is left is
+// the levelling's own noise: a rest of T_r = 2 s levels to N_a/(g·√T_r) ≈ 0.3 mrad, which leaks
+// ½·N_a·T²/√T_r ≈ 9 cm per axis into an 8 s leg — about 0.3 m over four legs and two axes (σ), so
+// 1 m (5 % of 20 m) is a 3σ bound. Without the levelling the gyro's bias instability tilts it far more.
+TEST(Navigation, ZuptWalkWithGyroEstimator) {
+  const Recording rec = run(sim::builtin_scenario("walk"), "mpu6050-calibrated");
+  nav::NavParams p;
+  p.zupt = true;
+  auto est = imulab::host::make_estimator("gyro");
+  const auto levelled = nav::navigate(rec, *est, p);
+  p.rest_level = false;
+  const auto plain = nav::navigate(rec, *est, p);
+  const double e_levelled = (levelled.states.back().pos_m - rec.truth_pos_m.back()).norm();
+  const double e_plain = (plain.states.back().pos_m - rec.truth_pos_m.back()).norm();
+  EXPECT_LT(e_levelled, 0.05 * 20.0);
+  EXPECT_LT(e_levelled, e_plain);
+  EXPECT_EQ(levelled.report.levellings, 8U);  // 3 s start, 3 × (before and after a turn), 7 s end
+  std::printf("walk, gyro estimator + ZUPT: %.3f m levelled at rests, %.3f m without levelling\n", e_levelled,
+              e_plain);
+}
+
 // The drop from 30 m (thesis outlook) with the full MPU6050 model: fall time within 1 % of √(2h/g)
 // and height within 2 %. Sampling at 200 Hz resolves the fall's ends to a sample (5 ms of 2.47 s).
 TEST(Navigation, DropFrom30m) {

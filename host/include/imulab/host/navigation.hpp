@@ -57,6 +57,12 @@ struct NavParams {
   bool earth_rate = false;
   // Zero-velocity updates: velocity reset to 0 at every detected rest sample.
   bool zupt = false;
+  // With zupt and an estimator: at the end of every rest of at least rest_level_min_s, the orientation
+  // is levelled to the mean specific force of that rest (heading kept) and the gyro bias re-estimated
+  // as its mean rate — what a ZUPT filter with tilt and gyro bias in its state learns at a stop, done
+  // directly. Offline: the rest's end is known from the whole recording.
+  bool rest_level = true;
+  double rest_level_min_s = 0.5;  // s
   RestParams rest{};
   // Stationary alignment over the first align_s seconds (0 = off; skipped, with a note, when the
   // recording does not start at rest): tilt from the mean specific force, heading from initial_yaw_deg;
@@ -77,6 +83,7 @@ struct NavReport {
   Vec3d acc_bias_mps2 = Vec3d::Zero();   // removed from every sample (alignment; vertical part only)
   std::size_t rest_samples = 0;
   std::size_t zupt_updates = 0;  // samples whose velocity was reset
+  std::size_t levellings = 0;    // rests at whose end the orientation was levelled (rest_level)
   std::size_t gaps = 0;          // steps longer than max_gap_s
   std::size_t skipped = 0;       // samples with NaN/Inf or a step ≤ 0 (state kept)
 };
