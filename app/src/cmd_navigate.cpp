@@ -61,7 +61,9 @@ void print_error_growth(const NavigateArgs& a) {
                            {"bias_error_m", r.bias_error_m},
                            {"bias_analytic_m", r.bias_analytic_m},
                            {"tilt_error_m", r.tilt_error_m},
-                           {"tilt_analytic_m", r.tilt_analytic_m}});
+                           {"tilt_analytic_m", r.tilt_analytic_m},
+                           {"noisy_error_m", r.noisy_error_m},
+                           {"noise_sigma_m", r.noise_sigma_m}});
     fmt::print("{}\n", j.dump(2));
     return;
   }
@@ -70,15 +72,17 @@ void print_error_growth(const NavigateArgs& a) {
   fmt::print("  bias: accelerometer bias {} m/s² on x, true orientation      -> ½·b·t²\n", a.bias);
   fmt::print("  tilt: no bias, orientation tilted {}° about x (uncorrected)  -> ½·g·sin θ·t² (horizontal)\n",
              a.tilt_deg);
-  fmt::print("{:>8} {:>14} {:>14} {:>9} {:>14} {:>14} {:>9}\n", "t_s", "bias_err_m", "½·b·t²_m", "ratio",
-             "tilt_err_m", "½·g·sinθ·t²_m", "ratio");
+  fmt::print(
+      "  noisy: the bias plus the MPU6050's accelerometer noise (400 µg/√Hz), 1σ per axis N·√(t³/3)\n");
+  fmt::print("{:>8} {:>14} {:>14} {:>9} {:>14} {:>14} {:>9} {:>13} {:>10}\n", "t_s", "bias_err_m", "½·b·t²_m",
+             "ratio", "tilt_err_m", "½·g·sinθ·t²_m", "ratio", "noisy_err_m", "1σ_m");
   for (const auto& r : rows) {
     const auto ratio = [](double x, double y) {
       return y > 0.0 ? fmt::format("{:.5f}", x / y) : std::string("-");
     };
-    fmt::print("{:>8.3f} {:>14.6f} {:>14.6f} {:>9} {:>14.6f} {:>14.6f} {:>9}\n", r.t_s, r.bias_error_m,
-               r.bias_analytic_m, ratio(r.bias_error_m, r.bias_analytic_m), r.tilt_error_m, r.tilt_analytic_m,
-               ratio(r.tilt_error_m, r.tilt_analytic_m));
+    fmt::print("{:>8.3f} {:>14.6f} {:>14.6f} {:>9} {:>14.6f} {:>14.6f} {:>9} {:>13.4f} {:>10.4f}\n", r.t_s,
+               r.bias_error_m, r.bias_analytic_m, ratio(r.bias_error_m, r.bias_analytic_m), r.tilt_error_m,
+               r.tilt_analytic_m, ratio(r.tilt_error_m, r.tilt_analytic_m), r.noisy_error_m, r.noise_sigma_m);
   }
 }
 
@@ -130,7 +134,7 @@ void run(const NavigateArgs& a) {
     est = host::make_estimator(a.estimator, host::parse_param_assignments(a.params));
   if (a.out.empty() && !a.drop) throw std::invalid_argument("--out NAV.csv is required");
   host::Progress progress("reading " + a.in);
-  const auto rec = host::load_recording(a.in, a.input.csv());
+  const auto rec = a.input.load(a.in);  // --calibration applied if given
   progress.finish();
   if (a.drop) {
     print_drop(a, rec);

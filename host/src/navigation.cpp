@@ -345,13 +345,16 @@ std::vector<ErrorGrowthRow> error_growth(const ErrorGrowthParams& ep) {
   sim::ScenarioOptions so;
   so.duration_s = ep.duration_s + 1.0 / ep.rate_hz;
   const sim::Scenario sc = sim::builtin_scenario("static-tilt", so);
-  const sim::SensorModel ideal = sim::named_model("ideal");
+  // The noisy case: only the MPU6050's accelerometer white noise on top of the ideal model.
+  sim::SensorModel noisy = sim::named_model("ideal");
+  const double noise_density = sim::named_model("mpu6050").acc.noise_density;
+  noisy.acc.noise_density = noise_density;
   sim::SimConfig cfg;
   cfg.rate_hz = ep.rate_hz;
   sim::Chip biased;
   biased.acc.bias = Vec3d(ep.bias_mps2, 0.0, 0.0);
-  auto run = [&](const sim::Chip& chip) {
-    sim::Simulator s(sc, ideal, chip, cfg);
+  auto run = [&](const sim::Chip& chip, const sim::SensorModel& model = sim::named_model("ideal")) {
+    sim::Simulator s(sc, model, chip, cfg);
     Recording rec;
     rec.meta = s.metadata();
     while (auto x = s.next()) {
@@ -370,6 +373,9 @@ std::vector<ErrorGrowthRow> error_growth(const ErrorGrowthParams& ep) {
   const Quatd tilt = exp_map(Vec3d(ep.tilt_deg * kDegToRad, 0.0, 0.0));
   for (std::size_t i = 0; i < rt.size(); ++i) tilted[i] = rt.truth_q_earth_sensor[i] * tilt;
   const NavResult nt = navigate(rt, tilted, np);
+  cfg.seed = ep.noise_seed;
+  const Recording rn = run(biased, noisy);
+  const NavResult nn = navigate(rn, rn.truth_q_earth_sensor, np);
   const double g = gravity_for(np);
   std::vector<ErrorGrowthRow> rows;
   const auto steps = static_cast<std::size_t>(std::floor(ep.duration_s / ep.step_s + 1e-9));
@@ -384,6 +390,8 @@ std::vector<ErrorGrowthRow> error_growth(const ErrorGrowthParams& ep) {
     const Vec3d e = nt.states[i].pos_m - rt.truth_pos_m[i];
     row.tilt_error_m = std::hypot(e.x(), e.y());
     row.tilt_analytic_m = 0.5 * g * std::sin(std::fabs(ep.tilt_deg) * kDegToRad) * row.t_s * row.t_s;
+    row.noisy_error_m = (nn.states[i].pos_m - rn.truth_pos_m[i]).norm();
+    row.noise_sigma_m = noise_density * std::sqrt(row.t_s * row.t_s * row.t_s / 3.0);
     rows.push_back(row);
   }
   return rows;

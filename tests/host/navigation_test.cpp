@@ -63,6 +63,11 @@ TEST(Navigation, ErrorGrowthAndTiltCoupling) {
   EXPECT_NEAR(last.bias_error_m, 5.0, 0.01 * 5.0);
   const double tilt = 0.5 * nav::kStandardGravity_mps2 * std::sin(1.0 * kDeg) * 100.0;
   EXPECT_NEAR(last.tilt_error_m, tilt, 0.02 * tilt);
+  // With the MPU6050's accelerometer noise on top (the thesis' noisy simulation): a velocity random
+  // walk, 1σ = N·√(t³/3) = 7.2 cm per axis at 10 s; the other axes add in quadrature only (< 1 mm).
+  const double sigma = 400e-6 * 9.80665 * std::sqrt(1000.0 / 3.0);
+  EXPECT_NEAR(last.noise_sigma_m, sigma, 1e-9);
+  EXPECT_NEAR(last.noisy_error_m, 5.0, 4.0 * sigma);
   for (const auto& r : rows) {
     EXPECT_NEAR(r.bias_error_m, 0.5 * 0.1 * r.t_s * r.t_s, 1e-6 + 0.01 * r.bias_analytic_m);
     EXPECT_NEAR(r.tilt_error_m, r.tilt_analytic_m, 1e-6 + 0.02 * r.tilt_analytic_m);

@@ -119,6 +119,9 @@ struct ErrorGrowthRow {
   double t_s = 0.0;
   double bias_error_m = 0.0, bias_analytic_m = 0.0;
   double tilt_error_m = 0.0, tilt_analytic_m = 0.0;  // horizontal
+  // (c) the bias of (a) plus the MPU6050's accelerometer white noise (400 µg/√Hz, noise_seed): the
+  // thesis' noisy simulation; its 1σ spread per axis about ½·b·t² is N·√(t³/3) (velocity random walk).
+  double noisy_error_m = 0.0, noise_sigma_m = 0.0;
 };
 struct ErrorGrowthParams {
   double bias_mps2 = 0.1;
@@ -126,6 +129,7 @@ struct ErrorGrowthParams {
   double duration_s = 10.0;
   double step_s = 1.0;     // table step
   double rate_hz = 200.0;  // simulated sample rate
+  std::uint64_t noise_seed = 1;
 };
 std::vector<ErrorGrowthRow> error_growth(const ErrorGrowthParams& params);
 
