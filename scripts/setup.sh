@@ -47,6 +47,23 @@ build() {  # build PRESET
   cmake --build --preset "$1"
 }
 
+# The dashboard page (web/): npm packages from the committed package-lock.json, then Vite's build into
+# web/dist, which `imulab serve` serves. Each step only when its inputs changed.
+build_page() {
+  if ! command -v npm >/dev/null; then  # Debian's nodejs comes without npm; NodeSource's includes it
+    PACKAGES=(npm)
+    install_packages
+  fi
+  if [ ! -f web/node_modules/.package-lock.json ] || [ web/package-lock.json -nt web/node_modules/.package-lock.json ]; then
+    say "npm ci (web/)"
+    (cd web && npm ci --no-audit --no-fund)
+  fi
+  if [ ! -f web/dist/index.html ] || [ -n "$(find web/src web/index.html web/vite.config.ts web/package-lock.json -newer web/dist/index.html 2>/dev/null | head -1)" ]; then
+    say "building the page (web/ → web/dist)"
+    (cd web && npm run build --silent)
+  fi
+}
+
 main_job() {  # main_job [FILE]
   local bin="$ROOT/build/release/app/imulab" out="$ROOT/build/release/demo"
   mkdir -p "$out"
@@ -70,17 +87,25 @@ main_job() {  # main_job [FILE]
     say "imulab info on a BROAD benchmark trial: $trial"
     "$bin" info "$trial"
   fi
-  say "done: logs in $out; try '$bin --help' or 'scripts/setup.sh run FILE' on your own recording"
+  say "logs in $out; try '$bin --help' or 'scripts/setup.sh run FILE' on your own recording"
+  # The live dashboard on the simulated board (Ctrl-C stops it).
+  say "imulab serve: open http://127.0.0.1:8080 (Ctrl-C to stop)"
+  mkdir -p "$out/recordings"
+  cp "$out/sim.csv" "$out/recordings/sim-random-motion.csv"  # to try the replay source on
+  exec "$bin" serve --recordings "$out/recordings"
 }
 
 install_packages
 case "$MODE" in
-  build) build release ;;
-  run) build release; main_job "$@" ;;
+  build) build release; build_page ;;
+  run) build release; build_page; main_job "$@" ;;
   test)
     build release
+    build_page
     say "tests (release)"
     ctest --preset release
+    say "browser tests (Chromium, headless): the dashboard on the simulated board"
+    node web/tests/browser.mjs build/release/app/imulab build/release/web-artifacts
     say "clang-tidy on the project's own sources"
     scripts/check-tidy build/release
     build debug

@@ -31,5 +31,6 @@ void add_filter_command(CLI::App& app);
 void add_eval_command(CLI::App& app);
 void add_estimators_command(CLI::App& app);
 void add_navigate_command(CLI::App& app);
+void add_serve_command(CLI::App& app);
 
 }  // namespace imulab::app

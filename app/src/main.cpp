@@ -58,6 +58,7 @@ int run(int argc, char** argv) {
   imulab::app::add_eval_command(app);
   imulab::app::add_estimators_command(app);
   imulab::app::add_navigate_command(app);
+  imulab::app::add_serve_command(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

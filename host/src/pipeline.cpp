@@ -29,7 +29,7 @@ double step_dt(const std::optional<double>& prev_time_s, double time_s,
 
 SimulatedSource::SimulatedSource(const Options& options) : options_(options) {
   sim::ScenarioOptions so;
-  so.duration_s = options.duration_s;
+  if (options.duration_s > 0.0) so.duration_s = options.duration_s;
   const sim::Scenario scenario = sim::builtin_scenario(options.scenario, so);
   sim_ = std::make_unique<sim::Simulator>(scenario, sim::named_model(options.model), options.config);
   meta_ = sim_->metadata();
@@ -552,6 +552,7 @@ void Pipeline::process(std::vector<SourceSample>& batch) {
         recorder_->append(p.raw.imu);
       }
     }
+    if (frame_samples_.empty()) frame_first_arrival_ = now;
     frame_samples_.push_back(p);
     done.push_back(p);
   }
@@ -621,15 +622,25 @@ void Pipeline::publish_frame() {
   const PipelineStatus st = status();
   std::vector<ProcessedSample> samples;
   std::vector<std::pair<int, std::string>> slots;
+  Clock::time_point first_arrival;
   {
     std::lock_guard lock(est_mutex_);
+    first_arrival = frame_first_arrival_;
     samples.swap(frame_samples_);
     slots = frame_slots_;
   }
   const std::size_t n = samples.size();
   std::string m;
   m.reserve(256 + n * 200);
-  fmt::format_to(std::back_inserter(m), "{{\"frame\":{},\"n\":{},\"t\":", frame_no_, n);
+  // For latency measurements: wall clock at sending (ms since the epoch) and how long the frame's
+  // oldest sample waited in the pipeline.
+  const double sent_ms =
+      std::chrono::duration<double, std::milli>(std::chrono::system_clock::now().time_since_epoch()).count();
+  const double age_ms =
+      n ? std::chrono::duration<double, std::milli>(Clock::now() - first_arrival).count() : 0.0;
+  fmt::format_to(std::back_inserter(m),
+                 "{{\"frame\":{},\"n\":{},\"sent_ms\":{:.3f},\"oldest_age_ms\":{:.3f},\"t\":", frame_no_, n,
+                 sent_ms, age_ms);
   append_array(m, n, [&](std::size_t i) { return samples[i].raw.imu.time_s; });
   m += ",\"seq\":";
   append_array(m, n, [&](std::size_t i) { return static_cast<double>(samples[i].raw.imu.sequence); });

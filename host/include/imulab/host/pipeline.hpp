@@ -80,7 +80,7 @@ class SimulatedSource final : public Source {
  public:
   struct Options {
     std::string scenario = "random-motion";  // a ready scenario (sim::builtin_scenario)
-    double duration_s = 24.0 * 3600.0;       // s, how long the board runs
+    double duration_s = 24.0 * 3600.0;       // s, how long the board runs (≤ 0: the scenario's own)
     std::string model = "mpu6050";           // sim::named_model
     sim::SimConfig config{};                 // rate, seed, ranges
   };
@@ -317,6 +317,7 @@ class Pipeline {
   std::vector<ProcessedSample> frame_samples_;
   std::vector<std::pair<int, std::string>> frame_slots_;
   std::chrono::steady_clock::time_point last_frame_;
+  std::chrono::steady_clock::time_point frame_first_arrival_;
   std::uint64_t frame_no_ = 0;
   double busy_s_ = 0.0;
   std::chrono::steady_clock::time_point load_t0_;

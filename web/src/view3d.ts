@@ -1,0 +1,73 @@
+// The board's orientation in 3-D: a GY-521-like board (the chip's axes drawn on it) in the ENU frame.
+import * as THREE from 'three';
+
+export class BoardView {
+  private renderer: THREE.WebGLRenderer | null = null;
+  private scene = new THREE.Scene();
+  private camera = new THREE.PerspectiveCamera(40, 1, 0.1, 100);
+  private board = new THREE.Group();
+  private truth = new THREE.Group();
+  readonly ok: boolean;
+
+  constructor(private el: HTMLElement) {
+    try {
+      this.renderer = new THREE.WebGLRenderer({ antialias: true, preserveDrawingBuffer: true });
+    } catch {
+      this.renderer = null;
+    }
+    this.ok = this.renderer !== null;
+    if (!this.renderer) {
+      el.textContent = 'no WebGL in this browser: the 3-D view is off';
+      return;
+    }
+    el.appendChild(this.renderer.domElement);
+    // Earth frame ENU drawn with z up: three.js is y-up, so the world group maps (x, y, z) → (x, z, −y).
+    const world = new THREE.Group();
+    world.rotation.x = -Math.PI / 2;
+    this.scene.add(world);
+    this.scene.background = new THREE.Color(0xf4f5f7);
+    this.scene.add(new THREE.AmbientLight(0xffffff, 0.7));
+    const light = new THREE.DirectionalLight(0xffffff, 1.2);
+    light.position.set(3, 5, 4);
+    this.scene.add(light);
+    const pcb = new THREE.Mesh(new THREE.BoxGeometry(2.0, 1.6, 0.12), new THREE.MeshStandardMaterial({ color: 0x1f5fa8 }));
+    const chip = new THREE.Mesh(new THREE.BoxGeometry(0.5, 0.5, 0.1), new THREE.MeshStandardMaterial({ color: 0x222222 }));
+    chip.position.z = 0.1;
+    this.board.add(pcb, chip, new THREE.AxesHelper(1.4));
+    world.add(this.board);
+    const ghost = new THREE.Mesh(
+      new THREE.BoxGeometry(2.0, 1.6, 0.12),
+      new THREE.MeshBasicMaterial({ color: 0x888888, wireframe: true }),
+    );
+    this.truth.add(ghost);
+    this.truth.visible = false;
+    world.add(this.truth);
+    const grid = new THREE.GridHelper(6, 12, 0xbbbbbb, 0xdddddd);
+    grid.rotation.x = Math.PI / 2;
+    grid.position.z = -1.2;
+    world.add(grid);
+    this.camera.position.set(3.2, 2.6, 4.2);
+    this.camera.lookAt(0, 0, 0);
+    this.resize();
+    new ResizeObserver(() => this.resize()).observe(el);
+  }
+
+  private resize() {
+    if (!this.renderer) return;
+    const w = this.el.clientWidth || 300, h = this.el.clientHeight || 240;
+    this.renderer.setSize(w, h);
+    this.camera.aspect = w / h;
+    this.camera.updateProjectionMatrix();
+  }
+
+  // q = [w, x, y, z], q_earth_sensor (Hamilton, ENU).
+  set(q: number[] | undefined, truth: number[] | undefined) {
+    if (!this.renderer) return;
+    if (q) this.board.quaternion.set(q[1], q[2], q[3], q[0]);
+    if (truth) {
+      this.truth.visible = true;
+      this.truth.quaternion.set(truth[1], truth[2], truth[3], truth[0]);
+    }
+    this.renderer.render(this.scene, this.camera);
+  }
+}

@@ -1,0 +1,330 @@
+// Browser tests of the dashboard: a real `imulab serve` on the simulated board and Debian's Chromium
+// driven by playwright-core (headless). Screenshots go to the artefact directory; their paths are printed.
+//
+//   node web/tests/browser.mjs IMULAB_BINARY ARTEFACT_DIR [--measure]
+//
+// --measure adds the performance measurements (1 kHz input: server CPU, page fps, latency).
+import { spawn, execFileSync } from 'node:child_process';
+import { mkdtempSync, mkdirSync, readFileSync, writeFileSync, rmSync } from 'node:fs';
+import http from 'node:http';
+import os from 'node:os';
+import path from 'node:path';
+import { chromium } from 'playwright-core';
+
+const [bin, artefacts = 'build/web-artifacts'] = process.argv.slice(2).filter((a) => !a.startsWith('--'));
+const measure = process.argv.includes('--measure');
+if (!bin) {
+  console.error('usage: node web/tests/browser.mjs IMULAB_BINARY ARTEFACT_DIR [--measure]');
+  process.exit(2);
+}
+mkdirSync(artefacts, { recursive: true });
+const CHROMIUM = process.env.CHROMIUM || '/usr/bin/chromium';
+
+let failures = 0;
+const results = [];
+function check(cond, what) {
+  if (!cond) { failures++; console.log(`  FAIL ${what}`); } else console.log(`  ok   ${what}`);
+  return cond;
+}
+const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
+
+// Starts `imulab serve` on a free port; resolves with its base URL once it listens.
+function startServer(extra = []) {
+  const rec = mkdtempSync(path.join(os.tmpdir(), 'imulab-rec-'));
+  const child = spawn(bin, ['serve', '--listen', '127.0.0.1:0', '--recordings', rec, ...extra], { stdio: ['ignore', 'pipe', 'pipe'] });
+  let err = '';
+  child.stderr.on('data', (d) => { err += d; });
+  return new Promise((resolve, reject) => {
+    let out = '';
+    const timer = setTimeout(() => reject(new Error(`serve did not start: ${out} ${err}`)), 15000);
+    child.stdout.on('data', (d) => {
+      out += d;
+      const m = /http:\/\/(127\.0\.0\.1:\d+)\//.exec(out);
+      if (m) { clearTimeout(timer); resolve({ child, base: `http://${m[1]}`, rec, stop: () => stopServer(child, rec) }); }
+    });
+    child.on('exit', (code) => { clearTimeout(timer); reject(new Error(`serve exited (${code}): ${err}`)); });
+  });
+}
+function stopServer(child, rec) {
+  return new Promise((resolve) => {
+    child.removeAllListeners('exit');
+    child.on('exit', () => { rmSync(rec, { recursive: true, force: true }); resolve(); });
+    child.kill('SIGTERM');
+  });
+}
+
+async function post(base, p, body, type = 'application/json') {
+  const r = await fetch(base + p, { method: 'POST', headers: { 'Content-Type': type }, body: typeof body === 'string' ? body : JSON.stringify(body) });
+  let j = null;
+  try { j = await r.json(); } catch { /* not JSON */ }
+  return { status: r.status, json: j };
+}
+
+async function launch() {
+  // playwright's launch() gives the browser a fresh, temporary user-data dir of its own each time.
+  const userDir = mkdtempSync(path.join(os.tmpdir(), 'imulab-chromium-'));
+  const args = ['--disable-background-networking', '--disable-component-update', '--disable-sync',
+    '--no-first-run', '--disable-default-apps', '--use-gl=swiftshader', '--enable-unsafe-swiftshader'];
+  if (process.getuid && process.getuid() === 0) args.push('--no-sandbox');
+  const browser = await chromium.launch({ executablePath: CHROMIUM, headless: true, args });
+  return { browser, userDir };
+}
+
+async function shot(page, name) {
+  const file = path.resolve(artefacts, `${name}.png`);
+  await page.screenshot({ path: file, fullPage: true });
+  console.log(`  screenshot: ${file}`);
+  return file;
+}
+
+const state = (page) => page.evaluate(() => {
+  const s = window.__imulab;
+  return { frames: s.perf.frames, samples: s.perf.samples, lastT: s.perf.lastT, fps: s.perf.fps, latency: s.perf.latencyMs.slice(),
+    accPoints: s.plots.acc?.w.t.length ?? 0, anglePoints: s.plots.angle?.w.t.length ?? 0, last: s.last };
+});
+
+async function pageTests(browser) {
+  const srv = await startServer(['--rate', '200']);
+  const page = await browser.newPage({ viewport: { width: 1400, height: 1000 }, acceptDownloads: true });
+  const errors = [];
+  page.on('pageerror', (e) => errors.push(String(e)));
+  try {
+    console.log('page loads and plots move');
+    await page.goto(srv.base + '/');
+    await page.waitForFunction(() => window.__imulab && window.__imulab.perf.samples > 100, null, { timeout: 15000 });
+    const a = await state(page);
+    const acc1 = await page.locator('#plot-acc canvas').screenshot();
+    await sleep(1500);
+    const b = await state(page);
+    const acc2 = await page.locator('#plot-acc canvas').screenshot();
+    check(b.lastT > a.lastT + 1.0, `stream time advanced ${a.lastT.toFixed(2)} → ${b.lastT.toFixed(2)} s in 1.5 s`);
+    check(b.accPoints > a.accPoints, `accelerometer plot grew ${a.accPoints} → ${b.accPoints} points`);
+    check(b.anglePoints > 0, 'angle plot has points');
+    check(!acc1.equals(acc2), 'accelerometer plot pixels changed');
+    const rate = b.last.status.rate_hz;
+    check(Math.abs(rate - 200) < 10, `link status reports the board's rate (${rate} Hz, expected 200 ± 10)`);
+    const shown = /(\d+) Hz/.exec(await page.textContent('#link'));
+    check(shown && Math.abs(Number(shown[1]) - 200) <= 10, `link status shows the rate (${shown?.[0]})`);
+    check((await page.textContent('#numbers')).includes('acc (m/s²)'), 'the numbers table is filled');
+    await shot(page, 'dashboard-live');
+
+    console.log('estimator switch and a live parameter change change the plotted angles');
+    // Two copies of the same estimator agree; after a parameter change on one they differ.
+    let r = await post(srv.base, '/api/estimators', { estimators: [{ name: 'madgwick', params: { beta: 0.05 } }] });
+    check(r.status === 200 && r.json.estimators[0].name === 'madgwick', 'switched to madgwick (POST /api/estimators)');
+    await page.waitForFunction(() => window.__imulab.last.est.length === 1 && window.__imulab.last.est[0].name === 'madgwick');
+    await page.waitForSelector('#est-add');
+    await page.selectOption('#est-add', 'madgwick');
+    await page.click('#est-add-btn');
+    await page.waitForFunction(() => window.__imulab.last.est.length === 2 && window.__imulab.last.n > 0, null, { timeout: 10000 });
+    check(true, 'added a second estimator from the page');
+    // Restart both together, so that they run from the same first sample on.
+    r = await post(srv.base, '/api/estimators', { estimators: [{ name: 'madgwick', params: { beta: 0.05 } }, { name: 'madgwick', params: { beta: 0.05 } }] });
+    const ids = r.json.estimators.map((e) => e.id);
+    await page.waitForFunction((id) => window.__imulab.last.est[1]?.id === id && window.__imulab.status?.estimators?.[1]?.id === id, ids[1], { timeout: 10000 });
+    await page.waitForSelector(`.estimator[data-id="${ids[1]}"]`);
+    await sleep(1500);
+    let f = (await state(page)).last;
+    const diff = (fr) => Math.max(...fr.est[0].roll.map((v, i) => Math.abs(v - fr.est[1].roll[i])), ...fr.est[0].pitch.map((v, i) => Math.abs(v - fr.est[1].pitch[i])));
+    const before = diff(f);
+    // Change beta on the second one through its number field in the panel.
+    const second = page.locator('.estimator').nth(1).locator('input.param-value[data-key="beta"]');
+    await second.fill('0.9');
+    await second.dispatchEvent('change');
+    await page.waitForFunction(() => window.__imulab.status?.estimators?.[1]?.params?.beta === 0.9, null, { timeout: 5000 });
+    await sleep(3000);
+    f = (await state(page)).last;
+    const after = diff(f);
+    check(before < 1e-6, `two madgwick copies agree before the change (max |Δ| ${before.toExponential(2)}°)`);
+    check(after > 0.05, `after beta 0.05 → 0.9 on one copy their angles differ (max |Δ| ${after.toFixed(3)}°)`);
+    // Another estimator by name from the page's list.
+    const names = await page.$$eval('.estimator select.est-name option', (o) => o.map((x) => x.value));
+    const other = names.find((n) => n !== 'madgwick');
+    await page.locator('.estimator').nth(0).locator('select.est-name').selectOption(other);
+    await page.waitForFunction((n) => window.__imulab.last.est[0]?.name === n, other, { timeout: 5000 });
+    check(true, `switched the first estimator to ${other} from the page`);
+    await shot(page, 'dashboard-estimators');
+
+    console.log('record → stop → download gives a CSV that imulab info accepts');
+    await page.click('#rec-start');
+    await page.waitForFunction(() => window.__imulab.last.status.recording && window.__imulab.last.status.recorded_rows > 200, null, { timeout: 10000 });
+    await page.click('#rec-stop');
+    await page.waitForSelector('#recordings a.recording');
+    const dl = page.waitForEvent('download');
+    await page.locator('#recordings a.recording').first().click();
+    const d = await dl;
+    const csv = path.resolve(artefacts, 'recording.csv');
+    await d.saveAs(csv);
+    let infoOut = '';
+    try { infoOut = execFileSync(bin, ['info', csv, '--json'], { encoding: 'utf8' }); } catch (e) { infoOut = ''; }
+    const info = infoOut ? JSON.parse(infoOut) : null;
+    check(info !== null, `imulab info accepts ${csv}`);
+    if (info) {
+      const n = info.samples ?? info.sample_count ?? 0;
+      check(n > 200, `the recording holds ${n} samples`);
+    }
+    await shot(page, 'dashboard-recorded');
+
+    console.log('calibration: hold still (gyro bias) on a resting simulated board');
+    r = await post(srv.base, '/api/source', { kind: 'sim', scenario: 'static-tilt', rate_hz: 200 });
+    check(r.status === 200, 'switched to the static-tilt simulated board');
+    await sleep(500);
+    await page.click('#cal-gyro');
+    await page.waitForFunction(() => window.__imulab.last.status.calibration.startsWith('gyro bias'), null, { timeout: 10000 });
+    const cal = (await state(page)).last.status.calibration;
+    check(true, `applied: ${cal}`);
+    await shot(page, 'dashboard-calibrated');
+
+    console.log('Kalman playground');
+    await page.click('button.tab[data-tab="kalman"]');
+    await page.selectOption('#kf-preset', 'fig22');
+    const k22 = await page.evaluate(() => window.__kalman);
+    // The measurement noise variance is 5 °²: its RMS error is √5 ≈ 2.24° (±15 % for 451 samples).
+    check(Math.abs(k22.rms.meas - Math.sqrt(5)) < 0.15 * Math.sqrt(5), `measurement RMS ${k22.rms.meas.toFixed(3)}° ≈ √5`);
+    check(k22.rms.kf < k22.rms.meas, `the Kalman estimate (${k22.rms.kf.toFixed(3)}°) beats the raw measurement`);
+    // Steady-state gain of the scalar filter: P⁻ = (Q + √(Q² + 4QR))/2, K = P⁻/(P⁻ + R).
+    const Pm = (0.1 + Math.sqrt(0.01 + 4 * 0.1 * 5)) / 2;
+    check(Math.abs(k22.gain - Pm / (Pm + 5)) < 1e-6, `final gain ${k22.gain.toFixed(5)} = steady state ${(Pm / (Pm + 5)).toFixed(5)}`);
+    await shot(page, 'kalman-fig22');
+    for (const fig of ['fig23', 'fig24', 'fig25']) {
+      await page.selectOption('#kf-preset', fig);
+      await shot(page, `kalman-${fig}`);
+    }
+    check(errors.length === 0, `no errors in the page${errors.length ? ': ' + errors.join('; ') : ''}`);
+  } finally {
+    await page.close();
+    await srv.stop();
+  }
+}
+
+async function badRequests() {
+  console.log('bad requests get 400 with a message');
+  const srv = await startServer();
+  try {
+    const cases = [
+      ['/api/source', '{"kind":', 'application/json', 'not valid JSON'],
+      ['/api/source', '[1,2]', 'application/json', 'JSON object'],
+      ['/api/source', { kind: 'bogus' }, 'application/json', "'kind'"],
+      ['/api/source', { kind: 'sim', rate_hz: -5 }, 'application/json', 'rate_hz'],
+      ['/api/source', { kind: 'sim', rate_hz: 'fast' }, 'application/json', 'number'],
+      ['/api/source', { kind: 'replay', file: '../../etc/passwd' }, 'application/json', 'not a recording name'],
+      ['/api/source', { kind: 'sim', extra: 1 }, 'application/json', "unknown field 'extra'"],
+      ['/api/source', 'kind=sim', 'application/x-www-form-urlencoded', 'Content-Type'],
+      ['/api/estimators', { estimators: [{ name: 'no-such-filter' }] }, 'application/json', 'no-such-filter'],
+      ['/api/estimators', { estimators: [] }, 'application/json', 'at least one'],
+      ['/api/estimators/param', { id: 1, key: 'nope', value: 1 }, 'application/json', 'nope'],
+      ['/api/estimators/param', { id: 1, key: 'beta', value: 'x' }, 'application/json', 'value'],
+      ['/api/recording/start', { name: '../evil' }, 'application/json', 'not a valid recording name'],
+      ['/api/calibration/gyro-bias', { seconds: 1e9 }, 'application/json', 'seconds'],
+      ['/api/replay', { speed: 0 }, 'application/json', 'speed'],
+    ];
+    for (const [p, body, type, needle] of cases) {
+      const r = await post(srv.base, p, body, type);
+      check(r.status === 400 && r.json && String(r.json.error).includes(needle),
+        `POST ${p} ${typeof body === 'string' ? body : JSON.stringify(body)} → ${r.status} ${r.json?.error ?? ''}`);
+    }
+    let r = await fetch(srv.base + '/api/stream?rate=1000');
+    check(r.status === 400, `GET /api/stream?rate=1000 → ${r.status}`);
+    r = await fetch(srv.base + '/api/recordings/..%2F..%2Fetc%2Fpasswd');
+    check(r.status === 400 || r.status === 404, `GET /api/recordings/../../etc/passwd → ${r.status}`);
+    r = await fetch(srv.base + '/../../etc/passwd');
+    check(r.status === 404, `GET /../../etc/passwd → ${r.status} (only the page's own files are served)`);
+    const u = new URL(srv.base);
+    const hostStatus = await new Promise((resolve) => {
+      http.get({ host: u.hostname, port: u.port, path: '/api/status', headers: { Host: 'evil.example:8080' } }, (res) => { res.resume(); resolve(res.statusCode); })
+        .on('error', () => resolve(0));
+    });
+    check(hostStatus === 400, `a foreign Host header (DNS rebinding) → ${hostStatus}`);
+  } finally {
+    await srv.stop();
+  }
+}
+
+// 50 stream clients, one of which never reads: the pipeline keeps its rate and records every sample.
+async function stalledClients() {
+  console.log('50 stream clients, one stalled, at 1 kHz');
+  const srv = await startServer(['--rate', '1000']);
+  const url = new URL(srv.base + '/api/stream');
+  const sockets = [];
+  const counts = new Array(50).fill(0);
+  try {
+    for (let i = 0; i < 50; i++) {
+      const req = http.get({ host: url.hostname, port: url.port, path: '/api/stream' }, (res) => {
+        if (i === 0) { res.pause(); res.socket.pause(); return; }  // stalled: never reads
+        res.on('data', (d) => { counts[i] += d.length; });
+      });
+      req.on('error', () => {});
+      sockets.push(req);
+    }
+    await sleep(1000);
+    let r = await post(srv.base, '/api/recording/start', { name: 'stall-test' });
+    check(r.status === 200, 'recording started');
+    await sleep(12000);
+    const st = await (await fetch(srv.base + '/api/status')).json();
+    r = await post(srv.base, '/api/recording/stop', {});
+    check(st.stream.clients === 49, `${st.stream.clients} stream clients left: the stalled one was cut off once its socket stayed full`);
+    check(Math.abs(st.rate_hz - 1000) < 30, `pipeline rate ${st.rate_hz.toFixed(1)} Hz with a stalled client (1000 ± 30)`);
+    const readers = counts.slice(1).filter((c) => c > 0).length;
+    check(readers === 49, `${readers} of 49 reading clients received data`);
+    const csv = path.join(srv.rec, 'stall-test.csv');
+    const info = JSON.parse(execFileSync(bin, ['info', csv, '--json'], { encoding: 'utf8' }));
+    const text = readFileSync(csv, 'utf8');
+    writeFileSync(path.resolve(artefacts, 'stall-test-info.json'), JSON.stringify(info, null, 2));
+    const rows = text.split('\n').filter((l) => l && !l.startsWith('#')).slice(1);
+    const seq = rows.map((l) => Number(l.split(',')[1]));
+    let gaps = 0;
+    for (let i = 1; i < seq.length; i++) if (seq[i] !== seq[i - 1] + 1) gaps++;
+    check(rows.length > 11500, `${rows.length} rows recorded in ~12 s at 1 kHz`);
+    check(gaps === 0, `no sequence gaps in the recording (${gaps})`);
+  } finally {
+    for (const s of sockets) s.destroy();
+    await srv.stop();
+  }
+}
+
+// The performance figures at 1 kHz input (--measure).
+async function measurements(browser) {
+  console.log('measurements at 1 kHz: server CPU, page fps with four 10 s plots, latency');
+  const srv = await startServer(['--rate', '1000']);
+  const page = await browser.newPage({ viewport: { width: 1400, height: 1000 } });
+  try {
+    await page.goto(srv.base + '/');
+    await page.waitForFunction(() => window.__imulab && window.__imulab.perf.lastT > 11, null, { timeout: 30000 });
+    const ticks = os.constants ? 100 : 100;  // USER_HZ
+    const cpu = () => { const f = readFileSync(`/proc/${srv.child.pid}/stat`, 'utf8').split(') ')[1].split(' '); return Number(f[11]) + Number(f[12]); };
+    const c0 = cpu(), t0 = Date.now();
+    await sleep(10000);
+    const c1 = cpu(), t1 = Date.now();
+    const cpuPct = ((c1 - c0) / ticks) / ((t1 - t0) / 1000) * 100;
+    const s = await state(page);
+    const lat = s.latency.slice().sort((x, y) => x - y);
+    const q = (p) => lat[Math.min(lat.length - 1, Math.floor(p * lat.length))];
+    const fig = { server_cpu_percent_of_one_core: cpuPct, page_fps: s.fps, points_per_plot: s.accPoints,
+      latency_ms_median: q(0.5), latency_ms_p95: q(0.95), latency_ms_max: lat[lat.length - 1] };
+    writeFileSync(path.resolve(artefacts, 'measurements.json'), JSON.stringify(fig, null, 2));
+    console.log(`  ${JSON.stringify(fig)}`);
+    check(cpuPct <= 10, `server CPU ${cpuPct.toFixed(1)} % of one core at 1 kHz with a page connected (≤ 10 %)`);
+    check(s.fps >= 30, `page ${s.fps.toFixed(1)} frames/s with four plots of a 10 s window (≥ 30)`);
+    check(q(0.95) <= 100, `95 % of frames reach the page within ${q(0.95).toFixed(1)} ms (≤ 100 ms)`);
+    await shot(page, 'dashboard-1khz');
+  } finally {
+    await page.close();
+    await srv.stop();
+  }
+}
+
+const { browser, userDir } = await launch();
+try {
+  await pageTests(browser);
+  await badRequests();
+  await stalledClients();
+  if (measure) await measurements(browser);
+} catch (e) {
+  failures++;
+  console.log(`  FAIL ${e.stack || e}`);
+} finally {
+  await browser.close();
+  rmSync(userDir, { recursive: true, force: true });
+}
+console.log(failures ? `browser tests: ${failures} failed` : 'browser tests: all passed');
+process.exit(failures ? 1 : 0);
