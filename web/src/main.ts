@@ -36,6 +36,32 @@ class Window {
   }
   clear() { this.t = []; for (const c of this.cols) c.length = 0; }
   data(): uPlot.AlignedData { return [this.t, ...this.cols] as unknown as uPlot.AlignedData; }
+  // At most ~2 points per pixel column: each bucket of samples becomes its first and last time with
+  // the bucket's min and max of every column (the envelope a plot of all points would show).
+  view(from: number, pixels: number): uPlot.AlignedData {
+    let i0 = 0;
+    while (i0 < this.t.length && this.t[i0] < from) i0++;
+    const n = this.t.length - i0;
+    const buckets = Math.max(1, Math.floor(pixels));
+    if (n <= 2 * buckets) {
+      return [this.t.slice(i0), ...this.cols.map((c) => c.slice(i0))] as unknown as uPlot.AlignedData;
+    }
+    const per = n / buckets;
+    const t: number[] = [];
+    const cols: (number | null)[][] = this.cols.map(() => []);
+    for (let b = 0; b < buckets; b++) {
+      const a = i0 + Math.floor(b * per), e = i0 + Math.floor((b + 1) * per);
+      if (e <= a) continue;
+      t.push(this.t[a], this.t[e - 1]);
+      for (let c = 0; c < this.cols.length; c++) {
+        const src = this.cols[c];
+        let lo = Infinity, hi = -Infinity;
+        for (let i = a; i < e; i++) { const v = src[i]; if (v != null) { if (v < lo) lo = v; if (v > hi) hi = v; } }
+        cols[c].push(isFinite(lo) ? lo : null, isFinite(hi) ? hi : null);
+      }
+    }
+    return [t, ...cols] as unknown as uPlot.AlignedData;
+  }
 }
 
 interface Plot { u: uPlot; w: Window; el: HTMLElement }
@@ -161,8 +187,12 @@ function render() {
     for (const p of Object.values(plots)) {
       const n = p.w.t.length;
       if (!n) continue;
-      p.u.setData(p.w.data(), false);
-      if (!zoomed) p.u.setScale('x', { min: Math.max(p.w.t[0], p.w.t[n - 1] - windowS), max: p.w.t[n - 1] });
+      if (zoomed) {
+        p.u.setData(p.w.data(), false);
+      } else {
+        p.u.setData(p.w.view(p.w.t[n - 1] - windowS, p.u.bbox.width / devicePixelRatio), false);
+        p.u.setScale('x', { min: Math.max(p.w.t[0], p.w.t[n - 1] - windowS), max: p.w.t[n - 1] });
+      }
     }
   }
   requestAnimationFrame(render);
