@@ -1,7 +1,10 @@
 // imulab simulate — a simulated MPU6050 run (motion scenario + chip error model) written as a raw log
 // with the truth beside the measurements (docs/simulator.md).
 #include <array>
+#include <atomic>
 #include <chrono>
+#include <csignal>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <memory>
@@ -9,6 +12,7 @@
 #include <sstream>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 #include <fmt/format.h>
 
@@ -16,6 +20,7 @@
 #include "imulab/host/csv_log.hpp"
 #include "imulab/host/log_io.hpp"
 #include "imulab/host/progress.hpp"
+#include "imulab/host/sim/pty_board.hpp"
 #include "imulab/host/sim/simulator.hpp"
 
 namespace imulab::app {
@@ -35,7 +40,66 @@ struct SimulateArgs {
   int chips = 1;
   bool show_model = false;
   std::string out;
+  // The board on a pseudo-terminal (--pty).
+  bool pty = false;
+  std::string link;
+  double baud = 0.0;
+  double corrupt = 0.0;
+  std::uint64_t corrupt_seed = 1;
+  std::vector<std::string> drops;
+  bool autostart = false;
+  bool loop = false;
+  std::string stats;
 };
+
+std::atomic<bool> g_stop{false};
+extern "C" void on_stop_signal(int /*signal*/) { g_stop.store(true); }
+
+void run_pty(const SimulateArgs& a, host::sim::Scenario scenario, host::sim::SensorModel model,
+             const host::sim::SimConfig& cfg) {
+  host::sim::PtyBoardOptions o;
+  o.scenario = std::move(scenario);
+  o.model = std::move(model);
+  o.config = cfg;
+  o.link = a.link;
+  o.baud = a.baud;
+  o.corrupt = a.corrupt;
+  o.corrupt_seed = a.corrupt_seed;
+  o.autostart = a.autostart;
+  o.loop = a.loop;
+  for (const auto& d : a.drops) {
+    const auto colon = d.find(':');
+    double at = 0.0, len = 0.0;
+    try {
+      if (colon == std::string::npos) throw std::invalid_argument(d);
+      at = std::stod(d.substr(0, colon));
+      len = std::stod(d.substr(colon + 1));
+    } catch (const std::exception&) {
+      throw std::invalid_argument(fmt::format("--drop '{}': expected AT_S:FOR_S, e.g. 5:1.5", d));
+    }
+    if (!(at >= 0.0 && len > 0.0))
+      throw std::invalid_argument(fmt::format("--drop '{}': need AT ≥ 0, FOR > 0", d));
+    o.drops.emplace_back(at, len);
+  }
+  host::sim::PtyBoard board(std::move(o));
+  std::signal(SIGINT, on_stop_signal);
+  std::signal(SIGTERM, on_stop_signal);
+  std::signal(SIGPIPE, SIG_IGN);
+  fmt::print("pty: {}{}\n", board.path(), a.link.empty() ? "" : fmt::format(" (link {})", a.link));
+  std::fflush(stdout);
+  board.run(g_stop, [](const std::string& path) {
+    fmt::print("pty: {} (reopened)\n", path);
+    std::fflush(stdout);
+  });
+  const std::string json = board.stats().json();
+  fmt::print("stats: {}\n", json);
+  std::fflush(stdout);
+  if (!a.stats.empty()) {
+    std::ofstream f(a.stats);
+    f << json << "\n";
+    if (!f) throw std::runtime_error(fmt::format("cannot write {}", a.stats));
+  }
+}
 
 bool is_file_name(const std::string& s) {
   return s.ends_with(".json") || s.find('/') != std::string::npos || std::filesystem::is_regular_file(s);
@@ -67,8 +131,8 @@ void run(const SimulateArgs& a) {
     fmt::print("{}\n", host::sim::model_to_json(model));
     if (a.out.empty()) return;
   }
-  if (a.out.empty()) throw std::invalid_argument("--out LOG.csv|LOG.hdf5 is required");
-  host::format_for_output(a.out);  // refuses an unknown extension before the work is done
+  if (a.out.empty() && !a.pty) throw std::invalid_argument("--out LOG.csv|LOG.hdf5 (or --pty) is required");
+  if (!a.pty) host::format_for_output(a.out);  // refuses an unknown extension before the work is done
 
   host::sim::SimConfig cfg;
   cfg.rate_hz = a.rate_hz;
@@ -81,6 +145,11 @@ void run(const SimulateArgs& a) {
   if (a.earth_rate) cfg.earth_rate = true;
   cfg.latitude_deg = a.latitude;
   cfg.chips = a.chips;
+  if (a.pty) {
+    if (!a.out.empty()) throw std::invalid_argument("--pty streams to the pseudo-terminal; drop --out");
+    run_pty(a, std::move(scenario), model, cfg);
+    return;
+  }
 
   std::size_t rows = 0;
   double last_time_s = 0.0;
@@ -162,6 +231,23 @@ void add_simulate_command(CLI::App& app) {
       ->check(CLI::Range(-90.0, 90.0));
   cmd->add_flag("--show-model", a->show_model, "Print the error model's parameters as JSON");
   cmd->add_option("--out", a->out, "Output log: .csv or .hdf5");
+  cmd->add_flag("--pty", a->pty,
+                "Be a board instead: open a pseudo-terminal that speaks the imulab wire protocol "
+                "(docs/protocol.md) in real time; prints 'pty: PATH', streams after a start command");
+  cmd->add_option("--link", a->link, "With --pty: keep a symlink at this path to the current pty");
+  cmd->add_option("--baud", a->baud, "With --pty: emulate a UART of this baud rate (8N1), 0 = unlimited")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 1e8));
+  cmd->add_option("--corrupt", a->corrupt, "With --pty: fraction of the bytes sent that get damaged")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 0.999));
+  cmd->add_option("--corrupt-seed", a->corrupt_seed, "With --pty: seed of the damage")->capture_default_str();
+  cmd->add_option("--drop", a->drops,
+                  "With --pty: AT:FOR — after AT s of streaming the pty goes away for FOR s (a new pty "
+                  "comes back behind --link); repeatable");
+  cmd->add_flag("--autostart", a->autostart, "With --pty: stream without waiting for a start command");
+  cmd->add_flag("--loop", a->loop, "With --pty: start the scenario over when it ends instead of stopping");
+  cmd->add_option("--stats", a->stats, "With --pty: write what the board did (JSON) to this file at the end");
   cmd->callback([a] { run(*a); });
 }
 

@@ -32,5 +32,7 @@ void add_eval_command(CLI::App& app);
 void add_estimators_command(CLI::App& app);
 void add_navigate_command(CLI::App& app);
 void add_serve_command(CLI::App& app);
+void add_record_command(CLI::App& app);
+void add_ports_command(CLI::App& app);
 
 }  // namespace imulab::app

@@ -59,8 +59,12 @@ int run(int argc, char** argv) {
   imulab::app::add_estimators_command(app);
   imulab::app::add_navigate_command(app);
   imulab::app::add_serve_command(app);
+  imulab::app::add_record_command(app);
+  imulab::app::add_ports_command(app);
   try {
     app.parse(argc, argv);
+  } catch (const CLI::RuntimeError& e) {  // a verb's own exit status
+    return e.get_exit_code();
   } catch (const CLI::ParseError& e) {
     return app.exit(e);
   } catch (const imulab::host::InputError& e) {

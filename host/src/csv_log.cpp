@@ -1801,7 +1801,17 @@ CsvLogWriter::CsvLogWriter(const std::string& path, const Metadata& meta, Layout
   l.truth_q = layout_.truth_q;
   l.truth_pos = layout_.truth_pos;
   l.extra = layout_.extra_columns;
-  buffer_ = metadata_block(meta) + header_row(l);
+  buffer_ = metadata_block(meta);
+  for (const auto& [key, width] : layout_.live_meta) {
+    if (meta.get(key))
+      throw std::invalid_argument(
+          fmt::format("CsvLogWriter {}: live key '{}' is also in the metadata", path_, key));
+    buffer_ += "# " + key + ": ";
+    live_.push_back({key, width, buffer_.size(), {}, false});
+    buffer_.append(width, ' ');
+    buffer_ += '\n';
+  }
+  buffer_ += header_row(l);
   fd_ = open_for_writing(path_);
   flush();  // the header is on disk at once: the file is readable from the start
 }
@@ -1850,9 +1860,30 @@ void CsvLogWriter::append_with_truth(const ImuSampled& sample, const Truth& trut
   if (std::chrono::steady_clock::now() - last_flush_ >= flush_interval_) flush();
 }
 
+void CsvLogWriter::set_live_meta(std::string_view key, std::string_view value) {
+  for (LiveMeta& m : live_) {
+    if (m.key != key) continue;
+    if (value.size() > m.width || value.find_first_of("\r\n") != std::string_view::npos)
+      throw std::invalid_argument(fmt::format(
+          "CsvLogWriter {}: value for '{}' longer than {} or not one line: {}", path_, key, m.width, value));
+    m.value = std::string(value);
+    m.dirty = true;
+    return;
+  }
+  throw std::invalid_argument(fmt::format("CsvLogWriter {}: '{}' is not a live metadata key", path_, key));
+}
+
 void CsvLogWriter::flush() {
   if (fd_ < 0) return;
   write_all(fd_, path_, buffer_);
+  for (LiveMeta& m : live_) {  // after the rows: the counters never describe rows the file lacks
+    if (!m.dirty) continue;
+    std::string v = m.value;
+    v.append(m.width - v.size(), ' ');
+    if (::pwrite(fd_, v.data(), v.size(), static_cast<off_t>(m.offset)) != static_cast<ssize_t>(v.size()))
+      throw_io("cannot write", path_, errno);
+    m.dirty = false;
+  }
   buffer_.clear();
   last_flush_ = std::chrono::steady_clock::now();
 }

@@ -74,6 +74,10 @@ class CsvLogWriter {
     bool truth_q = false;                    // true_qw..true_qz columns (reference orientation)
     bool truth_pos = false;                  // true_pos_x_m..true_pos_z_m columns (reference position)
     std::vector<std::string> extra_columns;  // names, unit included
+    // Metadata whose values change while recording (counters): `# key: value` lines with room for
+    // `width` characters, rewritten in place at every flush (set_live_meta), so that even a file cut by
+    // a crash carries the values of its last flush.
+    std::vector<std::pair<std::string, std::size_t>> live_meta;
   };
   // The reference of one row, for layouts with truth_q / truth_pos (NaN where it dropped out).
   struct Truth {
@@ -90,6 +94,9 @@ class CsvLogWriter {
   void append(const ImuSampled& sample, std::span<const double> extra = {});
   // Same, with the reference columns the layout asks for.
   void append_with_truth(const ImuSampled& sample, const Truth& truth, std::span<const double> extra = {});
+  // New value of a Layout::live_meta key, written at the next flush. Throws std::invalid_argument for
+  // an unknown key, a value longer than its width, or a line break.
+  void set_live_meta(std::string_view key, std::string_view value);
   void flush();  // hands buffered rows to the OS now
   void close();  // flush and close; further appends throw
   std::size_t rows() const { return rows_; }
@@ -102,6 +109,14 @@ class CsvLogWriter {
   std::string buffer_;
   int fd_ = -1;
   std::size_t rows_ = 0;
+  struct LiveMeta {
+    std::string key;
+    std::size_t width = 0;
+    std::size_t offset = 0;  // file offset of the value
+    std::string value;
+    bool dirty = false;
+  };
+  std::vector<LiveMeta> live_;
 };
 
 }  // namespace imulab::host
