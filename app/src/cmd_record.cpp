@@ -18,6 +18,7 @@
 #include <fmt/format.h>
 
 #include "commands.hpp"
+#include "imulab/host/calibration_file.hpp"
 #include "imulab/host/csv_log.hpp"
 #include "imulab/host/live_source.hpp"
 
@@ -37,6 +38,7 @@ struct RecordArgs {
   double wait_s = 5.0;
   double reconnect_timeout_s = 30.0;
   bool quiet = false;
+  std::string calibration;
 };
 
 std::atomic<bool> g_stop{false};
@@ -73,6 +75,9 @@ host::LiveOptions live_options(const RecordArgs& a) {
 
 int run(const RecordArgs& a) {
   if (a.duration && !(*a.duration > 0.0)) throw std::invalid_argument("--duration must be > 0 s");
+  std::optional<host::CalibrationFile> cal;
+  if (!a.calibration.empty())
+    cal = host::load_calibration(a.calibration);  // refuses a bad file before recording
   host::LiveSource src(live_options(a));
   src.open();
   std::signal(SIGINT, on_record_signal);
@@ -100,6 +105,13 @@ int run(const RecordArgs& a) {
   host::Metadata meta = src.metadata();
   meta.set("recording_started_utc", utc_now());
   if (a.duration) meta.set("recording_duration_requested_s", fmt::format("{}", *a.duration));
+  if (cal) {  // the same keys host::apply_calibration writes
+    meta.set("calibration", a.calibration);
+    std::string applied;
+    if (cal->cal.apply_acc) applied = "accelerometer";
+    if (cal->cal.apply_gyr) applied += applied.empty() ? "gyroscope" : ",gyroscope";
+    meta.set("calibration_applied", applied.empty() ? "no" : applied);
+  }
   host::CsvLogWriter::Layout layout;
   const bool binary = src.mode() == host::LinkMode::Binary;
   const auto& cols = live_options(a).text.columns;
@@ -114,6 +126,7 @@ int run(const RecordArgs& a) {
     for (const char* k : {"device_tx_dropped", "device_i2c_errors", "device_fifo_overflows"})
       layout.live_meta.emplace_back(k, 24);
   }
+  if (cal) layout.live_meta.emplace_back("calibration_samples_flagged", 24);
   host::CsvLogWriter writer(a.out, meta, layout, std::chrono::milliseconds(100));
   writer.set_live_meta("recording_status", "recording (a crash leaves this)");
 
@@ -122,7 +135,7 @@ int run(const RecordArgs& a) {
   std::string status = "complete";
   // Losses as the file's sequence shows them (the source also counts the sample that ended a
   // --duration run, which the file does not hold).
-  std::uint64_t file_lost = 0, file_gaps = 0;
+  std::uint64_t file_lost = 0, file_gaps = 0, cal_flagged = 0;
   std::optional<std::uint32_t> last_seq;
   auto update_meta = [&] {
     for (const auto& [k, v] : src.counter_entries()) {
@@ -144,7 +157,13 @@ int run(const RecordArgs& a) {
         done = true;
         break;
       }
-      writer.append(s);
+      if (cal) {
+        ImuSampled c = s;
+        if (apply(cal->cal, c) != CalibrationStatus::Ok) ++cal_flagged;
+        writer.append(c);
+      } else {
+        writer.append(s);
+      }
       ++rows;
       if (last_seq && s.sequence > *last_seq + 1) file_lost += s.sequence - *last_seq - 1, ++file_gaps;
       last_seq = s.sequence;
@@ -231,6 +250,9 @@ void add_record_command(CLI::App& app) {
                   "Give up when the device stays away this long, s (0: never)")
       ->capture_default_str();
   cmd->add_flag("--quiet", a->quiet, "No live status line");
+  cmd->add_option(
+      "--calibration", a->calibration,
+      "Calibration file (JSON, docs/calibration.md) applied to every sample before it is written");
   cmd->callback([a] {
     const int rc = run(*a);
     if (rc != 0) throw CLI::RuntimeError(rc);

@@ -1,0 +1,133 @@
+// The live path in one process: the simulated board (PtyBoard) on a real pty, read through the
+// pipeline's SerialSource; the text-line parser on the formats of common example sketches; the raw
+// log's live metadata rewritten in place.
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <cmath>
+#include <fstream>
+#include <numbers>
+#include <sstream>
+#include <thread>
+
+#include "imulab/host/csv_log.hpp"
+#include "imulab/host/serial_source.hpp"
+#include "imulab/host/sim/pty_board.hpp"
+#include "imulab/host/text_stream.hpp"
+#include "shared_data.hpp"
+
+namespace imulab::host {
+namespace {
+
+TEST(SerialSource, ReadsTheSimulatedBoardOverAPtyInRealTime) {
+  sim::PtyBoardOptions o;
+  sim::ScenarioOptions so;
+  so.duration_s = 10.0;
+  o.scenario = sim::builtin_scenario("static-tilt", so);
+  o.model = sim::named_model("ideal");
+  o.config.rate_hz = 500.0;
+  sim::PtyBoard board(o);
+  std::atomic<bool> stop{false};
+  std::thread t([&] { board.run(stop); });
+  {
+    LiveOptions lo;
+    lo.port = board.path();
+    SerialSource src(lo);
+    EXPECT_EQ(src.kind(), "serial");
+    std::vector<SourceSample> got;
+    const auto t0 = std::chrono::steady_clock::now();
+    while (got.size() < 500 && std::chrono::steady_clock::now() - t0 < std::chrono::seconds(5))
+      src.read(got, std::chrono::milliseconds(100));
+    const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    ASSERT_GE(got.size(), 500U);
+    EXPECT_GT(wall, 0.9);  // paced in real time: 500 samples at 500 Hz take a second
+    for (std::size_t i = 0; i < got.size(); ++i) {
+      ASSERT_EQ(got[i].imu.sequence, i);
+      ASSERT_NEAR(got[i].imu.time_s, double(i) / 500.0, 1e-6);
+      // Lying flat, face up, ideal model: +1 g on z, to the LSB of ±2 g.
+      ASSERT_NEAR(got[i].imu.acc_sensor_mps2.z(), mpu6050::kStandardGravity_mps2, 9.80665 / 16384.0);
+    }
+    EXPECT_EQ(src.nominal_rate_hz().value_or(0.0), 500.0);
+    EXPECT_EQ(src.counters().crc_errors, 0U);
+    EXPECT_EQ(src.metadata().get("device_board").value_or(""), "imulab-sim");
+  }
+  stop = true;
+  t.join();
+  EXPECT_GE(board.stats().commands, 2U);  // get info, start (the stop may arrive after the board stopped)
+}
+
+TEST(TextLines, CommonSketchFormats) {
+  const TextLineParser p{TextFormat{}};
+  const double g = mpu6050::kStandardGravity_mps2, d2r = std::numbers::pi / 180.0;
+  for (const char* line :
+       {"a/g:\t-1234\t567\t16384\t-12\t34\t5", "-1234,567,16384,-12,34,5",
+        "AcX = -1234 | AcY = 567 | AcZ = 16384 | Tmp = -521 | GyX = -12 | GyY = 34 | GyZ = 5",
+        "-1234 567 16384 -12 34 5"}) {
+    const auto s = p.parse(line);
+    ASSERT_TRUE(s) << line;
+    EXPECT_DOUBLE_EQ(s->sample.acc_sensor_mps2.x(), -1234.0 / 16384.0 * g) << line;
+    EXPECT_DOUBLE_EQ(s->sample.acc_sensor_mps2.z(), g) << line;
+    EXPECT_DOUBLE_EQ(s->sample.gyr_sensor_radps.y(), 34.0 / 131.0 * d2r) << line;
+  }
+  const auto playground = p.parse("AcX = 1 | AcY = 2 | AcZ = 3 | Tmp = -521 | GyX = 4 | GyY = 5 | GyZ = 6");
+  ASSERT_TRUE(playground && playground->has_temperature);
+  EXPECT_NEAR(playground->sample.temperature_c, -521.0 / 340.0 + 36.53, 1e-12);  // datasheet formula
+  // Adafruit's plotter style, scaled units, with its own unit settings.
+  TextFormat f;
+  f.acc_unit = "mps2";
+  f.gyr_unit = "radps";
+  const auto ada =
+      TextLineParser(f).parse("AccelX:0.12,AccelY:-0.30,AccelZ:9.81,GyroX:0.01,GyroY:0,GyroZ:-0.02");
+  ASSERT_TRUE(ada);
+  EXPECT_DOUBLE_EQ(ada->sample.acc_sensor_mps2.z(), 9.81);
+  EXPECT_DOUBLE_EQ(ada->sample.gyr_sensor_radps.z(), -0.02);
+  // A column map with time (millis) and temperature; g and °/s.
+  TextFormat m;
+  m.columns = parse_text_columns("time,ax,ay,az,temp,gx,gy,gz");
+  m.acc_unit = "g", m.gyr_unit = "dps", m.temp_unit = "c";
+  const auto tm = TextLineParser(m).parse("1500\t0.5\t0\t1\t24.5\t90\t0\t0");
+  ASSERT_TRUE(tm && tm->has_time);
+  EXPECT_DOUBLE_EQ(tm->sample.time_s, 1.5);
+  EXPECT_DOUBLE_EQ(tm->sample.acc_sensor_mps2.x(), 0.5 * g);
+  EXPECT_DOUBLE_EQ(tm->sample.gyr_sensor_radps.x(), std::numbers::pi / 2);
+  EXPECT_DOUBLE_EQ(tm->sample.temperature_c, 24.5);
+  // Not samples: banners, header rows, partial lines, too many numbers.
+  for (const char* line :
+       {"Initializing I2C devices...", "ax\tay\taz\tgx\tgy\tgz", "-1234,567,16384", "1,2,3,4,5,6,7", ""})
+    EXPECT_FALSE(p.parse(line)) << line;
+  EXPECT_THROW(parse_text_columns("ax,ay,bogus"), std::invalid_argument);
+  EXPECT_TRUE(looks_like_text("1,2,3\r\n4,5,6\n"));
+  EXPECT_FALSE(looks_like_text(std::string("\x05\x21\x00\x07", 4)));
+}
+
+TEST(CsvLogWriter, LiveMetadataIsRewrittenInPlaceAndReadBack) {
+  test::TempDir dir;
+  const std::string path = dir.file("live.csv");
+  Metadata meta;
+  meta.set("sensor", "MPU6050");
+  CsvLogWriter::Layout layout;
+  layout.live_meta = {{"link_samples_lost", 8}, {"recording_status", 30}};
+  {
+    CsvLogWriter w(path, meta, layout);
+    w.set_live_meta("recording_status", "recording");
+    ImuSampled s;
+    s.temperature_c = 25.0;
+    w.append(s);
+    w.flush();
+    EXPECT_EQ(read_csv(path).meta.get("recording_status").value_or(""), "recording");
+    w.set_live_meta("link_samples_lost", "12345678");
+    w.set_live_meta("recording_status", "complete");
+    EXPECT_THROW(w.set_live_meta("link_samples_lost", "123456789"),
+                 std::invalid_argument);  // wider than room
+    EXPECT_THROW(w.set_live_meta("nope", "1"), std::invalid_argument);
+    w.close();
+  }
+  const auto rec = read_csv(path);
+  EXPECT_EQ(rec.size(), 1U);
+  EXPECT_EQ(rec.meta.get("link_samples_lost").value_or(""), "12345678");
+  EXPECT_EQ(rec.meta.get("recording_status").value_or(""), "complete");
+  EXPECT_EQ(rec.meta.get("sensor").value_or(""), "MPU6050");
+}
+
+}  // namespace
+}  // namespace imulab::host
