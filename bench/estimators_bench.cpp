@@ -1,6 +1,7 @@
 // ns/sample of each estimator (per-sample update(), the core class itself, no type erasure) over the
 // samples of the 22 BROAD trials loaded once; over 10 min of simulated random motion when
-// ../shared/data/broad is absent. Target (issue 4): ≤ 25 ns for Complementary/Mahony/Madgwick, double.
+// ../shared/data/broad is absent. Targets (issue 4): ≤ 25 ns for Complementary/Mahony/Madgwick, double;
+// ≤ 130 ns for the best real-time estimator (eskf); ≤ 600 ns for the offline one.
 #include <benchmark/benchmark.h>
 
 #include <cstdlib>
@@ -9,9 +10,11 @@
 #include <vector>
 
 #include "imulab/core/estimators/complementary.hpp"
+#include "imulab/core/estimators/error_state_kf.hpp"
 #include "imulab/core/estimators/gyro_integration.hpp"
 #include "imulab/core/estimators/madgwick.hpp"
 #include "imulab/core/estimators/mahony.hpp"
+#include "imulab/core/estimators/offline.hpp"
 #include "imulab/host/broad_hdf5.hpp"
 #include "imulab/host/estimator_registry.hpp"
 #include "imulab/host/evaluation.hpp"
@@ -121,7 +124,12 @@ BENCHMARK(BM_Estimator<est::Madgwick<double>>)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Estimator<est::Complementary<float>>)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Estimator<est::Mahony<float>>)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Estimator<est::Madgwick<float>>)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Estimator<est::ErrorStateKf<double>>)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Estimator<est::ErrorStateKf<float>>)->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_AnyEstimatorRun, madgwick, "madgwick")->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_AnyEstimatorRun, eskf, "eskf")->Unit(benchmark::kMillisecond);
+// The offline smoother through the host path (two passes and the fusion, its storage included).
+BENCHMARK_CAPTURE(BM_AnyEstimatorRun, offline, "offline")->Unit(benchmark::kMillisecond);
 
 }  // namespace
 

@@ -109,8 +109,8 @@ case "$MODE" in
     say "clang-tidy on the project's own sources"
     scripts/check-tidy build/release
     build debug
-    say "tests (debug, AddressSanitizer + UndefinedBehaviorSanitizer)"
-    ctest --preset debug
+    say "tests (debug, AddressSanitizer + UndefinedBehaviorSanitizer; the long soak runs in release only)"
+    ctest --preset debug --label-exclude long_tests
     ;;
   *) echo "usage: scripts/setup.sh run [FILE] | test | build" >&2; exit 2 ;;
 esac

@@ -24,6 +24,9 @@ endfunction()
 
 imulab_test_suite(core_tests ${CMAKE_CURRENT_SOURCE_DIR}/core imulab::core)
 imulab_test_suite(host_tests ${CMAKE_CURRENT_SOURCE_DIR}/host imulab::host)
+# Long tests (the 24-hour soak): label long_tests; the release test command runs them, the sanitizer
+# run leaves them out.
+imulab_test_suite(long_tests ${CMAKE_CURRENT_SOURCE_DIR}/long imulab::core)
 imulab_test_suite(app_tests ${CMAKE_CURRENT_SOURCE_DIR}/app imulab::host nlohmann_json::nlohmann_json)
 if(TARGET app_tests)
   add_dependencies(app_tests imulab)

@@ -9,10 +9,12 @@
 #include <fmt/format.h>
 
 #include "imulab/core/estimators/complementary.hpp"
+#include "imulab/core/estimators/error_state_kf.hpp"
 #include "imulab/core/estimators/gyro_integration.hpp"
 #include "imulab/core/estimators/kalman1d.hpp"
 #include "imulab/core/estimators/madgwick.hpp"
 #include "imulab/core/estimators/mahony.hpp"
+#include "imulab/core/estimators/offline.hpp"
 #include "imulab/core/estimators/quaternion_ekf.hpp"
 #include "imulab/core/estimators/thesis_ekf.hpp"
 
@@ -113,6 +115,20 @@ class Erased final : public AnyEstimator {
            std::span<Quatd> q_out) override {
     if (dt_s.size() != samples.size() || q_out.size() != samples.size())
       throw std::invalid_argument("AnyEstimator::run: samples, dt and output differ in length");
+    if constexpr (requires { typename E::Pass; }) {
+      // An offline estimator: the whole log at once (its smooth()), not sample by sample.
+      std::vector<ImuSample<S>> in(samples.size());
+      std::vector<S> dt(samples.size());
+      for (std::size_t i = 0; i < samples.size(); ++i) {
+        in[i] = convert<S>(samples[i]);
+        dt[i] = static_cast<S>(dt_s[i]);
+      }
+      std::vector<Quaternion<S>> q(samples.size());
+      std::vector<typename E::Pass> scratch(samples.size());
+      e_.smooth(in, dt, q, scratch);
+      for (std::size_t i = 0; i < samples.size(); ++i) q_out[i] = to_double(q[i]);
+      return;
+    }
     for (std::size_t i = 0; i < samples.size(); ++i) {
       e_.update(convert<S>(samples[i]), static_cast<S>(dt_s[i]));
       q_out[i] = to_double(e_.orientation());
@@ -167,6 +183,8 @@ const Registry& registry() {
     reg.add<est::Kalman1D>();
     reg.add<est::ThesisEkf>();
     reg.add<est::QuaternionEkf>();
+    reg.add<est::ErrorStateKf>();
+    reg.add<est::OfflineSmoother>();
     // REGISTRY: add estimators here (one line each: reg.add<est::YourFilter>();)
     return reg;
   }();

@@ -382,7 +382,13 @@ void long_walk(int steps) {
   EXPECT_GT(min_eig, 0.0);
   EXPECT_LE(double(f.covariance().trace()), 3.0 * double(f.params().p_max) * 1.0001);
 }
-TEST(QuaternionEkf, MillionStepWalkKeepsUnitNormAndSpdCovarianceDouble) { long_walk<double>(1000000); }
+// A million steps in the release run; 10⁵ in the debug (sanitizer) run, which is ~20× slower.
+#ifdef NDEBUG
+constexpr int kLongWalkSteps = 1000000;
+#else
+constexpr int kLongWalkSteps = 100000;
+#endif
+TEST(QuaternionEkf, MillionStepWalkKeepsUnitNormAndSpdCovarianceDouble) { long_walk<double>(kLongWalkSteps); }
 TEST(QuaternionEkf, LongWalkKeepsUnitNormAndSpdCovarianceFloat) { long_walk<float>(200000); }
 
 // Yaw unobservable: 24 h at rest at 1 Hz (86400 steps, the variance growth per time is what matters)

@@ -132,12 +132,14 @@ double inclination_rms_deg(const std::vector<Quatd>& q, const Recording& rec, st
       .inclination_deg;
 }
 
-const std::vector<std::string> kCorrecting{"madgwick", "mahony", "complementary"};
+const std::vector<std::string> kCorrecting{"madgwick", "mahony", "complementary", "eskf"};
 
 TEST(Simulated, EveryCorrectingEstimatorConvergesToAStaticTilt) {
   const Recording rec =
       simulate("static-tilt", "ideal", {.roll_deg = 30.0, .pitch_deg = -20.0, .duration_s = 40.0});
-  for (const auto& name : kCorrecting)
+  std::vector<std::string> names = kCorrecting;
+  names.emplace_back("offline");  // its run() is the two-pass smoother
+  for (const auto& name : names)
     for (const Precision p : {Precision::Double, Precision::Float}) {
       auto e = make_estimator(name, {}, p);
       const auto q = run_estimator(*e, rec);
@@ -179,7 +181,7 @@ TEST(Simulated, ErrorBoundedUnderRandomMotion) {
   for (const char* model : {"ideal", "mpu6050"}) {
     const bool ideal = std::string(model) == "ideal";
     const Recording rec = simulate("random-motion", model, {});
-    for (const auto& name : {"madgwick", "mahony", "complementary", "gyro"})
+    for (const auto& name : {"madgwick", "mahony", "complementary", "eskf", "offline", "gyro"})
       for (const Precision p : {Precision::Double, Precision::Float}) {
         const bool gyro = std::string(name) == "gyro";
         if (gyro && !ideal) continue;

@@ -17,8 +17,9 @@
 
 namespace imulab::host {
 
-// The estimator the command line and the page use when none is named.
-inline constexpr std::string_view kDefaultEstimator = "madgwick";
+// The estimator the command line and the page use when none is named: the best real-time one on the
+// BROAD benchmark (docs/estimators.md).
+inline constexpr std::string_view kDefaultEstimator = "eskf";
 
 enum class Precision { Double, Float };
 

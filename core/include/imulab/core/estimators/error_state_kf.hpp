@@ -1,0 +1,358 @@
+// ErrorStateKf: the thesis' outlook made real — a multiplicative error-state Kalman filter with the
+// gyro bias in its state, rest detection, and accelerations that are not gravity handled by what they
+// are: accelerations, which integrate to a velocity that stays bounded for a hand-held sensor.
+//
+// Nominal state: q = q_earth_sensor, v (earth frame, m/s: the velocity the specific force integrates
+// to after gravity is removed), b (gyro bias, sensor frame, rad/s). Error state x = [δθ, δv, δb] (9),
+// with the global attitude error q_true = Exp(δθ) ⊗ q (δθ in the earth frame, so gravity couples to
+// the horizontal components only; J. Solà, "Quaternion kinematics for the error-state Kalman
+// filter", 2017, sec. 7.2 and 7.4 with global error).
+//
+//   predict   ω = ω_m − b;  q ← q ⊗ Exp(ω·dt);  f = R(q)·a_m;  v ← (v + (f − g·e_z)·dt)
+//             Φ = I + F·dt,  F = [[0, 0, −R], [−[f]×, 0, 0], [0, 0, 0]]
+//             Q = diag(σ_g²·dt·I, σ_a²·dt·I, σ_b²·dt·I)
+//   bounded   a hand-held sensor does not fly away: z = 0 as a measurement of v with std σ_v (the
+//   motion   velocity a hand moves a sensor at). A tilt error θ leaks g·θ into the horizontal
+//             acceleration, the integrated velocity drifts, and this pseudo-measurement turns the
+//             drift back into a tilt (and, through the correlations, into the horizontal gyro bias).
+//             Linear accelerations are not rejected by a threshold: they integrate to a velocity the
+//             measurement expects. This is the Kalman form of what VQF does with a low-pass filter of
+//             the accelerometer in an almost-inertial frame (D. Laidig, T. Seel, "VQF: Highly accurate
+//             IMU orientation estimation with bias estimation and magnetic disturbance rejection",
+//             Information Fusion 91, 2023, sec. 3.2).
+//   rest      |ω_m − ω̄| < th_gyr, |ω̄| < th_gyr, |a_m − ā| < th_acc for rest_min_s (ω̄, ā first-order
+//             low-passed with rest_tau_s): then v = 0 with std σ_zupt and ω_m = b with std σ_rest,
+//             which observes all three bias components, heading too.
+//   update    K = P Hᵀ S⁻¹, δx = K·ν, q ← Exp(δθ) ⊗ q, v += δv, b += δb, P ← P − P Hᵀ S⁻¹ H P,
+//             symmetrised; all of it in 3×3 blocks (the dense 9×9 form is the tests' reference).
+//   caps      the variance about the vertical (heading, unobservable from gravity) is capped at
+//             yaw_var_max, so P stays well conditioned over a 24-hour run.
+//
+// Saturated or non-finite accelerometer samples only predict the attitude; the velocity is not
+// integrated over them and its variance grows by (g·dt)². Diagnostics.innovation: −v (m/s).
+// Header only, Scalar = float or double, no heap, no exceptions.
+#pragma once
+
+#include <Eigen/Cholesky>
+#include <Eigen/Core>
+#include <array>
+#include <cmath>
+#include <string_view>
+
+#include "imulab/core/estimators/estimator.hpp"
+#include "imulab/core/estimators/gyro_integration.hpp"
+#include "imulab/core/rotation.hpp"
+
+namespace imulab::est {
+
+template <typename Scalar>
+class ErrorStateKf {
+ public:
+  using ScalarType = Scalar;
+  static constexpr int kN = 9;  // [δθ, δv, δb]
+  using Mat9 = Eigen::Matrix<Scalar, kN, kN>;
+  using Vec9 = Eigen::Matrix<Scalar, kN, 1>;
+  static constexpr std::string_view kName = "eskf";
+  static constexpr std::string_view kSummary =
+      "error-state KF: attitude, velocity, gyro bias; bounded-motion pseudo-measurement, rest detection";
+
+  struct Params {
+    Scalar gyr_noise = Scalar(0.003);    // rad/s/√Hz, σ_g: gyro noise density
+    Scalar gyr_rate_noise = Scalar(0);   // 1/√Hz, k: gyro error growing with the rate, σ = σ_g + k·|ω|
+    Scalar acc_noise = Scalar(0.01);     // m/s²/√Hz, σ_a: accel noise and model error (velocity walk)
+    Scalar bias_walk = Scalar(1e-4);     // rad/s/√s, σ_b: gyro bias random walk
+    Scalar motion_vel = Scalar(2);       // m/s, σ_v: std of the velocity of the motion (bounded motion)
+    Scalar rest_th_gyr = Scalar(0.035);  // rad/s, rest: gyro deviation and low-passed rate below
+    Scalar rest_th_acc = Scalar(0.5);    // m/s², rest: accel deviation from its low-pass below
+    Scalar rest_min_s = Scalar(1.5);     // s, rest: conditions held this long
+    Scalar rest_tau_s = Scalar(0.5);     // s, time constant of the rest detector's low-passes
+    Scalar rest_vel = Scalar(0.01);      // m/s, σ_zupt: velocity std at rest
+    Scalar rest_gyr = Scalar(0.05);      // rad/s, σ_rest: per-sample gyro std at rest (bias measurement)
+    Scalar p0_tilt = Scalar(0.01);       // rad², initial attitude error variance per axis
+    Scalar p0_bias = Scalar(7.6e-5);     // (rad/s)², initial bias variance per axis ((0.5 °/s)²)
+    Scalar yaw_var_max = Scalar(1);      // rad², cap of the heading error variance
+    Scalar gravity_mps2 = Scalar(9.81);  // m/s², g removed from the specific force
+    Scalar acc_sat_mps2 = Scalar(0);     // m/s², full scale: samples at it do not integrate v (0 = off)
+    Scalar latency_s = Scalar(0);        // s, the output is extrapolated this far with the last rate
+    InputLimits<Scalar> limits{};        // dt bounds (not tunable by name)
+  };
+  static constexpr std::array<ParamInfo<Params, Scalar>, 18> kParams{{
+      {"gyr_noise", "rad/s/sqrt(Hz)", "gyro noise density", &Params::gyr_noise, Scalar(1e-7), Scalar(10)},
+      {"gyr_rate_noise", "1/sqrt(Hz)", "gyro error proportional to the rate (scale, misalignment)",
+       &Params::gyr_rate_noise, Scalar(0), Scalar(10)},
+      {"acc_noise", "m/s^2/sqrt(Hz)", "accel noise density and model error (velocity random walk)",
+       &Params::acc_noise, Scalar(1e-6), Scalar(100)},
+      {"bias_walk", "rad/s/sqrt(s)", "gyro bias random walk", &Params::bias_walk, Scalar(0), Scalar(1)},
+      {"motion_vel", "m/s", "std of the velocity of the motion (bounded-motion pseudo-measurement)",
+       &Params::motion_vel, Scalar(1e-4), Scalar(1e4)},
+      {"rest_th_gyr", "rad/s", "rest detection: gyro deviation and low-passed rate below",
+       &Params::rest_th_gyr, Scalar(0), Scalar(10)},
+      {"rest_th_acc", "m/s^2", "rest detection: accel deviation from its low-pass below",
+       &Params::rest_th_acc, Scalar(0), Scalar(100)},
+      {"rest_min", "s", "rest detection: conditions held this long", &Params::rest_min_s, Scalar(0),
+       Scalar(1e4)},
+      {"rest_tau", "s", "time constant of the rest detector's low-passes", &Params::rest_tau_s, Scalar(1e-3),
+       Scalar(100)},
+      {"rest_vel", "m/s", "velocity std at rest (zero-velocity update)", &Params::rest_vel, Scalar(1e-6),
+       Scalar(100)},
+      {"rest_gyr", "rad/s", "gyro std per sample at rest (bias measurement)", &Params::rest_gyr, Scalar(1e-6),
+       Scalar(10)},
+      {"p0_tilt", "rad^2", "initial attitude error variance per axis", &Params::p0_tilt, Scalar(1e-12),
+       Scalar(10)},
+      {"p0_bias", "(rad/s)^2", "initial gyro bias variance per axis", &Params::p0_bias, Scalar(0), Scalar(1)},
+      {"yaw_var_max", "rad^2", "cap of the heading error variance", &Params::yaw_var_max, Scalar(1e-9),
+       Scalar(10)},
+      {"gravity", "m/s^2", "gravity magnitude removed from the specific force", &Params::gravity_mps2,
+       Scalar(1), Scalar(100)},
+      {"acc_sat_mps2", "m/s^2", "accelerometer full scale; samples reaching it only predict (0 = off)",
+       &Params::acc_sat_mps2, Scalar(0), Scalar(1000)},
+      {"latency", "s", "output extrapolated by the last rate over this time (the sensor's own delay)",
+       &Params::latency_s, Scalar(0), Scalar(0.1)},
+  }};
+
+  struct State {
+    Quaternion<Scalar> q_earth_sensor = Quaternion<Scalar>::identity();
+    Vec3<Scalar> vel_mps = Vec3<Scalar>::Zero();     // earth frame
+    Vec3<Scalar> bias_radps = Vec3<Scalar>::Zero();  // sensor frame
+    Mat9 p = Mat9::Identity();                       // covariance of [δθ, δv, δb]
+    Vec3<Scalar> gyr_lp = Vec3<Scalar>::Zero();      // rest detector low-passes
+    Vec3<Scalar> acc_lp = Vec3<Scalar>::Zero();
+    Vec3<Scalar> rate_radps = Vec3<Scalar>::Zero();  // last bias-corrected rate (for latency)
+    Scalar rest_s = Scalar(0);                       // s, how long the rest conditions have held
+    bool started = false;                            // the first usable accelerometer sample has set the tilt
+    bool lp_started = false;                         // the rest detector's low-passes have their first sample
+  };
+
+  ErrorStateKf() : ErrorStateKf(Params{}) {}
+  explicit ErrorStateKf(const Params& p) : params_(p) { reset(); }
+
+  UpdateStatus update(const ImuSample<Scalar>& s, Scalar dt) {
+    ++diag_.samples;
+    const UpdateStatus in = check_input(s, dt, params_.limits);
+    if (in != UpdateStatus::Ok) {
+      count(diag_, in);
+      return in;
+    }
+    const detail::AccUse<Scalar> acc = detail::check_acc(s.acc_sensor_mps2, params_.acc_sat_mps2);
+    diag_.acc_norm_rel_error = acc.rel_error;
+    if (!st_.started && acc.usable) {
+      st_.started = true;
+      st_.q_earth_sensor = detail::tilt_from_acc(acc.dir);
+      st_.p = initial_covariance();
+    }
+    if (!st_.lp_started && acc.usable) {
+      st_.lp_started = true;
+      st_.gyr_lp = s.gyr_sensor_radps;
+      st_.acc_lp = s.acc_sensor_mps2;
+    }
+    const bool rest = detect_rest(s, dt, acc.usable);
+    predict(s, dt, acc.usable);
+    const Scalar sv = rest ? params_.rest_vel : params_.motion_vel;
+    correct_velocity(sv * sv);
+    if (rest) correct_bias(s.gyr_sensor_radps, params_.rest_gyr * params_.rest_gyr);
+    cap_yaw();
+    diag_.rest = rest;
+    diag_.gyr_bias_radps = st_.bias_radps;
+    diag_.innovation = -st_.vel_mps;
+    const UpdateStatus out = acc.usable ? UpdateStatus::Ok : UpdateStatus::AccRejected;
+    count(diag_, out);
+    return out;
+  }
+
+  // The estimate, extrapolated by Params::latency_s with the last bias-corrected rate.
+  Quaternion<Scalar> orientation() const {
+    if (!(params_.latency_s > Scalar(0))) return st_.q_earth_sensor;
+    return detail::integrate_body_rate(st_.q_earth_sensor, st_.rate_radps, params_.latency_s);
+  }
+  // The filter's own estimate at the time of the last sample (no extrapolation).
+  const Quaternion<Scalar>& filtered_orientation() const { return st_.q_earth_sensor; }
+  // 3×3 covariance of the attitude error δθ (earth frame, rad²).
+  Mat3<Scalar> attitude_covariance() const { return st_.p.template topLeftCorner<3, 3>(); }
+  const Vec3<Scalar>& bias() const { return st_.bias_radps; }
+  const Params& params() const { return params_; }
+  void set_params(const Params& p) {  // state kept: no jump; new noise from the next step
+    params_ = p;
+    lp_dt_ = Scalar(-1);
+  }
+  const State& state() const { return st_; }
+  void set_state(const State& s) {
+    st_ = s;
+    st_.q_earth_sensor = detail::unit_or_identity(s.q_earth_sensor);
+  }
+  void reset() {
+    st_ = State{};
+    st_.p = initial_covariance();
+    diag_ = {};
+  }
+  void reset(const Quaternion<Scalar>& q) {
+    reset();
+    st_.q_earth_sensor = detail::unit_or_identity(q);
+    st_.started = true;
+  }
+  // The covariance a start from the accelerometer tilt (or reset(q)) begins with; read from the
+  // parameters at the first sample, so parameters set after construction count.
+  Mat9 initial_covariance() const {
+    Mat9 p = Mat9::Zero();
+    const Scalar v0 = Scalar(0.01);  // (m/s)², (m)²: the sensor starts nearly still
+    p.diagonal() << params_.p0_tilt, params_.p0_tilt, params_.p0_tilt, v0, v0, v0, params_.p0_bias,
+        params_.p0_bias, params_.p0_bias;
+    return p;
+  }
+  const Diagnostics<Scalar>& diagnostics() const { return diag_; }
+
+ private:
+  static Mat3<Scalar> skew(const Vec3<Scalar>& v) {
+    Mat3<Scalar> m;
+    m << Scalar(0), -v.z(), v.y(),  //
+        v.z(), Scalar(0), -v.x(),   //
+        -v.y(), v.x(), Scalar(0);
+    return m;
+  }
+
+  bool detect_rest(const ImuSample<Scalar>& s, Scalar dt, bool acc_usable) {
+    if (dt != lp_dt_) {  // the low-pass coefficient, recomputed only when the step changes
+      lp_dt_ = dt;
+      lp_k_ = Scalar(1) - std::exp(-dt / params_.rest_tau_s);
+    }
+    st_.gyr_lp += lp_k_ * (s.gyr_sensor_radps - st_.gyr_lp);
+    st_.acc_lp += lp_k_ * (s.acc_sensor_mps2 - st_.acc_lp);
+    const Scalar tg2 = params_.rest_th_gyr * params_.rest_th_gyr;
+    const Scalar ta2 = params_.rest_th_acc * params_.rest_th_acc;
+    const bool still = acc_usable && (s.gyr_sensor_radps - st_.gyr_lp).squaredNorm() < tg2 &&
+                       st_.gyr_lp.squaredNorm() < tg2 && (s.acc_sensor_mps2 - st_.acc_lp).squaredNorm() < ta2;
+    st_.rest_s = still ? st_.rest_s + dt : Scalar(0);
+    return st_.rest_s >= params_.rest_min_s;
+  }
+
+  // P in 3×3 blocks, [[A, B, C], [Bᵀ, D, E], [Cᵀ, Eᵀ, F]] for [δθ, δv, δb] (the rows below the
+  // diagonal are written back from these).
+  struct Blocks {
+    Mat3<Scalar> a, b, c, d, e, f;
+  };
+  Blocks blocks() const {
+    const Mat9& p = st_.p;
+    return {p.template block<3, 3>(0, 0), p.template block<3, 3>(0, 3), p.template block<3, 3>(0, 6),
+            p.template block<3, 3>(3, 3), p.template block<3, 3>(3, 6), p.template block<3, 3>(6, 6)};
+  }
+  void store(const Blocks& k) {
+    Mat9& p = st_.p;
+    p.template block<3, 3>(0, 0) = Scalar(0.5) * (k.a + k.a.transpose());
+    p.template block<3, 3>(3, 3) = Scalar(0.5) * (k.d + k.d.transpose());
+    p.template block<3, 3>(6, 6) = Scalar(0.5) * (k.f + k.f.transpose());
+    p.template block<3, 3>(0, 3) = k.b;
+    p.template block<3, 3>(3, 0) = k.b.transpose();
+    p.template block<3, 3>(0, 6) = k.c;
+    p.template block<3, 3>(6, 0) = k.c.transpose();
+    p.template block<3, 3>(3, 6) = k.e;
+    p.template block<3, 3>(6, 3) = k.e.transpose();
+  }
+
+  // Φ·P·Φᵀ + Q with Φ = [[I, 0, G], [H, I, 0], [0, 0, I]], G = −R·dt, H = −[f]×·dt, written out in
+  // blocks (9 products of 3×3 instead of two of 9×9; the dense form is tests/core/eskf_dense_reference.hpp).
+  void predict(const ImuSample<Scalar>& s, Scalar dt, bool acc_usable) {
+    const Vec3<Scalar> w = s.gyr_sensor_radps - st_.bias_radps;
+    st_.rate_radps = w;
+    st_.q_earth_sensor = detail::integrate_body_rate(st_.q_earth_sensor, w, dt);
+    const Mat3<Scalar> r = to_rotation_matrix(st_.q_earth_sensor);
+    const Mat3<Scalar> g = -r * dt;
+    Blocks k = blocks();
+    Scalar qv = params_.acc_noise * params_.acc_noise * dt;
+    const Mat3<Scalar> t1 = k.a + g.lazyProduct(k.c.transpose());
+    const Mat3<Scalar> c1 = k.c + g.lazyProduct(k.f);
+    Blocks n;
+    n.a = t1 + c1.lazyProduct(g.transpose());
+    n.c = c1;
+    n.f = k.f;
+    if (acc_usable) {
+      const Vec3<Scalar> f = r * s.acc_sensor_mps2;
+      st_.vel_mps += (f - Vec3<Scalar>(Scalar(0), Scalar(0), params_.gravity_mps2)) * dt;
+      const Mat3<Scalar> h = -skew(f) * dt;
+      const Mat3<Scalar> ht = h.transpose();
+      const Mat3<Scalar> hb = h.lazyProduct(k.b);
+      const Mat3<Scalar> aht = k.a.lazyProduct(ht);
+      n.b = t1.lazyProduct(ht) + k.b + g.lazyProduct(k.e.transpose());
+      n.d = h.lazyProduct(aht) + hb + hb.transpose() + k.d;
+      n.e = h.lazyProduct(k.c) + k.e;
+    } else {
+      const Scalar gd = params_.gravity_mps2 * dt;
+      qv += gd * gd;
+      n.b = k.b + g.lazyProduct(k.e.transpose());
+      n.d = k.d;
+      n.e = k.e;
+    }
+    const Scalar sg = params_.gyr_noise + params_.gyr_rate_noise * w.norm();
+    n.a.diagonal().array() += sg * sg * dt;
+    n.d.diagonal().array() += qv;
+    n.f.diagonal().array() += params_.bias_walk * params_.bias_walk * dt;
+    store(n);
+  }
+
+  // z = 0 for v (H = [0 I 0]); r = variance per axis.
+  void correct_velocity(Scalar r) {
+    const Blocks k = blocks();
+    apply(k, k.b, k.d, k.e.transpose(), k.d, -st_.vel_mps, r);
+  }
+  // z = ω_m for b (H = [0 0 I]) at rest.
+  void correct_bias(const Vec3<Scalar>& gyr, Scalar r) {
+    const Blocks k = blocks();
+    apply(k, k.c, k.e, k.f, k.f, gyr - st_.bias_radps, r);
+  }
+  // The update for a measurement of one 3-state group with H = [0 I 0] or [0 0 I]: y1, y2, y3 are
+  // the blocks of P·Hᵀ (rows θ, v, b), s0 the group's own block. P ← P − Y S⁻¹ Yᵀ, δx = Y S⁻¹ ν.
+  void apply(const Blocks& k, const Mat3<Scalar>& y1, const Mat3<Scalar>& y2, const Mat3<Scalar>& y3,
+             const Mat3<Scalar>& s0, const Vec3<Scalar>& nu, Scalar r) {
+    Mat3<Scalar> sm = s0;
+    sm.diagonal().array() += r;
+    // S⁻¹ in closed form (S is symmetric positive definite: a covariance block plus r·I).
+    Mat3<Scalar> si;
+    si(0, 0) = sm(1, 1) * sm(2, 2) - sm(1, 2) * sm(1, 2);
+    si(0, 1) = sm(0, 2) * sm(1, 2) - sm(0, 1) * sm(2, 2);
+    si(0, 2) = sm(0, 1) * sm(1, 2) - sm(0, 2) * sm(1, 1);
+    si(1, 1) = sm(0, 0) * sm(2, 2) - sm(0, 2) * sm(0, 2);
+    si(1, 2) = sm(0, 1) * sm(0, 2) - sm(0, 0) * sm(1, 2);
+    si(2, 2) = sm(0, 0) * sm(1, 1) - sm(0, 1) * sm(0, 1);
+    const Scalar det = sm(0, 0) * si(0, 0) + sm(0, 1) * si(0, 1) + sm(0, 2) * si(0, 2);
+    if (!(det > Scalar(0)) || !std::isfinite(det)) return;
+    si(1, 0) = si(0, 1);
+    si(2, 0) = si(0, 2);
+    si(2, 1) = si(1, 2);
+    si *= Scalar(1) / det;
+    const Mat3<Scalar> z1 = si.lazyProduct(y1.transpose()), z2 = si.lazyProduct(y2.transpose()),
+                       z3 = si.lazyProduct(y3.transpose());
+    const Vec3<Scalar> sn = si * nu;
+    const Vec3<Scalar> dth = y1 * sn, dv = y2 * sn, db = y3 * sn;
+    if (!(dth.allFinite() && dv.allFinite() && db.allFinite())) return;
+    Blocks n;
+    n.a = k.a - y1.lazyProduct(z1);
+    n.b = k.b - y1.lazyProduct(z2);
+    n.c = k.c - y1.lazyProduct(z3);
+    n.d = k.d - y2.lazyProduct(z2);
+    n.e = k.e - y2.lazyProduct(z3);
+    n.f = k.f - y3.lazyProduct(z3);
+    store(n);
+    const QuatResult<Scalar> qn = normalise(multiply(exp_map(dth), st_.q_earth_sensor));
+    if (qn.ok()) st_.q_earth_sensor = qn.q;
+    st_.vel_mps += dv;
+    st_.bias_radps += db;
+  }
+
+  // Caps the variance of the heading error (δθ_z, earth frame) by scaling its row and column.
+  void cap_yaw() {
+    const Scalar v = st_.p(2, 2);
+    if (!(v > params_.yaw_var_max)) return;
+    const Scalar c = std::sqrt(params_.yaw_var_max / v);
+    st_.p.row(2) *= c;
+    st_.p.col(2) *= c;
+  }
+
+  Params params_;
+  State st_;
+  Diagnostics<Scalar> diag_;
+  Scalar lp_dt_ = Scalar(-1);  // the step lp_k_ was computed for
+  Scalar lp_k_ = Scalar(0);
+};
+
+static_assert(OrientationEstimator<ErrorStateKf<double>>);
+static_assert(OrientationEstimator<ErrorStateKf<float>>);
+
+}  // namespace imulab::est

@@ -1,0 +1,227 @@
+// ErrorStateKf and the offline smoother: the block-wise filter against its dense reference, rest
+// (tilt and all three bias components), bounded-velocity motion, bad input, and the smoother's gain.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+#include <random>
+#include <vector>
+
+#include "core_test_util.hpp"
+#include "eskf_dense_reference.hpp"
+#include "imulab/core/estimators/error_state_kf.hpp"
+#include "imulab/core/estimators/offline.hpp"
+#include "imulab/core/rotation.hpp"
+
+namespace {
+
+using imulab::EulerZyx;
+using imulab::ImuSample;
+using imulab::Quaternion;
+using imulab::Vec3;
+using imulab::est::ErrorStateKf;
+using imulab::est::OfflineSmoother;
+using imulab::est::UpdateStatus;
+using imulab::test::kSeed;
+
+constexpr double kG = 9.81;  // the filter's default g, so the simulated specific force matches it
+constexpr double kPi = 3.14159265358979323846;
+constexpr double kDeg = kPi / 180.0;
+
+// Angle between the vertical axes of two orientations (rad): the inclination error.
+double inclination_error(const Quaternion<double>& a, const Quaternion<double>& b) {
+  const Vec3<double> ua = imulab::rotate_inverse(a, Vec3<double>::UnitZ());
+  const Vec3<double> ub = imulab::rotate_inverse(b, Vec3<double>::UnitZ());
+  return std::atan2(ua.cross(ub).norm(), ua.dot(ub));
+}
+
+template <typename S>
+Quaternion<double> to_d(const Quaternion<S>& q) {
+  return {double(q.w), double(q.x), double(q.y), double(q.z)};
+}
+
+// A hand-held motion with its truth: still for `still_s`, then smooth rotations about all axes and a
+// velocity v(t) = V·sin(2π f t) per axis (bounded, as the filter's motion model assumes), sampled at
+// `rate_hz`, with a constant gyro bias and white noise of the given densities.
+struct Motion {
+  std::vector<ImuSample<double>> samples;
+  std::vector<Quaternion<double>> truth;
+  double dt = 0.0;
+};
+
+Motion make_motion(double duration_s, double still_s, double rate_hz, const Vec3<double>& bias_radps,
+                   double gyr_nd, double acc_nd,
+                   const Quaternion<double>& q_start = imulab::to_quaternion(EulerZyx<double>{0.3, -0.2,
+                                                                                              0.5}),
+                   double rate_amp_radps = 1.0, double vel_amp_mps = 0.3) {
+  Motion m;
+  m.dt = 1.0 / rate_hz;
+  std::mt19937 rng(kSeed);
+  std::normal_distribution<double> n(0.0, 1.0);
+  const double sg = gyr_nd * std::sqrt(rate_hz), sa = acc_nd * std::sqrt(rate_hz);
+  Quaternion<double> q = q_start;
+  const std::size_t count = static_cast<std::size_t>(duration_s * rate_hz);
+  for (std::size_t i = 0; i < count; ++i) {
+    const double t = static_cast<double>(i) * m.dt;
+    const double on = t < still_s ? 0.0 : 1.0;
+    const Vec3<double> w =
+        on * rate_amp_radps *
+        Vec3<double>(std::sin(0.7 * t), std::sin(1.1 * t + 1.0), 0.8 * std::sin(0.5 * t + 2.0));
+    q = imulab::normalise(imulab::multiply(q, imulab::exp_map(Vec3<double>(w * m.dt)))).q;
+    const Vec3<double> a_lin = on * vel_amp_mps *
+                               Vec3<double>(2 * kPi * 0.4 * std::cos(2 * kPi * 0.4 * t),
+                                            2 * kPi * 0.3 * std::cos(2 * kPi * 0.3 * t + 1.0),
+                                            2 * kPi * 0.5 * std::cos(2 * kPi * 0.5 * t + 2.0));
+    ImuSample<double> s;
+    s.time_s = t;
+    s.gyr_sensor_radps = w + bias_radps + sg * Vec3<double>(n(rng), n(rng), n(rng));
+    s.acc_sensor_mps2 = imulab::rotate_inverse(q, Vec3<double>(a_lin + Vec3<double>(0, 0, kG))) +
+                        sa * Vec3<double>(n(rng), n(rng), n(rng));
+    m.samples.push_back(s);
+    m.truth.push_back(q);
+  }
+  return m;
+}
+
+template <typename E>
+std::vector<Quaternion<double>> run(E& e, const Motion& m) {
+  std::vector<Quaternion<double>> out;
+  for (const auto& s : m.samples) {
+    e.update(s, m.dt);
+    out.push_back(e.orientation());
+  }
+  return out;
+}
+
+double rms_inclination_deg(const std::vector<Quaternion<double>>& q, const Motion& m, std::size_t from) {
+  double sum = 0.0;
+  for (std::size_t i = from; i < q.size(); ++i) sum += std::pow(inclination_error(q[i], m.truth[i]), 2);
+  return std::sqrt(sum / static_cast<double>(q.size() - from)) / kDeg;
+}
+
+// The block-wise products are the dense Φ·P·Φᵀ and P − P Hᵀ S⁻¹ H P regrouped: equal up to rounding
+// (the dense reference uses the Joseph form, equal in exact arithmetic for the optimal gain).
+TEST(ErrorStateKf, BlockFormEqualsTheDenseReference) {
+  const Motion m = make_motion(60.0, 3.0, 200.0, Vec3<double>(0.01, -0.02, 0.015), 1e-3, 0.02);
+  ErrorStateKf<double> fast;
+  imulab::test::DenseEskf<double> dense;
+  double worst_q = 0.0, worst_p = 0.0;
+  for (const auto& s : m.samples) {
+    ASSERT_EQ(fast.update(s, m.dt), dense.update(s, m.dt));
+    worst_q = std::max(worst_q, imulab::test::orientation_distance(fast.orientation(), dense.orientation()));
+    const auto& pf = fast.state().p;
+    const auto& pd = dense.state().p;
+    worst_p = std::max(worst_p, (pf - pd).cwiseAbs().maxCoeff() / pd.cwiseAbs().maxCoeff());
+    ASSERT_EQ(fast.diagnostics().rest, dense.diagnostics().rest);
+  }
+  EXPECT_LT(worst_q, 1e-9);
+  EXPECT_LT(worst_p, 1e-9);
+  EXPECT_LT((fast.bias() - dense.state().bias_radps).norm(), 1e-10);
+}
+
+// Still, tilted, with a gyro bias on every axis: the tilt within 0.1° and, since rest is detected and
+// ω_m = b is then measured directly, all three bias components (heading's too) within 0.02 °/s: the
+// prior's weight after 30 s of rest is r·dt/(t·P₀) ≈ 0.5 % of the 0.8 °/s start error, the noise's
+// share σ_g/√t ≈ 0.001 °/s.
+template <typename S>
+void converges_at_rest() {
+  const Vec3<double> bias = Vec3<double>(0.5, -0.3, 0.8) * kDeg;
+  const Quaternion<double> q0 = imulab::to_quaternion(EulerZyx<double>{30 * kDeg, -20 * kDeg, 0.4});
+  const Motion m = make_motion(30.0, 30.0, 200.0, bias, 0.005 * kDeg, 400e-6 * 9.81, q0);
+  ErrorStateKf<S> e;
+  for (const auto& s : m.samples) {
+    ImuSample<S> x;
+    x.acc_sensor_mps2 = s.acc_sensor_mps2.cast<S>();
+    x.gyr_sensor_radps = s.gyr_sensor_radps.cast<S>();
+    e.update(x, S(m.dt));
+  }
+  EXPECT_LT(inclination_error(to_d(e.orientation()), q0) / kDeg, 0.1);
+  EXPECT_TRUE(e.diagnostics().rest);
+  for (int k = 0; k < 3; ++k) EXPECT_NEAR(double(e.bias()(k)) / kDeg, bias(k) / kDeg, 0.02) << "axis " << k;
+}
+TEST(ErrorStateKf, ConvergesToTiltAndAllBiasComponentsAtRestDouble) { converges_at_rest<double>(); }
+TEST(ErrorStateKf, ConvergesToTiltAndAllBiasComponentsAtRestFloat) { converges_at_rest<float>(); }
+
+// Moving with 0.3 m/s of velocity amplitude (up to 0.94 m/s² of linear acceleration, ~5° if taken for
+// gravity) and 1 rad/s rates after a 5 s rest: the error stays well below what the accelerations
+// would cause, and the smoother is better than the forward pass. (Not by the 1/√2 of two independent
+// estimates: both passes misread the same deterministic accelerations, so their errors correlate;
+// measured 0.207° → 0.190°. On BROAD, with real noise, the gain is larger: see the eval tests.)
+TEST(ErrorStateKf, BoundedUnderMotionAndTheSmootherBeatsTheForwardPass) {
+  const Motion m =
+      make_motion(120.0, 5.0, 200.0, Vec3<double>(0.3, -0.2, 0.4) * kDeg, 0.005 * kDeg, 400e-6 * 9.81);
+  ErrorStateKf<double> f;
+  const auto qf = run(f, m);
+  const double fwd = rms_inclination_deg(qf, m, 0);
+  EXPECT_LT(fwd, 1.0);
+  for (const auto& q : qf) ASSERT_LT(std::fabs(imulab::norm(q) - 1.0), 1e-9);
+
+  OfflineSmoother<double> sm;
+  std::vector<double> dt(m.samples.size(), m.dt);
+  std::vector<Quaternion<double>> qs(m.samples.size());
+  std::vector<OfflineSmoother<double>::Pass> scratch(m.samples.size());
+  ASSERT_TRUE(sm.smooth(m.samples, dt, qs, scratch));
+  const double off = rms_inclination_deg(qs, m, 0);
+  EXPECT_LT(off, fwd) << "forward " << fwd << "°, smoothed " << off << "°";
+  RecordProperty("forward_incl_rms_deg", std::to_string(fwd));
+  RecordProperty("smoothed_incl_rms_deg", std::to_string(off));
+  // Mismatched sizes: refused, output untouched.
+  std::vector<Quaternion<double>> shorter(3);
+  EXPECT_FALSE(sm.smooth(m.samples, dt, shorter, scratch));
+}
+
+TEST(ErrorStateKf, BadSamplesAreSkippedCountedAndNeverReachTheState) {
+  const Motion m = make_motion(10.0, 2.0, 200.0, Vec3<double>::Zero(), 1e-3, 0.02);
+  ErrorStateKf<double>::Params p;
+  p.acc_sat_mps2 = 2.0 * 9.81;
+  ErrorStateKf<double> e(p);
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  const double inf = std::numeric_limits<double>::infinity();
+  for (std::size_t i = 0; i < m.samples.size(); ++i) {
+    ImuSample<double> s = m.samples[i];
+    double dt = m.dt;
+    UpdateStatus expect = UpdateStatus::Ok;
+    if (i == 500) s.gyr_sensor_radps.y() = nan, expect = UpdateStatus::SkippedNonFinite;
+    if (i == 600) s.acc_sensor_mps2.x() = inf, expect = UpdateStatus::SkippedNonFinite;
+    if (i == 700) dt = 0.0, expect = UpdateStatus::SkippedBadDt;
+    if (i == 800) dt = -m.dt, expect = UpdateStatus::SkippedBadDt;
+    if (i == 900) dt = 3600.0, expect = UpdateStatus::SkippedBadDt;  // a gap, not integrated over
+    if (i == 1000) s.acc_sensor_mps2.z() = 3.0 * 9.81, expect = UpdateStatus::AccRejected;  // saturated
+    const auto before = e.state();
+    const UpdateStatus st = e.update(s, dt);
+    if (expect != UpdateStatus::Ok) {
+      EXPECT_EQ(st, expect) << i;
+      if (expect != UpdateStatus::AccRejected) {
+        EXPECT_EQ(e.state().q_earth_sensor, before.q_earth_sensor) << i;
+        EXPECT_EQ(e.state().p, before.p) << i;
+      }
+    }
+    ASSERT_TRUE(imulab::is_finite(e.orientation())) << i;
+    ASSERT_TRUE(e.state().p.allFinite()) << i;
+  }
+  const auto& d = e.diagnostics();
+  EXPECT_EQ(d.skipped_nonfinite, 2U);
+  EXPECT_EQ(d.skipped_dt, 3U);
+  EXPECT_EQ(d.acc_rejected, 1U);
+  EXPECT_EQ(d.samples, m.samples.size());
+}
+
+// set_params keeps the state: a parameter dragged on the page never makes the output jump.
+TEST(ErrorStateKf, SetParamsKeepsTheStateAndLatencyExtrapolatesTheOutput) {
+  const Motion m = make_motion(10.0, 1.0, 200.0, Vec3<double>::Zero(), 1e-3, 0.02);
+  ErrorStateKf<double> e;
+  for (const auto& s : m.samples) e.update(s, m.dt);
+  const Quaternion<double> q = e.orientation();
+  auto p = e.params();
+  p.motion_vel = 0.5;
+  e.set_params(p);
+  EXPECT_EQ(e.orientation(), q);
+  // latency: the output is the filtered orientation turned on by the last rate over that time.
+  p.latency_s = 0.004;
+  e.set_params(p);
+  const Vec3<double> w = e.state().rate_radps;
+  const double turned = imulab::test::orientation_distance(e.orientation(), e.filtered_orientation());
+  EXPECT_NEAR(turned, w.norm() * 0.004, 1e-12);
+}
+
+}  // namespace

@@ -1,0 +1,207 @@
+// The slow obvious ErrorStateKf: the same equations with dense 9×9 matrices (Φ·P·Φᵀ, Joseph-form
+// updates), as the reference the block-wise core/estimators/error_state_kf.hpp is compared against.
+// Same Params (the core class' own), same State layout.
+#pragma once
+
+#include <Eigen/Cholesky>
+#include <Eigen/Core>
+#include <array>
+#include <cmath>
+#include <string_view>
+
+#include "imulab/core/estimators/error_state_kf.hpp"
+#include "imulab/core/estimators/estimator.hpp"
+#include "imulab/core/estimators/gyro_integration.hpp"
+#include "imulab/core/rotation.hpp"
+
+namespace imulab::test {
+using namespace imulab::est;
+
+template <typename Scalar>
+class DenseEskf {
+ public:
+  using ScalarType = Scalar;
+  static constexpr int kN = 9;  // [δθ, δv, δb]
+  using Mat9 = Eigen::Matrix<Scalar, kN, kN>;
+  using Vec9 = Eigen::Matrix<Scalar, kN, 1>;
+  static constexpr std::string_view kName = "eskf";
+  static constexpr std::string_view kSummary =
+      "error-state KF: attitude, velocity, gyro bias; bounded-motion pseudo-measurement, rest detection";
+
+  using Params = typename est::ErrorStateKf<Scalar>::Params;
+  static constexpr auto kParams = est::ErrorStateKf<Scalar>::kParams;
+
+  using State = typename est::ErrorStateKf<Scalar>::State;
+
+  DenseEskf() : DenseEskf(Params{}) {}
+  explicit DenseEskf(const Params& p) : params_(p) { reset(); }
+
+  UpdateStatus update(const ImuSample<Scalar>& s, Scalar dt) {
+    ++diag_.samples;
+    const UpdateStatus in = check_input(s, dt, params_.limits);
+    if (in != UpdateStatus::Ok) {
+      count(diag_, in);
+      return in;
+    }
+    const est::detail::AccUse<Scalar> acc = est::detail::check_acc(s.acc_sensor_mps2, params_.acc_sat_mps2);
+    diag_.acc_norm_rel_error = acc.rel_error;
+    if (!st_.started && acc.usable) {
+      st_.started = true;
+      st_.q_earth_sensor = est::detail::tilt_from_acc(acc.dir);
+      st_.p = initial_covariance();
+    }
+    if (!st_.lp_started && acc.usable) {
+      st_.lp_started = true;
+      st_.gyr_lp = s.gyr_sensor_radps;
+      st_.acc_lp = s.acc_sensor_mps2;
+    }
+    const bool rest = detect_rest(s, dt, acc.usable);
+    predict(s, dt, acc.usable);
+    const Scalar sv = rest ? params_.rest_vel : params_.motion_vel;
+    correct_velocity(sv * sv);
+    if (rest) correct_bias(s.gyr_sensor_radps, params_.rest_gyr * params_.rest_gyr);
+    cap_yaw();
+    diag_.rest = rest;
+    diag_.gyr_bias_radps = st_.bias_radps;
+    diag_.innovation = -st_.vel_mps;
+    const UpdateStatus out = acc.usable ? UpdateStatus::Ok : UpdateStatus::AccRejected;
+    count(diag_, out);
+    return out;
+  }
+
+  // The estimate, extrapolated by Params::latency_s with the last bias-corrected rate.
+  Quaternion<Scalar> orientation() const {
+    if (!(params_.latency_s > Scalar(0))) return st_.q_earth_sensor;
+    return est::detail::integrate_body_rate(st_.q_earth_sensor, st_.rate_radps, params_.latency_s);
+  }
+  // The filter's own estimate at the time of the last sample (no extrapolation).
+  const Quaternion<Scalar>& filtered_orientation() const { return st_.q_earth_sensor; }
+  // 3×3 covariance of the attitude error δθ (earth frame, rad²).
+  Mat3<Scalar> attitude_covariance() const { return st_.p.template topLeftCorner<3, 3>(); }
+  const Vec3<Scalar>& bias() const { return st_.bias_radps; }
+  const Params& params() const { return params_; }
+  void set_params(const Params& p) { params_ = p; }  // state kept: no jump; new noise from the next step
+  const State& state() const { return st_; }
+  void set_state(const State& s) {
+    st_ = s;
+    st_.q_earth_sensor = est::detail::unit_or_identity(s.q_earth_sensor);
+  }
+  void reset() {
+    st_ = State{};
+    st_.p = initial_covariance();
+    diag_ = {};
+  }
+  void reset(const Quaternion<Scalar>& q) {
+    reset();
+    st_.q_earth_sensor = est::detail::unit_or_identity(q);
+    st_.started = true;
+  }
+  // The covariance a start from the accelerometer tilt (or reset(q)) begins with; read from the
+  // parameters at the first sample, so parameters set after construction count.
+  Mat9 initial_covariance() const {
+    Mat9 p = Mat9::Zero();
+    const Scalar v0 = Scalar(0.01);  // (m/s)², (m)²: the sensor starts nearly still
+    p.diagonal() << params_.p0_tilt, params_.p0_tilt, params_.p0_tilt, v0, v0, v0, params_.p0_bias,
+        params_.p0_bias, params_.p0_bias;
+    return p;
+  }
+  const Diagnostics<Scalar>& diagnostics() const { return diag_; }
+
+ private:
+  static Mat3<Scalar> skew(const Vec3<Scalar>& v) {
+    Mat3<Scalar> m;
+    m << Scalar(0), -v.z(), v.y(),  //
+        v.z(), Scalar(0), -v.x(),   //
+        -v.y(), v.x(), Scalar(0);
+    return m;
+  }
+
+  bool detect_rest(const ImuSample<Scalar>& s, Scalar dt, bool acc_usable) {
+    const Scalar k = Scalar(1) - std::exp(-dt / params_.rest_tau_s);
+    st_.gyr_lp += k * (s.gyr_sensor_radps - st_.gyr_lp);
+    st_.acc_lp += k * (s.acc_sensor_mps2 - st_.acc_lp);
+    const Scalar tg2 = params_.rest_th_gyr * params_.rest_th_gyr;
+    const Scalar ta2 = params_.rest_th_acc * params_.rest_th_acc;
+    const bool still = acc_usable && (s.gyr_sensor_radps - st_.gyr_lp).squaredNorm() < tg2 &&
+                       st_.gyr_lp.squaredNorm() < tg2 && (s.acc_sensor_mps2 - st_.acc_lp).squaredNorm() < ta2;
+    st_.rest_s = still ? st_.rest_s + dt : Scalar(0);
+    return st_.rest_s >= params_.rest_min_s;
+  }
+
+  void predict(const ImuSample<Scalar>& s, Scalar dt, bool acc_usable) {
+    const Vec3<Scalar> w = s.gyr_sensor_radps - st_.bias_radps;
+    st_.rate_radps = w;
+    st_.q_earth_sensor = est::detail::integrate_body_rate(st_.q_earth_sensor, w, dt);
+    const Mat3<Scalar> r = to_rotation_matrix(st_.q_earth_sensor);
+    Mat9 phi = Mat9::Identity();
+    phi.template block<3, 3>(0, 6) = -r * dt;
+    Scalar qv = params_.acc_noise * params_.acc_noise * dt;
+    if (acc_usable) {
+      const Vec3<Scalar> f = r * s.acc_sensor_mps2;
+      st_.vel_mps += (f - Vec3<Scalar>(Scalar(0), Scalar(0), params_.gravity_mps2)) * dt;
+      phi.template block<3, 3>(3, 0) = -skew(f) * dt;
+    } else {
+      const Scalar gd = params_.gravity_mps2 * dt;
+      qv += gd * gd;
+    }
+    Mat9 p = phi * st_.p * phi.transpose();
+    const Scalar sg = params_.gyr_noise + params_.gyr_rate_noise * w.norm();
+    const Scalar qg = sg * sg * dt;
+    const Scalar qb = params_.bias_walk * params_.bias_walk * dt;
+    p.diagonal() += (Vec9() << qg, qg, qg, qv, qv, qv, qb, qb, qb).finished();
+    st_.p = Scalar(0.5) * (p + p.transpose());
+  }
+
+  // z = 0 for v (H = [0 I 0]); r = variance per axis.
+  void correct_velocity(Scalar r) {
+    const Vec3<Scalar> nu = -st_.vel_mps;
+    Mat3<Scalar> sm = st_.p.template block<3, 3>(3, 3);
+    sm.diagonal().array() += r;
+    apply<3>(nu, sm, st_.p.template middleCols<3>(3), r);
+  }
+  // z = ω_m for b (H = [0 0 I]) at rest.
+  void correct_bias(const Vec3<Scalar>& gyr, Scalar r) {
+    const Vec3<Scalar> nu = gyr - st_.bias_radps;
+    Mat3<Scalar> sm = st_.p.template block<3, 3>(6, 6);
+    sm.diagonal().array() += r;
+    apply<6>(nu, sm, st_.p.template middleCols<3>(6), r);
+  }
+  // The update for a measurement whose H selects the 3 states from `first`: PHᵀ = P.middleCols.
+  template <int First, typename Cols>
+  void apply(const Vec3<Scalar>& nu, const Mat3<Scalar>& sm, const Cols& pht_in, Scalar r) {
+    const Eigen::Matrix<Scalar, kN, 3> pht = pht_in;
+    const Eigen::LDLT<Mat3<Scalar>> ldlt(sm);
+    if (ldlt.info() != Eigen::Success) return;
+    Eigen::Matrix<Scalar, kN, 3> k;
+    for (int i = 0; i < kN; ++i) k.row(i) = ldlt.solve(Vec3<Scalar>(pht.row(i).transpose())).transpose();
+    const Vec9 dx = k * nu;
+    if (!dx.allFinite()) return;
+    Mat9 ikh = Mat9::Identity();
+    ikh.template middleCols<3>(First) -= k;
+    Mat9 p = ikh * st_.p * ikh.transpose() + r * k * k.transpose();
+    st_.p = Scalar(0.5) * (p + p.transpose());
+    const QuatResult<Scalar> qn =
+        normalise(multiply(exp_map(Vec3<Scalar>(dx.template head<3>())), st_.q_earth_sensor));
+    if (qn.ok()) st_.q_earth_sensor = qn.q;
+    st_.vel_mps += dx.template segment<3>(3);
+    st_.bias_radps += dx.template tail<3>();
+  }
+
+  // Caps the variance of the heading error (δθ_z, earth frame) by scaling its row and column.
+  void cap_yaw() {
+    const Scalar v = st_.p(2, 2);
+    if (!(v > params_.yaw_var_max)) return;
+    const Scalar c = std::sqrt(params_.yaw_var_max / v);
+    st_.p.row(2) *= c;
+    st_.p.col(2) *= c;
+  }
+
+  Params params_;
+  State st_;
+  Diagnostics<Scalar> diag_;
+};
+
+static_assert(OrientationEstimator<DenseEskf<double>>);
+static_assert(OrientationEstimator<DenseEskf<float>>);
+
+}  // namespace imulab::test
