@@ -1,5 +1,6 @@
 #include "imulab/host/estimator_registry.hpp"
 
+#include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <functional>
@@ -151,6 +152,10 @@ class Registry {
   void add() {
     using D = E<double>;
     static_assert(est::OrientationEstimator<D> && est::OrientationEstimator<E<float>>);
+    // Every row of the table names a field (a std::array longer than its initialisers would leave a
+    // null member pointer at the end).
+    static_assert(
+        std::ranges::all_of(D::kParams, [](const auto& p) { return p.field != nullptr && !p.name.empty(); }));
     Entry entry;
     entry.info.name = std::string(D::kName);
     if constexpr (requires { D::kSummary; }) entry.info.summary = std::string(D::kSummary);

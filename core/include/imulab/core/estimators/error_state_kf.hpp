@@ -76,7 +76,7 @@ class ErrorStateKf {
     Scalar latency_s = Scalar(0);        // s, the output is extrapolated this far with the last rate
     InputLimits<Scalar> limits{};        // dt bounds (not tunable by name)
   };
-  static constexpr std::array<ParamInfo<Params, Scalar>, 18> kParams{{
+  static constexpr std::array<ParamInfo<Params, Scalar>, 17> kParams{{
       {"gyr_noise", "rad/s/sqrt(Hz)", "gyro noise density", &Params::gyr_noise, Scalar(1e-7), Scalar(10)},
       {"gyr_rate_noise", "1/sqrt(Hz)", "gyro error proportional to the rate (scale, misalignment)",
        &Params::gyr_rate_noise, Scalar(0), Scalar(10)},
