@@ -21,6 +21,8 @@ PACKAGES=(
   gcc-arm-none-eabi libstdc++-arm-none-eabi-newlib libnewlib-arm-none-eabi
   clang-format clang-tidy
   clang-14 libclang-rt-14-dev
+  chromium
+  ccache
 )
 
 say() { printf '\033[1m== %s\033[0m\n' "$*" >&2; }
@@ -109,8 +111,11 @@ case "$MODE" in
     say "clang-tidy on the project's own sources"
     scripts/check-tidy build/release
     build debug
-    say "tests (debug, AddressSanitizer + UndefinedBehaviorSanitizer; the long soak runs in release only)"
-    ctest --preset debug --label-exclude long_tests
+    # The 24 h soak and the whole-benchmark evaluations of the Kalman filters (22 trials, ~10^6
+    # samples through eskf and its smoother) are release-only: under the sanitizers they take longer
+    # than CI's budget, and the same estimator code runs under ASan in core_tests.
+    say "tests (debug, AddressSanitizer + UndefinedBehaviorSanitizer; the long soak and the BROAD Kalman evaluations run in release only)"
+    ctest --preset debug --label-exclude long_tests --exclude-regex '^EvalBroad\.(DefaultEstimator|WithTheSensorDelay)'
     ;;
   *) echo "usage: scripts/setup.sh run [FILE] | test | build" >&2; exit 2 ;;
 esac
