@@ -32,6 +32,11 @@ if(TARGET app_tests)
   add_dependencies(app_tests imulab)
 endif()
 
+# The firmware's logic (firmware/arduino/imulab_stream/) against a register-level MPU6050 fake, and
+# the sketch's AVR build (tests/firmware/CMakeLists.txt).
+imulab_test_suite(firmware_tests ${CMAKE_CURRENT_SOURCE_DIR}/firmware imulab::core)
+add_subdirectory(firmware)
+
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/cortex_m3/CMakeLists.txt)
   add_subdirectory(cortex_m3)
 endif()
