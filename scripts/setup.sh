@@ -18,7 +18,8 @@ PACKAGES=(
   libeigen3-dev libcli11-dev libfmt-dev nlohmann-json3-dev libcpp-httplib-dev
   libboost-dev libserialport-dev libhdf5-dev
   googletest libgtest-dev libgmock-dev libbenchmark-dev
-  gcc-arm-none-eabi libstdc++-arm-none-eabi-newlib libnewlib-arm-none-eabi
+  gcc-arm-none-eabi libstdc++-arm-none-eabi-newlib libnewlib-arm-none-eabi qemu-system-arm
+  make arduino-mk arduino-core-avr gcc-avr avr-libc
   clang-format clang-tidy
   clang-14 libclang-rt-14-dev
   chromium
