@@ -191,10 +191,10 @@ void add_simulate_command(CLI::App& app) {
       "simulate",
       "Simulate an MPU6050 (motion scenario + the chip's error model) and write a raw log with the ground "
       "truth as extra columns (see docs/simulator.md)");
-  cmd->add_option(
-         "--scenario", a->scenario,
-         "static-tilt, constant-rate, cooling, six-position, multi-position, drop, random-motion, walk, "
-         "or a FILE.json")
+  cmd->add_option("--scenario", a->scenario,
+                  "static-tilt, constant-rate, cooling, six-position, multi-position, cube-26, drop, "
+                  "random-motion, walk, "
+                  "or a FILE.json")
       ->required();
   cmd->add_option("--roll", a->roll,
                   "Roll of the pose, deg (static-tilt, constant-rate, cooling, drop, "
@@ -203,7 +203,7 @@ void add_simulate_command(CLI::App& app) {
   cmd->add_option("--yaw", a->yaw, "Yaw of the pose, deg");
   cmd->add_option("--duration", a->duration,
                   "Duration, s (static-tilt 10, constant-rate 45, cooling 2400, random-motion 60 of motion; "
-                  "six-/multi-position: hold per pose, 5 / 3)");
+                  "six-/multi-position/cube-26: hold per pose, 5 / 3 / 4)");
   cmd->add_option("--height", a->height, "Drop height, m (drop; default 1)");
   cmd->add_option("--rate", a->rate_hz, "Output data rate, Hz")
       ->capture_default_str()

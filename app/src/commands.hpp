@@ -34,5 +34,8 @@ void add_navigate_command(CLI::App& app);
 void add_serve_command(CLI::App& app);
 void add_record_command(CLI::App& app);
 void add_ports_command(CLI::App& app);
+void add_calibrate_command(CLI::App& app);
+void add_tilt_test_command(CLI::App& app);
+void add_allan_command(CLI::App& app);
 
 }  // namespace imulab::app

@@ -61,6 +61,9 @@ int run(int argc, char** argv) {
   imulab::app::add_serve_command(app);
   imulab::app::add_record_command(app);
   imulab::app::add_ports_command(app);
+  imulab::app::add_calibrate_command(app);
+  imulab::app::add_tilt_test_command(app);
+  imulab::app::add_allan_command(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::RuntimeError& e) {  // a verb's own exit status

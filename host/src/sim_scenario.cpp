@@ -421,9 +421,9 @@ Scenario load_scenario_file(const std::string& path) {
 }
 
 const std::vector<std::string>& builtin_scenario_names() {
-  static const std::vector<std::string> names{
-      "static-tilt",    "constant-rate", "cooling",       "six-position",
-      "multi-position", "drop",          "random-motion", "walk"};
+  static const std::vector<std::string> names{"static-tilt",  "constant-rate",  "cooling",
+                                              "six-position", "multi-position", "cube-26",
+                                              "drop",         "random-motion",  "walk"};
   return names;
 }
 
@@ -452,16 +452,26 @@ Scenario builtin_scenario(std::string_view name, const ScenarioOptions& o) {
     refuse(o.height_m.has_value(), "height");
     sc.segments = {hold(o.duration_s.value_or(2400.0), pose)};
     sc.temperature.kind = TemperatureKind::Cooling;
-  } else if (name == "six-position" || name == "multi-position") {
+  } else if (name == "six-position" || name == "multi-position" || name == "cube-26") {
     refuse(o.height_m.has_value(), "height");
     refuse(pose_given, "roll/--pitch/--yaw");
     std::vector<Vec3d> ups{{0, 0, 1}, {0, 0, -1}, {1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}};
-    if (name == "multi-position") {  // the six faces and the eight corners of a cube: 14 poses
+    if (name == "cube-26") {  // and the twelve edges: enough poses to fit the nonlinearity too
+      for (int a = 0; a < 3; ++a)
+        for (double u : {-1.0, 1.0})
+          for (double v : {-1.0, 1.0}) {
+            Vec3d e = Vec3d::Zero();
+            e[(a + 1) % 3] = u;
+            e[(a + 2) % 3] = v;
+            ups.push_back(e);
+          }
+    }
+    if (name == "multi-position" || name == "cube-26") {  // the six faces and the eight corners: 14 poses
       for (double x : {-1.0, 1.0})
         for (double y : {-1.0, 1.0})
           for (double z : {-1.0, 1.0}) ups.emplace_back(x, y, z);
     }
-    const double dwell = o.duration_s.value_or(name == "six-position" ? 5.0 : 3.0);
+    const double dwell = o.duration_s.value_or(name == "six-position" ? 5.0 : name == "cube-26" ? 4.0 : 3.0);
     for (std::size_t i = 0; i < ups.size(); ++i) {
       // Varied yaw so that a calibration cannot lean on one heading; it does not change gravity.
       const EulerZyxDeg<double> p = pose_with_up(ups[i], 30.0 * static_cast<double>(i % 4));

@@ -1,0 +1,247 @@
+// imulab calibrate gyro|accel|temperature — fit a calibration from a recording and write the JSON file.
+#include <cmath>
+#include <filesystem>
+#include <memory>
+#include <numbers>
+#include <string>
+
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+
+#include "commands.hpp"
+#include "imulab/host/calibration.hpp"
+#include "imulab/host/calibration_file.hpp"
+#include "imulab/host/calibration_plots.hpp"
+
+namespace imulab::app {
+namespace {
+
+constexpr double kDps = 180.0 / std::numbers::pi;
+constexpr double kMg = 1e3 / host::kStandardGravity;  // m/s² → mg
+
+struct CalArgs {
+  std::string in, out, plot, sensor_id, method = "multi-position";
+  bool merge = false, json = false, level = false;
+  double gravity = host::kStandardGravity;
+  double init_s = 2.0;
+  std::size_t min_poses = 9;
+  InputOptions input;
+};
+
+host::Recording load_raw(const CalArgs& a) {
+  if (!a.input.calibration.empty())
+    throw std::invalid_argument("calibrate fits raw readings: --calibration does not apply here");
+  return a.input.load(a.in);
+}
+
+// The file to write: the existing one when merging (its other sections are kept), else a new one.
+host::CalibrationFile start_file(const CalArgs& a, const host::Recording& rec) {
+  host::CalibrationFile f;
+  if (a.merge && std::filesystem::exists(a.out)) {
+    f = host::load_calibration(a.out);
+  } else {
+    f.cal.apply_acc = f.cal.apply_gyr = false;
+  }
+  f.sensor = rec.meta.get("sensor").value_or(f.sensor);
+  if (!a.sensor_id.empty()) {
+    f.sensor_id = a.sensor_id;
+  } else if (f.sensor_id.empty()) {
+    const auto src = rec.meta.get("source"), seed = rec.meta.get("seed"), model = rec.meta.get("model");
+    if (src && *src == "simulator")
+      f.sensor_id = fmt::format("simulator {} seed {}", model.value_or("?"), seed.value_or("?"));
+  }
+  f.created_utc = host::utc_now_iso8601();
+  f.source = f.source.empty() || !a.merge ? a.in : f.source + "," + a.in;
+  return f;
+}
+
+// Merges a section's report into the file's report object.
+void put_report(host::CalibrationFile& f, const char* key, const std::string& section_json) {
+  auto j = nlohmann::json::parse(f.report_json.empty() ? std::string("{}") : f.report_json);
+  j[key] = nlohmann::json::parse(section_json);
+  f.report_json = j.dump();
+}
+
+void add_common(CLI::App& cmd, CalArgs& a) {
+  cmd.add_option("--in", a.in, "Recording (imulab CSV, other CSV, BROAD HDF5)")->required();
+  cmd.add_option("--out", a.out, "Calibration file to write (JSON)")->required();
+  cmd.add_flag("--merge", a.merge,
+               "Keep the other sections of an existing --out file (e.g. gyro, then accel)");
+  cmd.add_option("--sensor-id", a.sensor_id, "Sensor identity to record (serial number, board name)");
+  cmd.add_flag("--json", a.json, "Print the result as JSON");
+  a.input.add_to(cmd);
+}
+
+void run_gyro(const CalArgs& a) {
+  const auto rec = load_raw(a);
+  const auto r = host::fit_gyro_bias(rec.samples);
+  auto f = start_file(a, rec);
+  f.cal.apply_gyr = true;
+  f.gyr_method = "rest";
+  f.cal.gyr = {};
+  f.cal.gyr.bias = r.bias_radps;
+  if (std::isfinite(r.temperature_c)) f.cal.gyr.reference_c = r.temperature_c;
+  nlohmann::json rep = {
+      {"rest_s", r.rest_s},
+      {"samples", r.samples},
+      {"intervals", r.intervals.size()},
+      {"bias_radps", {r.bias_radps[0], r.bias_radps[1], r.bias_radps[2]}},
+      {"uncertainty_radps", {r.uncertainty_radps[0], r.uncertainty_radps[1], r.uncertainty_radps[2]}},
+      {"std_radps", {r.std_radps[0], r.std_radps[1], r.std_radps[2]}},
+      {"temperature_c", std::isfinite(r.temperature_c) ? nlohmann::json(r.temperature_c) : nullptr}};
+  put_report(f, "gyroscope", rep.dump());
+  host::save_calibration(a.out, f);
+  if (a.json) {
+    fmt::print("{}\n", rep.dump(2));
+    return;
+  }
+  fmt::print("gyro bias from {:.1f} s of rest in {} interval(s) ({} samples){}\n", r.rest_s,
+             r.intervals.size(), r.samples,
+             std::isfinite(r.temperature_c) ? fmt::format(", {:.1f} °C", r.temperature_c) : "");
+  const char ax[] = {'x', 'y', 'z'};
+  for (int i = 0; i < 3; ++i)
+    fmt::print("  {}  {:+9.4f} °/s  ± {:.4f} °/s (1σ)   noise std {:.4f} °/s\n", ax[i],
+               r.bias_radps[i] * kDps, r.uncertainty_radps[i] * kDps, r.std_radps[i] * kDps);
+  fmt::print("wrote {}\n", a.out);
+}
+
+void print_accel(const host::AccelCalibrationResult& r) {
+  fmt::print("{}: {} poses ({} distinct), threshold {}× the initial variance{}\n", r.method, r.poses.size(),
+             r.distinct_poses, r.threshold_factor, r.nonlinearity_fitted ? ", nonlinearity fitted" : "");
+  const char ax[] = {'x', 'y', 'z'};
+  fmt::print("  axis  bias mg    scale err %   {}\n",
+             r.method == "multi-position" ? "misalignment °" : "−half scale");
+  for (int i = 0; i < 3; ++i) {
+    const double extra =
+        r.method == "multi-position" ? r.misalignment_rad[i] * kDps : r.cal.negative_scale[i];
+    fmt::print("  {}    {:+8.3f}   {:+8.4f}      {:+.4f}\n", ax[i], r.cal.bias[i] * kMg,
+               (1.0 / r.cal.correction(i, i) - 1.0) * 100.0, extra);
+  }
+  fmt::print("  |a| − g residual rms: {:.3f} mg calibrated, {:.3f} mg raw\n", r.residual_rms_mps2 * kMg,
+             r.raw_residual_rms_mps2 * kMg);
+  for (const auto& c : r.checks)
+    if (!c.ok && !c.message.empty()) fmt::print("  check: {}\n", c.message);
+}
+
+void run_accel(const CalArgs& a) {
+  const auto rec = load_raw(a);
+  host::MultiPositionParams p;
+  p.gravity_mps2 = a.gravity;
+  p.init_s = a.init_s;
+  p.min_poses = a.min_poses;
+  p.level_first_pose = a.level;
+  const bool three = a.method == "three-point";
+  const auto r = three ? host::calibrate_accel_three_point(rec.samples, p)
+                       : host::calibrate_accel_multi_position(rec.samples, p);
+  // The other method beside it, when the poses allow.
+  std::optional<host::AccelCalibrationResult> other;
+  try {
+    other = three ? host::calibrate_accel_multi_position(rec.samples, p)
+                  : host::calibrate_accel_three_point(rec.samples, p);
+  } catch (const host::CalibrationError&) {
+  }
+  auto f = start_file(a, rec);
+  f.cal.apply_acc = true;
+  f.acc_method = r.method;
+  f.cal.acc = r.cal;
+  put_report(f, "accelerometer", r.report_json());
+  host::save_calibration(a.out, f);
+  if (!a.plot.empty()) host::write_pose_residual_plot(a.plot, r);
+  if (a.json) {
+    nlohmann::json j;
+    j["result"] = nlohmann::json::parse(r.report_json());
+    j["bias_mps2"] = {r.cal.bias[0], r.cal.bias[1], r.cal.bias[2]};
+    j["beside"] = other ? nlohmann::json::parse(other->report_json()) : nlohmann::json(nullptr);
+    if (other) j["beside_bias_mps2"] = {other->cal.bias[0], other->cal.bias[1], other->cal.bias[2]};
+    fmt::print("{}\n", j.dump(2));
+    return;
+  }
+  print_accel(r);
+  if (other) {
+    fmt::print("beside it, ");
+    print_accel(*other);
+  }
+  fmt::print("wrote {}{}\n", a.out, a.plot.empty() ? "" : ", " + a.plot);
+}
+
+void run_temperature(const CalArgs& a) {
+  const auto rec = load_raw(a);
+  const auto r = host::fit_temperature(rec.samples);
+  auto f = start_file(a, rec);
+  if (!f.cal.apply_acc) f.cal.acc = {};
+  f.cal.apply_acc = f.cal.apply_gyr = true;
+  if (f.acc_method == "none") f.acc_method = "temperature";
+  f.gyr_method = "temperature";
+  host::apply_temperature_fit(r, f.cal);
+  put_report(f, "temperature", r.report_json());
+  host::save_calibration(a.out, f);
+  if (!a.plot.empty()) host::write_temperature_plot(a.plot, r);
+  if (a.json) {
+    fmt::print("{}\n", nlohmann::json::parse(r.report_json()).dump(2));
+    return;
+  }
+  fmt::print("temperature model from {} still samples over {:.2f} … {:.2f} °C (reference {:.1f} °C)\n",
+             r.samples, r.min_c, r.max_c, r.reference_c);
+  const char ax[] = {'x', 'y', 'z'};
+  for (int i = 0; i < 3; ++i) {
+    const auto& g = r.gyr[std::size_t(i)];
+    fmt::print("  gyr {}  offset {:+8.4f} °/s  slope {:+.5f} °/s/K{}   rms {:.4f} °/s\n", ax[i],
+               g.offset * kDps, g.slope * kDps,
+               g.has_knee ? fmt::format(", above {:.2f} °C {:+.5f} °/s/K", g.knee_c,
+                                        (g.slope + g.slope_above) * kDps)
+                          : "",
+               g.residual_rms * kDps);
+  }
+  for (int i = 0; i < 3; ++i) {
+    const auto& c = r.acc[std::size_t(i)];
+    fmt::print("  acc {}  slope {:+.4f} mg/K{}   rms {:.4f} mg\n", ax[i], c.slope * kMg,
+               c.has_knee
+                   ? fmt::format(", above {:.2f} °C {:+.4f} mg/K", c.knee_c, (c.slope + c.slope_above) * kMg)
+                   : "",
+               c.residual_rms * kMg);
+  }
+  fmt::print("valid over {:.2f} … {:.2f} °C (applying it outside warns); wrote {}\n", r.min_c, r.max_c,
+             a.out);
+}
+
+}  // namespace
+
+void add_calibrate_command(CLI::App& app) {
+  auto* cal = app.add_subcommand("calibrate", "Fit a calibration from a recording and write it as JSON");
+  cal->require_subcommand(1);
+
+  auto ga = std::make_shared<CalArgs>();
+  auto* gyro =
+      cal->add_subcommand("gyro", "Gyroscope bias from a still recording (rest detected, not assumed)");
+  add_common(*gyro, *ga);
+  gyro->callback([ga] { run_gyro(*ga); });
+
+  auto aa = std::make_shared<CalArgs>();
+  auto* accel = cal->add_subcommand(
+      "accel",
+      "Accelerometer bias, scale, misalignment from a recording of many still poses (imu_tk method)");
+  add_common(*accel, *aa);
+  accel
+      ->add_option("--method", aa->method,
+                   "multi-position (default) or three-point (the thesis' ±1 g, 0 method)")
+      ->check(CLI::IsMember({"multi-position", "three-point"}));
+  accel->add_option("--gravity", aa->gravity, "Local gravity in m/s² (default 9.80665)")
+      ->check(CLI::Range(9.7, 9.9));
+  accel->add_option("--init", aa->init_s, "Initial still period in s the detector's threshold comes from (2)")
+      ->check(CLI::PositiveNumber);
+  accel->add_option("--min-poses", aa->min_poses, "Distinct poses required (9)")->check(CLI::Range(6, 1000));
+  accel->add_flag("--level-first-pose", aa->level,
+                  "The first pose lay level: rotate the calibrated frame so it reads gravity on +z only");
+  accel->add_option("--plot", aa->plot, "Write the residual of every pose as an SVG plot");
+  accel->callback([aa] { run_accel(*aa); });
+
+  auto ta = std::make_shared<CalArgs>();
+  auto* temp = cal->add_subcommand(
+      "temperature",
+      "Offsets against temperature (linear, a second piece above a knee) from a still recording");
+  add_common(*temp, *ta);
+  temp->add_option("--plot", ta->plot, "Write offset against temperature with the model as an SVG plot");
+  temp->callback([ta] { run_temperature(*ta); });
+}
+
+}  // namespace imulab::app

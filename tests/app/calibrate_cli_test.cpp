@@ -1,0 +1,99 @@
+// `imulab calibrate`, `tilt-test` and `--calibration` end to end on simulated recordings (fixed seeds).
+#include <cmath>
+#include <string>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "run_imulab.hpp"
+#include "shared_data.hpp"
+
+namespace {
+
+using imulab::test::imulab;
+using imulab::test::quote;
+
+std::string fmt_roll(double roll, const std::string& out) {
+  return "simulate --scenario static-tilt --model thesis-unit --seed 1 --roll " + std::to_string(roll) +
+         " --out " + quote(out);
+}
+
+nlohmann::json json_of(const std::string& out) {
+  const auto at = out.find('{');
+  return nlohmann::json::parse(out.substr(at == std::string::npos ? 0 : at));
+}
+
+// The tilt test: a thesis-unit chip at 30° and 45° roll. Uncalibrated a systematic error of
+// the order the thesis saw (−1.2 … −3.6 % at 30°); calibrated from the cube-26 poses (the first pose
+// level) |error| ≤ 0.05°.
+TEST(CalibrateCli, TiltTestThesisUnitBeforeAndAfterCalibration) {
+  imulab::test::TempDir dir;
+  const std::string poses = dir.file("poses.csv"), cal = dir.file("cal.json");
+  ASSERT_EQ(imulab("simulate --scenario cube-26 --model thesis-unit --seed 1 --out " + quote(poses)).status,
+            0);
+  const auto c =
+      imulab("calibrate accel --in " + quote(poses) + " --out " + quote(cal) + " --level-first-pose");
+  ASSERT_EQ(c.status, 0) << c.out;
+  for (double roll : {30.0, 45.0}) {
+    const std::string t = dir.file("tilt.csv");
+    ASSERT_EQ(imulab(fmt_roll(roll, t)).status, 0);
+    const auto raw =
+        imulab("tilt-test --json --in " + quote(t) + " --reference roll=" + std::to_string(roll), false);
+    ASSERT_EQ(raw.status, 0) << raw.out;
+    const auto jr = json_of(raw.out);
+    ASSERT_EQ(jr["segments"].size(), 1U);
+    const double rel = jr["segments"][0]["relative_error"].get<double>();
+    EXPECT_LT(rel, -0.01) << roll;  // a systematic error of percent order, as the thesis measured
+    EXPECT_GT(rel, -0.06) << roll;
+    const auto calib =
+        imulab("tilt-test --json --in " + quote(t) + " --reference roll=" + std::to_string(roll) +
+                   " --calibration " + quote(cal),
+               false);
+    ASSERT_EQ(calib.status, 0) << calib.out;
+    const auto jc = json_of(calib.out);
+    const auto& s = jc["segments"][0];
+    EXPECT_LE(std::abs(s["error_deg"].get<double>()), 0.05) << roll;
+    EXPECT_NEAR(s["roll_deg"].get<double>(), roll, 0.05);
+    EXPECT_NEAR(s["relative_error"].get<double>(), s["error_deg"].get<double>() / roll, 1e-12);
+  }
+}
+
+TEST(CalibrateCli, GyroThenAccelMergeIntoOneFileThatInfoApplies) {
+  imulab::test::TempDir dir;
+  const std::string still = dir.file("still.csv"), cal = dir.file("cal.json"), poses = dir.file("p.csv");
+  ASSERT_EQ(imulab("simulate --scenario static-tilt --duration 20 --seed 4 --out " + quote(still)).status, 0);
+  ASSERT_EQ(imulab("simulate --scenario multi-position --duration 4 --seed 4 --out " + quote(poses)).status,
+            0);
+  const auto g = imulab("calibrate gyro --in " + quote(still) + " --out " + quote(cal));
+  ASSERT_EQ(g.status, 0) << g.out;
+  const auto a = imulab("calibrate accel --merge --in " + quote(poses) + " --out " + quote(cal));
+  ASSERT_EQ(a.status, 0) << a.out;
+  EXPECT_NE(a.out.find("three-point"), std::string::npos) << a.out;  // reported beside it
+  const auto info = imulab("info --json " + quote(still) + " --calibration " + quote(cal), false);
+  ASSERT_EQ(info.status, 0) << info.out;
+  const auto j = json_of(info.out);
+  // Calibrated at rest: gyro means within the bias instability, |acc| within 1 mg of g on z.
+  for (const char* ax : {"x", "y", "z"})
+    EXPECT_NEAR(j["gyr_radps"][ax]["mean"].get<double>(), 0.0, 0.01 * M_PI / 180.0) << ax;
+  EXPECT_NEAR(j["acc_mps2"]["z"]["mean"].get<double>(), 9.80665, 9.80665e-3);
+  EXPECT_EQ(j["metadata"]["calibration"].get<std::string>(), cal);
+}
+
+TEST(CalibrateCli, BadInputGivesAClearMessageNotAFit) {
+  imulab::test::TempDir dir;
+  const std::string six = dir.file("six.csv"), cal = dir.file("cal.json");
+  // Six poses are fewer than the nine parameters (the motion-only cases are host tests).
+  ASSERT_EQ(imulab("simulate --scenario six-position --duration 2 --out " + quote(six)).status, 0);
+  const auto few = imulab("calibrate accel --in " + quote(six) + " --out " + quote(cal));
+  EXPECT_NE(few.status, 0);
+  EXPECT_NE(few.out.find("distinct poses"), std::string::npos) << few.out;
+  EXPECT_NE(few.out.find("need ≥ 9"), std::string::npos) << few.out;
+  const auto noref = imulab("tilt-test --in " + quote(six) + " --reference yaw=3");
+  EXPECT_NE(noref.status, 0);
+  EXPECT_NE(noref.out.find("unknown key 'yaw'"), std::string::npos) << noref.out;
+  const auto notcal = imulab("info " + quote(six) + " --calibration " + quote(six));
+  EXPECT_NE(notcal.status, 0);
+  EXPECT_NE(notcal.out.find("not valid JSON"), std::string::npos) << notcal.out;
+}
+
+}  // namespace

@@ -1,0 +1,200 @@
+// Calibration fitting on simulated recordings with known errors (fixed seeds): gyro bias at rest, the
+// multi-position accelerometer calibration against the drawn chip, the three-point method, refusals,
+// the per-axis check, the temperature model and the tilt test. Tolerances are the issue's targets
+// (issue 5, "What it must show"); the truth is the chip the simulator drew (read_chip_metadata).
+#include "imulab/host/calibration.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numbers>
+
+#include <Eigen/Dense>
+
+#include "imulab/host/sim/scenario.hpp"
+#include "imulab/host/sim/sensor_model.hpp"
+#include "imulab/host/sim/simulator.hpp"
+
+namespace imulab::host {
+namespace {
+
+constexpr double kDeg = std::numbers::pi / 180.0;
+constexpr double kG = 9.80665;
+constexpr double kMg = 1e-3 * kG;
+
+// Faces, edges and corners of a cube: 26 poses, 4 s each (the simulator's cube-26 scenario).
+sim::Scenario many_poses() { return sim::builtin_scenario("cube-26", {}); }
+
+Recording run(const sim::Scenario& sc, const std::string& model, std::uint64_t seed) {
+  sim::SimConfig cfg;
+  cfg.seed = seed;
+  return sim::simulate(sc, sim::named_model(model), cfg);
+}
+
+// Compares a fitted correction with the chip's: the fit's frame is fixed by imu_tk's convention (upper
+// triangular T·K), the chip's (I + M)·diag(1 + s) is not, so the truth is brought to the same convention
+// by a QR decomposition of its inverse (the rotation Q is what gravity cannot observe).
+struct Truth {
+  Mat3<double> upper;  // upper-triangular part of the chip's inverse
+  Vec3d bias;
+};
+Truth truth_of(const sim::SensorChip& chip) {
+  const Mat3<double> lin =
+      (Mat3<double>::Identity() + chip.misalignment) * (Vec3d::Ones() + chip.scale).asDiagonal();
+  const Mat3<double> inv = lin.inverse();
+  Eigen::HouseholderQR<Mat3<double>> qr(inv);
+  Mat3<double> r = qr.matrixQR().triangularView<Eigen::Upper>();
+  for (int i = 0; i < 3; ++i)
+    if (r(i, i) < 0) r.row(i) *= -1.0;
+  return {r, chip.bias};
+}
+
+TEST(GyroBias, FromRestMatchesTheChipWithinItsStatedUncertainty) {
+  const auto sc = sim::builtin_scenario("static-tilt", {.roll_deg = 30.0, .duration_s = 30.0});
+  const Recording rec = run(sc, "mpu6050", 3);
+  const auto chip = sim::read_chip_metadata(rec.meta);
+  const auto r = fit_gyro_bias(rec.samples);
+  // At rest the reading is the bias plus the g-sensitivity times the specific force.
+  const Vec3d f = rec.samples[100].acc_sensor_mps2;  // close enough for a 0.1 °/s/g term
+  const Vec3d expect = chip.gyr.bias + chip.gyr.g_sensitivity * f;
+  EXPECT_GT(r.rest_s, 25.0);
+  for (int a = 0; a < 3; ++a) {
+    // bias instability (floor 0.005 °/s) dominates σ/√N; 4σ of the stated uncertainty or 0.01 °/s.
+    EXPECT_NEAR(r.bias_radps[a], expect[a], std::max(4.0 * r.uncertainty_radps[a], 0.01 * kDeg)) << a;
+    EXPECT_GT(r.uncertainty_radps[a], 0.0);
+    EXPECT_LT(r.uncertainty_radps[a], 0.01 * kDeg);
+  }
+}
+
+TEST(GyroBias, MotionOnlyIsAClearErrorNotAFit) {
+  sim::Scenario sc = sim::builtin_scenario("random-motion", {.duration_s = 20.0});
+  sc.segments = {sc.segments[1]};  // the random motion without its rests
+  const Recording rec = run(sc, "mpu6050", 1);
+  try {
+    fit_gyro_bias(rec.samples);
+    FAIL() << "fitted a bias without rest";
+  } catch (const CalibrationError& e) {
+    EXPECT_NE(std::string(e.what()).find("no still segment"), std::string::npos) << e.what();
+  }
+}
+
+TEST(AccelMultiPosition, RecoversTheMpu6050ChipFrom26Poses) {
+  const Recording rec = run(many_poses(), "mpu6050", 1);
+  const auto chip = sim::read_chip_metadata(rec.meta);
+  const Truth t = truth_of(chip.acc);
+  const auto r = calibrate_accel_multi_position(rec.samples);
+  EXPECT_EQ(r.poses.size(), 26U);
+  EXPECT_TRUE(r.nonlinearity_fitted);
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_NEAR(r.cal.bias[i], t.bias[i], 1.0 * kMg) << "bias " << i;
+    EXPECT_NEAR(r.cal.correction(i, i) / t.upper(i, i), 1.0, 1e-3) << "scale " << i;
+    for (int j = i + 1; j < 3; ++j) {
+      // misalignment angle ≈ off-diagonal / diagonal (rad)
+      EXPECT_NEAR(r.cal.correction(i, j) / r.cal.correction(i, i), t.upper(i, j) / t.upper(i, i), 0.05 * kDeg)
+          << "misalignment " << i << j;
+    }
+  }
+  // The chip's nonlinearity k = 4·NL/FS² (FS = 2 g) is found to a fraction of itself.
+  const double fs = 2.0 * kG;
+  for (int i = 0; i < 3; ++i) EXPECT_NEAR(r.cal.cubic[i], 4.0 * chip.acc.nonlinearity[i] / (fs * fs), 2e-5);
+  EXPECT_LT(r.residual_rms_mps2, 0.3 * kMg);
+  EXPECT_GT(r.raw_residual_rms_mps2, 10.0 * kMg);
+  for (const auto& c : r.checks) EXPECT_TRUE(c.ok) << c.message;
+}
+
+TEST(AccelMultiPosition, TheBuiltInFourteenPosesAndThreePointBesideIt) {
+  const auto sc = sim::builtin_scenario("multi-position", {.duration_s = 4.0});
+  const Recording rec = run(sc, "mpu6050", 2);
+  const auto chip = sim::read_chip_metadata(rec.meta);
+  const Truth t = truth_of(chip.acc);
+  const auto mp = calibrate_accel_multi_position(rec.samples);
+  const auto tp = calibrate_accel_three_point(rec.samples);
+  EXPECT_EQ(mp.poses.size(), 14U);
+  EXPECT_FALSE(mp.nonlinearity_fitted);  // 14 poses: 9 parameters only
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_NEAR(mp.cal.bias[i], t.bias[i], 1.0 * kMg) << i;
+    // Unmodelled, the cubic y = x + k·x³ adds between NL/3 (corners) and NL (faces) to the scale.
+    EXPECT_NEAR(mp.cal.correction(i, i) / t.upper(i, i), 1.0, std::abs(chip.acc.nonlinearity[i]) + 1e-3) << i;
+    // The three-point method ignores cross-axis terms: its bias is off by cross-axis × g terms that
+    // cancel only in pairs; within 10 mg, its residual larger than the full fit's.
+    EXPECT_NEAR(tp.cal.bias[i], t.bias[i], 10.0 * kMg) << i;
+  }
+  EXPECT_LT(mp.residual_rms_mps2, tp.residual_rms_mps2);
+}
+
+TEST(AccelMultiPosition, TooFewPosesIsRefusedNamingTheMissingOnes) {
+  const auto sc = sim::builtin_scenario("six-position", {});
+  sim::Scenario few = sc;
+  few.segments.resize(5);  // +z, −z, +x only
+  const Recording rec = run(few, "mpu6050", 1);
+  try {
+    calibrate_accel_multi_position(rec.samples);
+    FAIL() << "fitted with three poses";
+  } catch (const CalibrationError& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find("3 distinct poses"), std::string::npos) << m;
+    EXPECT_NE(m.find("-x up"), std::string::npos) << m;
+    EXPECT_NE(m.find("-y up"), std::string::npos) << m;
+    EXPECT_EQ(m.find("+x up"), std::string::npos) << m;
+  }
+}
+
+TEST(AccelMultiPosition, NoStillStartIsAClearError) {
+  sim::Scenario sc = sim::builtin_scenario("random-motion", {.duration_s = 10.0});
+  sc.segments = {sc.segments[1]};
+  const Recording rec = run(sc, "mpu6050", 1);
+  try {
+    calibrate_accel_multi_position(rec.samples);
+    FAIL();
+  } catch (const CalibrationError& e) {
+    EXPECT_NE(std::string(e.what()).find("no still segment"), std::string::npos) << e.what();
+  }
+}
+
+// A sign-flipped axis with the opposite bias has exactly the norm residuals of the right fit (|−u| = |u|);
+// only the per-axis check sees it.
+TEST(AccelMultiPosition, PerAxisCheckCatchesWhatTheNormCannot) {
+  const auto sc = sim::builtin_scenario("multi-position", {.duration_s = 4.0});
+  const Recording rec = run(sc, "mpu6050", 1);
+  const MultiPositionParams p;
+  const auto good = calibrate_accel_multi_position(rec.samples, p);
+  auto bad = good.cal;
+  bad.correction.row(1) *= -1.0;  // y flipped: same |x| at every pose
+  const auto poses = detect_poses(rec.samples, p, good.threshold_factor);
+  double worst = 0.0;
+  for (const auto& iv : poses)
+    worst = std::max(worst, std::abs(apply_triad(bad, iv.acc_mean_mps2, 25.0).norm() -
+                                     apply_triad(good.cal, iv.acc_mean_mps2, 25.0).norm()));
+  EXPECT_LT(worst, 1e-12);
+  const auto checks = check_axes(bad, poses, p);
+  EXPECT_TRUE(checks[0].ok);
+  EXPECT_FALSE(checks[1].ok);
+  EXPECT_NE(checks[1].message.find("axis y"), std::string::npos);
+  // A wrong bias compensated by a wrong scale on one side: the up pose still reads g.
+  auto skew = good.cal;
+  skew.bias[0] += 0.2;
+  skew.correction(0, 0) *= 1.0 + 0.2 / kG;
+  EXPECT_FALSE(check_axes(skew, poses, p)[0].ok);
+}
+
+TEST(PoseCollector, ReportsDoneAndMissingPosesAsTheyComeIn) {
+  const auto sc = sim::builtin_scenario("six-position", {});
+  const Recording rec = run(sc, "mpu6050", 1);
+  MultiPositionParams p;
+  p.min_poses = 6;
+  PoseCollector c(p);
+  std::size_t i = 0;
+  for (; i < rec.samples.size() / 2; ++i) c.add(rec.samples[i]);
+  const auto half = c.status();
+  EXPECT_FALSE(half.enough);
+  EXPECT_FALSE(half.faces_missing.empty());
+  EXPECT_FALSE(half.faces_done.empty());
+  for (; i < rec.samples.size(); ++i) c.add(rec.samples[i]);
+  const auto all = c.status();
+  EXPECT_TRUE(all.enough) << all.message;
+  EXPECT_EQ(all.faces_done.size(), 6U);
+  EXPECT_TRUE(all.faces_missing.empty());
+}
+
+}  // namespace
+}  // namespace imulab::host
