@@ -15,12 +15,14 @@
 #include <cstdint>
 #include <cstdio>
 
+#include "core_estimator.h"  // firmware/arduino/imulab_stream: the on-board estimator
 #include "imulab/core/estimators/error_state_kf.hpp"
 #include "imulab/core/estimators/madgwick.hpp"
 #include "imulab/core/estimators/mahony.hpp"
 #include "imulab/core/estimators/quaternion_ekf.hpp"
 #include "imulab/core/mpu6050.hpp"
 #include "imulab/core/protocol.hpp"
+#include "imulab_firmware.h"  // the firmware logic
 #include "recorded_input.inc"  // kInputSamples, kInputWords[][7], kInputTimeUs[], kInputAccelRange, kInputGyroRange
 
 namespace {
@@ -144,6 +146,66 @@ void run(const char* name, double instructions_per_tick, std::uint32_t base) {
   }
 }
 
+// The firmware itself (imulab_firmware.h) with the on-board eskf, on the recorded input: a bus that
+// answers WHO_AM_I 0x68 and returns the recorded words for each burst read, a port that feeds the
+// host's decoder. Prints the orientation frames like run() and the instructions per sample of the
+// whole firmware path (burst read, raw frame, eskf, orientation frame — and the port's decoding,
+// which runs inline, so the figure is an upper bound of the board's own work).
+struct InputBus {
+  std::size_t next = 0;
+  bool write_reg(std::uint8_t, std::uint8_t, std::uint8_t) { return true; }
+  bool read_regs(std::uint8_t, std::uint8_t first, std::uint8_t* out, std::uint8_t n) {
+    if (first == 0x75 && n == 1) return out[0] = 0x68, true;
+    if (first != 0x3B || n != 14 || next >= kInputSamples) return false;
+    for (std::size_t i = 0; i < 7; ++i) {
+      const auto u = std::uint16_t(kInputWords[next][i]);
+      out[2 * i] = std::uint8_t(u >> 8U), out[2 * i + 1] = std::uint8_t(u & 0xFFU);
+    }
+    ++next;
+    return true;
+  }
+};
+struct DecodingPort {
+  protocol::Decoder dec;
+  std::uint32_t orientations = 0;
+  std::size_t room() { return 64; }
+  void write(const std::uint8_t* b, std::size_t n) {
+    dec.feed(std::span<const std::uint8_t>(b, n), [&](const protocol::Message& m) {
+      if (m.header.type != protocol::MsgType::Orientation) return;
+      ++orientations;
+      if (orientations % 250 == 0) {
+        auto nano = [](float c) { return static_cast<long>(std::lround(double(c) * 1e9)); };
+        const auto& q = m.orientation.q;
+        std::printf("q firmware-eskf %lu %ld %ld %ld %ld\n", static_cast<unsigned long>(orientations),
+                    nano(q[0]), nano(q[1]), nano(q[2]), nano(q[3]));
+      }
+    });
+  }
+};
+
+void run_firmware(double instructions_per_tick) {
+  InputBus bus;
+  DecodingPort port;
+  fw::CoreEstimator est;
+  est.select(fw::kEstimatorEskf);
+  fw::Firmware<InputBus, DecodingPort, fw::CoreEstimator> board(bus, port, est, "qemu-mps2-an385");
+  fw::Mpu6050Config cfg = fw::default_config();
+  cfg.accel_fs = kInputAccelRange, cfg.gyro_fs = kInputGyroRange, cfg.rate_hz = 200;
+  const std::uint32_t t0 = 1000;
+  board.begin(cfg, t0);
+  timer_start();
+  for (std::size_t k = 0; k < kInputSamples; ++k) board.poll(t0 + kInputTimeUs[k]);
+  const std::uint32_t ticks = timer_ticks();
+  const auto& c = port.dec.counters();
+  (void)ticks;  // only printed on the target
+  std::printf("firmware samples %lu orientations %lu lost %lu\n", static_cast<unsigned long>(c.samples),
+              static_cast<unsigned long>(port.orientations), static_cast<unsigned long>(c.samples_lost));
+  if (kTimed)
+    std::printf(
+        "instructions firmware-eskf %.0f per sample (read, frame, eskf, orientation frame, host decode)\n",
+        double(ticks) * instructions_per_tick / double(kInputSamples));
+}
+
 }  // namespace
 
 int main() {
@@ -163,6 +225,7 @@ int main() {
   run<est::Madgwick<float>>("madgwick", per_tick, base);
   run<est::Mahony<float>>("mahony", per_tick, base);
   run<est::QuaternionEkf<float>>("quaternion-ekf", per_tick, base);
+  run_firmware(per_tick);
   std::printf("done %d\n", rc);
   return rc;
 }

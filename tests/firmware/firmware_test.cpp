@@ -8,6 +8,7 @@
 #include <cstdint>
 #include <vector>
 
+#include "core_estimator.h"
 #include "imulab/core/mpu6050.hpp"
 #include "imulab/core/protocol.hpp"
 #include "imulab_firmware.h"
@@ -32,8 +33,9 @@ struct BufferPort {
 };
 
 // A board: the fake chip, the port, the firmware, and the host's decoder of what it sent.
-struct Board {
-  explicit Board(std::uint8_t who_am_i = 0x68) : chip(who_am_i), fw(chip, port, est, "test-board") {}
+template <typename Est = NoEstimator>
+struct BoardT {
+  explicit BoardT(std::uint8_t who_am_i = 0x68) : chip(who_am_i), fw(chip, port, est, "test-board") {}
 
   void begin(const Mpu6050Config& c = default_config(), bool stream = true) { fw.begin(c, now_us, stream); }
   // Runs the loop for `us` microseconds, polling every `step_us`, the UART draining as it goes.
@@ -70,14 +72,15 @@ struct Board {
 
   FakeMpu6050 chip;
   BufferPort port;
-  NoEstimator est;
-  Firmware<FakeMpu6050, BufferPort> fw;
+  Est est;
+  Firmware<FakeMpu6050, BufferPort, Est> fw;
   protocol::Decoder decoder;
   std::vector<protocol::Message> got;
   std::size_t fed = 0;
   std::uint32_t now_us = 1000;
   std::uint16_t command_seq = 0;
 };
+using Board = BoardT<>;
 
 Mpu6050Config config(std::uint8_t afs, std::uint8_t fs, std::uint8_t dlpf, std::uint16_t rate) {
   Mpu6050Config c = default_config();
@@ -363,6 +366,66 @@ TEST(FirmwareStatus, FullLinkAndLateLoopAreCounted) {
   for (const auto& s : status) flags = std::uint8_t(flags | s.status.flags);
   EXPECT_EQ(flags & (protocol::kStatusTxOverflow | protocol::kStatusFifoOverflow),
             protocol::kStatusTxOverflow | protocol::kStatusFifoOverflow);
+}
+
+// ZYX roll of q_earth_sensor, degrees.
+double roll_deg(const std::array<float, 4>& q) {
+  const double w = q[0], x = q[1], y = q[2], z = q[3];
+  return std::atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y)) * 180.0 / M_PI;
+}
+
+TEST(FirmwareEstimator, OnBoardEstimatorsSendTheTiltOfAStaticChip) {
+  // A chip at rest rolled 30° about x: the specific force in the sensor frame is g (0, sin 30°,
+  // cos 30°); every estimator's roll must come to atan2(a_y, a_z) = 30° (1 LSB at ±2 g: 0.004°).
+  for (const std::uint8_t id : {kEstimatorEskf, kEstimatorMadgwick}) {
+    BoardT<CoreEstimator> b;
+    b.chip.set_physical({0.0, 0.5, std::sqrt(3.0) / 2.0}, {0.0, 0.0, 0.0}, 25.0);
+    b.begin();
+    protocol::Command c;
+    c.opcode = protocol::Opcode::SetEstimator, c.index = id;
+    b.command(c);
+    // Madgwick's step is the normalised gradient times beta: the quaternion moves by beta·dt per
+    // sample, the angle by twice that, so it closes 30° at 2·beta rad/s and then chatters within
+    // ±2·beta·dt of the tilt. beta = 0.2 rad/s (index 0 of its table): 1.3 s, ±0.11°.
+    double tol_deg = 0.05;  // eskf starts from the accelerometer's tilt and holds it
+    if (id == kEstimatorMadgwick) {
+      c.opcode = protocol::Opcode::SetEstimatorParam, c.index = 0, c.value = 0.2F;
+      b.command(c);
+      tol_deg = 2.0 * 0.2 * 0.005 * 180.0 / M_PI + 0.01;
+    }
+    b.run(3000000);  // 3 s at 200 Hz
+    const auto q = b.of(protocol::MsgType::Orientation);
+    ASSERT_GT(q.size(), 590U) << int(id);
+    EXPECT_EQ(q.back().orientation.estimator, id);
+    EXPECT_NEAR(roll_deg(q.back().orientation.q), 30.0, tol_deg) << int(id);
+    EXPECT_EQ(b.of(protocol::MsgType::DeviceInfo).back().info.estimator, id);
+    for (const auto& a : b.of(protocol::MsgType::Ack)) EXPECT_EQ(a.ack.result, protocol::kAckOk);
+  }
+}
+
+TEST(FirmwareEstimator, ParametersAreValidatedAgainstTheTable) {
+  BoardT<CoreEstimator> b;
+  b.begin();
+  protocol::Command c;
+  c.opcode = protocol::Opcode::SetEstimator, c.index = kEstimatorMadgwick;
+  b.command(c);
+  c.opcode = protocol::Opcode::SetEstimatorParam;
+  c.index = 0, c.value = 20.0F;  // beta above its maximum of 10 rad/s
+  b.command(c);
+  c.index = 99, c.value = 0.1F;  // no such parameter
+  b.command(c);
+  c.index = 0, c.value = 0.05F;
+  b.command(c);
+  c.opcode = protocol::Opcode::SetEstimator, c.index = 9;  // no such estimator
+  b.command(c);
+  const auto acks = b.of(protocol::MsgType::Ack);
+  ASSERT_EQ(acks.size(), 5U);
+  EXPECT_EQ(acks[0].ack.result, protocol::kAckOk);
+  EXPECT_EQ(acks[1].ack.result, protocol::kAckBadArgument);
+  EXPECT_EQ(acks[2].ack.result, protocol::kAckBadArgument);
+  EXPECT_EQ(acks[3].ack.result, protocol::kAckOk);
+  EXPECT_EQ(acks[4].ack.result, protocol::kAckBadArgument);
+  EXPECT_EQ(b.est.id(), kEstimatorMadgwick);
 }
 
 }  // namespace
