@@ -105,11 +105,13 @@ void Simulator::setup(const Scenario& sc) {
     k.terms = p.bias_instability > 0.0 ? p.bias_instability_terms : 0;
     if (k.terms > 0) {
       // Flicker (1/f) bias as a sum of first-order Gauss–Markov processes with log-spaced time
-      // constants τ_i (ratio r): Σ 4σ_i²τ_i/(1 + (2πfτ_i)²) ≈ σ²/(f·ln r) between 1/(2πτ_max) and
-      // 1/(2πτ_min), which equals the flicker PSD B²/(2πf) for σ_i² = B²·ln r/(2π).
+      // constants τ_i (ratio r): one-sided PSD Σ 4σ_i²τ_i/(1 + (2πfτ_i)²) ≈ σ²/(f·ln r) between
+      // 1/(2πτ_max) and 1/(2πτ_min). IEEE 952's B²/(2πf) (floor 0.664·B) is two-sided — it is the S in
+      // σ²(τ) = 4∫S(f)·sin⁴(πfτ)/(πfτ)² df, where white noise S = N² gives σ² = N²/τ — so the one-sided
+      // B²/(πf) is matched: σ_i² = B²·ln r/π.
       const double ratio = std::pow(p.bias_instability_tau_max_s / p.bias_instability_tau_min_s,
                                     1.0 / static_cast<double>(k.terms - 1));
-      const double sigma = p.bias_instability * std::sqrt(std::log(ratio) / (2.0 * std::numbers::pi));
+      const double sigma = p.bias_instability * std::sqrt(std::log(ratio) / std::numbers::pi);
       for (int i = 0; i < k.terms; ++i) {
         const double tau = p.bias_instability_tau_min_s * std::pow(ratio, static_cast<double>(i));
         const double phi = std::exp(-dt_true_ / tau);

@@ -64,12 +64,12 @@ Vec3d expected_output(const SensorChip& c, const Vec3d& x, double full_scale, co
 }
 
 // σ of the slowly wandering part of the bias (sum of Gauss–Markov terms, stationary variance
-// B²·ln r/(2π) each) plus the random walk over T: what a mean over a still segment cannot average out.
+// B²·ln r/π each) plus the random walk over T: what a mean over a still segment cannot average out.
 double wander_sigma(const SensorErrorParams& p, double seconds) {
   const double r = std::pow(p.bias_instability_tau_max_s / p.bias_instability_tau_min_s,
                             1.0 / (p.bias_instability_terms - 1));
-  const double gm2 = p.bias_instability * p.bias_instability * std::log(r) / (2.0 * std::numbers::pi) *
-                     p.bias_instability_terms;
+  const double gm2 =
+      p.bias_instability * p.bias_instability * std::log(r) / std::numbers::pi * p.bias_instability_terms;
   return std::sqrt(gm2 + p.random_walk * p.random_walk * seconds);
 }
 
