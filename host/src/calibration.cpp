@@ -607,7 +607,10 @@ std::string AccelCalibrationResult::report_json() const {
 
 namespace {
 
-// Weighted least squares of y on [1, T − ref, max(0, T − knee)] (the last column only with a knee).
+// Least squares of the bin means y on [1, T − ref, max(0, T − knee)] (the last column only with a
+// knee). Every bin counts once: over the minutes a cooling takes, a bin mean's error is the bias
+// wander (bias instability, random walk), which averaging more samples does not reduce; weighting by
+// the sample count would let the slow, cold end (most samples) and its wander decide the slope.
 struct LineFit {
   Eigen::Vector3d coef = Eigen::Vector3d::Zero();
   double sse = 0.0;
@@ -618,12 +621,11 @@ LineFit fit_line(const std::vector<TemperatureBin>& bins, const std::vector<doub
   Eigen::MatrixXd a(Eigen::Index(bins.size()), m);
   Eigen::VectorXd b(Eigen::Index(bins.size()));
   for (std::size_t i = 0; i < bins.size(); ++i) {
-    const double w = std::sqrt(double(bins[i].samples));
     const auto r = Eigen::Index(i);
-    a(r, 0) = w;
-    a(r, 1) = w * (bins[i].temperature_c - ref);
-    if (knee) a(r, 2) = w * std::max(0.0, bins[i].temperature_c - *knee);
-    b[r] = w * y[i];
+    a(r, 0) = 1.0;
+    a(r, 1) = bins[i].temperature_c - ref;
+    if (knee) a(r, 2) = std::max(0.0, bins[i].temperature_c - *knee);
+    b[r] = y[i];
   }
   const Eigen::VectorXd c = a.colPivHouseholderQr().solve(b);
   LineFit f;
@@ -662,9 +664,7 @@ AxisTemperatureModel fit_axis(const std::vector<TemperatureBin>& bins, const std
   m.has_knee = knee;
   m.slope_above = knee ? f.coef[2] : 0.0;
   m.knee_c = knee ? best_k : 1000.0;
-  double wsum = 0.0;
-  for (const auto& b : bins) wsum += double(b.samples);
-  m.residual_rms = std::sqrt(f.sse / wsum);
+  m.residual_rms = std::sqrt(f.sse / n);
   return m;
 }
 

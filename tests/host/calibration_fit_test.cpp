@@ -122,6 +122,27 @@ TEST(AccelMultiPosition, TheBuiltInFourteenPosesAndThreePointBesideIt) {
   EXPECT_LT(mp.residual_rms_mps2, tp.residual_rms_mps2);
 }
 
+// Why the 14-pose set misses 0.05° in the tilt test (docs/calibration.md): faces and corners cannot
+// separate the cubic nonlinearity from scale, so it is left out and shows up at 30° and 45°. Without the
+// chip's nonlinearity the same calibration meets the target: the miss is the model term, not the fit.
+TEST(AccelMultiPosition, FourteenPosesMeetTheTiltTargetWhenTheChipIsLinear) {
+  sim::SensorModel linear = sim::named_model("thesis-unit");
+  linear.acc.nonlinearity = 0.0;
+  sim::SimConfig cfg;
+  const Recording poses = sim::simulate(sim::builtin_scenario("multi-position", {}), linear, cfg);
+  MultiPositionParams p;
+  p.level_first_pose = true;
+  const auto r = calibrate_accel_multi_position(poses.samples, p);
+  EXPECT_FALSE(r.nonlinearity_fitted);
+  for (double roll : {30.0, 45.0}) {
+    Recording tilt = sim::simulate(sim::builtin_scenario("static-tilt", {.roll_deg = roll}), linear, cfg);
+    for (auto& s : tilt.samples) s.acc_sensor_mps2 = apply_triad(r.cal, s.acc_sensor_mps2, s.temperature_c);
+    const auto seg = tilt_test(tilt, {.roll_deg = roll, .pitch_deg = 0.0});
+    ASSERT_EQ(seg.size(), 1U);
+    EXPECT_LE(std::abs(seg[0].roll_error_deg), 0.05) << roll;
+  }
+}
+
 TEST(AccelMultiPosition, TooFewPosesIsRefusedNamingTheMissingOnes) {
   const auto sc = sim::builtin_scenario("six-position", {});
   sim::Scenario few = sc;

@@ -215,13 +215,17 @@ struct TemperatureBin {
 
 struct TemperatureFitParams {
   RestParams rest{};
-  double bin_c = 0.5;          // °C, width of the averaging bins
-  double min_range_c = 5.0;    // °C, a smaller span cannot give a slope
-  double min_piece_c = 4.0;    // °C, each side of a knee spans at least this
-  double knee_step_c = 0.25;   // °C, knee search grid
-  double knee_min_f = 20.0;    // F statistic of the extra two parameters needed to accept a knee
-  double knee_min_gain = 0.5;  // and the residual sum of squares must fall below this fraction
-  double reference_c = 25.0;   // °C
+  double bin_c = 0.5;         // °C, width of the averaging bins
+  double min_range_c = 5.0;   // °C, a smaller span cannot give a slope
+  double min_piece_c = 4.0;   // °C, each side of a knee spans at least this
+  double knee_step_c = 0.25;  // °C, knee search grid
+  double knee_min_f = 20.0;   // F statistic of the extra two parameters needed to accept a knee
+  // and the knee must leave less than this fraction of the straight line's residual sum of squares.
+  // The F test alone takes the bias wander for a knee: neighbouring bins share it, so they are not
+  // the independent errors the test assumes. On eight simulated coolings a real knee (thesis unit, x)
+  // left ≤ 0.21, the wander of axes without one ≥ 0.43 (docs/calibration.md).
+  double knee_min_gain = 0.25;
+  double reference_c = 25.0;  // °C
 };
 
 struct TemperatureFitResult {

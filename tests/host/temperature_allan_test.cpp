@@ -1,0 +1,142 @@
+// The temperature model on the cooling scenario and the Allan analysis of a long still recording, on
+// simulated recordings with known errors (fixed seeds). Tolerances are issue 5's targets; the truth is
+// the chip the simulator drew (read_chip_metadata) and the model's configured noise parameters.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numbers>
+
+#include "imulab/core/calibration.hpp"
+#include "imulab/host/allan.hpp"
+#include "imulab/host/calibration.hpp"
+#include "imulab/host/sim/scenario.hpp"
+#include "imulab/host/sim/sensor_model.hpp"
+#include "imulab/host/sim/simulator.hpp"
+
+namespace imulab::host {
+namespace {
+
+constexpr double kDeg = std::numbers::pi / 180.0;
+constexpr double kG = 9.80665;
+
+Recording run(const sim::Scenario& sc, const std::string& model, std::uint64_t seed, double rate_hz) {
+  sim::SimConfig cfg;
+  cfg.seed = seed;
+  cfg.rate_hz = rate_hz;
+  return sim::simulate(sc, sim::named_model(model), cfg);
+}
+
+// The thesis' heat-then-cool (chapter 6) on its unit: 57 → 23 °C in 40 min, gyro x −0.015 °/s/K with
+// a knee at 42 °C (−0.022 °/s/K above), accel x +8.8 mm/s²/K. After compensation the gyro offset stays
+// within ±0.02 °/s over 23–55 °C (uncompensated it moves ~0.57 °/s). The slopes: the bias wander
+// (bias instability 0.005 °/s floor, random walk) over a 40-minute cooling moves a free-knee fit's
+// slopes by a few percent from chip to chip (σ ≈ 4 % below, 5 % above the knee over seeds 1–8), so one
+// cooling is held to 12 % and the mean over six chips to the issue's 5 % (the fit has no bias). The
+// same wander is what compensation cannot remove: ±0.02 °/s is 4σ of it, reached somewhere among the
+// 6 × 32 × 3 bin means, so 99 % of them are held to ±0.02 °/s and all to ±0.03 °/s.
+struct CoolingFigures {
+  double below = 0.0, above = 0.0, acc = 0.0;  // fitted / true slope
+  int bins = 0, bins_within = 0;               // compensated 1 °C bin means, and those within ±0.02 °/s
+};
+
+CoolingFigures check_cooling(std::uint64_t seed) {
+  Recording rec = run(sim::builtin_scenario("cooling", {}), "thesis-unit", seed, 100.0);
+  const auto chip = sim::read_chip_metadata(rec.meta);
+  const auto fit = fit_temperature(rec.samples);
+  EXPECT_LE(fit.min_c, 23.5);
+  EXPECT_GE(fit.max_c, 55.0);
+  // The thesis axis: the knee is found.
+  const auto& gx = fit.gyr[0];
+  EXPECT_TRUE(gx.has_knee) << seed;
+  EXPECT_NEAR(gx.knee_c, chip.gyr.knee_c, 4.0) << seed;  // the hinge trades against the slopes
+  CoolingFigures f{gx.slope / chip.gyr.bias_tc.x(),
+                   (gx.slope + gx.slope_above) / (chip.gyr.bias_tc.x() + chip.gyr.bias_tc_above_knee.x()),
+                   fit.acc[0].slope / chip.acc.bias_tc.x()};
+  EXPECT_NEAR(f.below, 1.0, 0.12) << seed;
+  EXPECT_NEAR(f.above, 1.0, 0.12) << seed;
+  EXPECT_NEAR(f.acc, 1.0, 0.05) << seed;
+  // The drawn axes have no knee: none is taken from the bias wander.
+  for (std::size_t a = 1; a < 3; ++a) EXPECT_FALSE(fit.gyr[a].has_knee) << "seed " << seed << " axis " << a;
+  // Compensation, as `--calibration` applies it (core, per sample): 1 °C bin means of the gyro.
+  Calibrationd cal;
+  apply_temperature_fit(fit, cal);
+  std::array<Vec3d, 32> sum;
+  sum.fill(Vec3d::Zero());
+  std::array<double, 32> raw_x{};
+  std::array<int, 32> count{};
+  for (const auto& s0 : rec.samples) {
+    const double bin = std::floor(s0.temperature_c) - 23.0;
+    if (bin < 0.0 || bin >= 32.0) continue;
+    const auto b = static_cast<std::size_t>(bin);
+    ImuSampled s = s0;
+    (void)apply(cal, s);
+    sum[b] += s.gyr_sensor_radps;
+    raw_x[b] += s0.gyr_sensor_radps.x();
+    ++count[b];
+  }
+  double raw_min = INFINITY, raw_max = -INFINITY;
+  for (std::size_t b = 0; b < 32; ++b) {
+    EXPECT_GT(count[b], 100) << 23 + b << " °C";
+    const Vec3d mean = sum[b] / std::max(count[b], 1);
+    for (int a = 0; a < 3; ++a) {
+      EXPECT_LE(std::abs(mean[a]), 0.03 * kDeg) << "seed " << seed << " axis " << a << " at " << 23 + b;
+      ++f.bins;
+      if (std::abs(mean[a]) <= 0.02 * kDeg) ++f.bins_within;
+    }
+    raw_min = std::min(raw_min, raw_x[b] / std::max(count[b], 1));
+    raw_max = std::max(raw_max, raw_x[b] / std::max(count[b], 1));
+  }
+  EXPECT_NEAR((raw_max - raw_min) / kDeg, 0.57, 0.05);  // the thesis' uncompensated drift, 23 → 55 °C
+  return f;
+}
+
+TEST(CoolingScenario, SlopesAndCompensatedOffsetOnSixThesisUnits) {
+  CoolingFigures mean;
+  int bins = 0, within = 0;
+  constexpr int kSeeds = 6;
+  for (std::uint64_t seed = 1; seed <= kSeeds; ++seed) {
+    const CoolingFigures f = check_cooling(seed);
+    mean.below += f.below / kSeeds;
+    mean.above += f.above / kSeeds;
+    mean.acc += f.acc / kSeeds;
+    bins += f.bins;
+    within += f.bins_within;
+  }
+  EXPECT_GE(double(within), 0.99 * double(bins)) << within << " of " << bins;
+  EXPECT_NEAR(mean.below, 1.0, 0.05);
+  EXPECT_NEAR(mean.above, 1.0, 0.05);
+  EXPECT_NEAR(mean.acc, 1.0, 0.05);
+}
+
+// A still mpu6050 for 2 hours at 50 Hz (360 000 samples; the white-noise part of the curve does not
+// depend on the rate, and τ up to 720 s reaches the floor). Noise densities within 10 % of the
+// datasheet's 0.005 °/s/√Hz and 400 µg/√Hz; bias instability within 30 % of the model's.
+TEST(Allan, TwoHourStillMpu6050RecoversTheNoiseModel) {
+  const auto sc = sim::builtin_scenario("static-tilt", {.duration_s = 7200.0});
+  const Recording rec = run(sc, "mpu6050", 5, 50.0);
+  const sim::SensorModel model = sim::named_model("mpu6050");
+  const AllanResult r = allan_analysis(rec.samples);
+  EXPECT_NEAR(r.duration_s, 7200.0, 1.0);
+  for (std::size_t a = 0; a < 3; ++a) {
+    EXPECT_NEAR(r.gyr[a].white.value / (0.005 * kDeg), 1.0, 0.10) << a;
+    EXPECT_NEAR(r.acc[a].white.value / (400e-6 * kG), 1.0, 0.10) << a;
+    EXPECT_NEAR(r.gyr[a].bias_instability.value / model.gyr.bias_instability, 1.0, 0.30) << a;
+    EXPECT_NEAR(r.acc[a].bias_instability.value / model.acc.bias_instability, 1.0, 0.30) << a;
+    // Kalibr's density is σ(1 s) on the −½ line, the one-sided datasheet figure / √2.
+    EXPECT_NEAR(r.gyr[a].arw * std::numbers::sqrt2, r.gyr[a].white.value, 1e-12 * kDeg);
+    EXPECT_GT(r.gyr[a].white.points, 3U) << a;
+  }
+}
+
+TEST(Allan, TooShortARecordingIsRefused) {
+  const Recording rec = run(sim::builtin_scenario("static-tilt", {.duration_s = 30.0}), "mpu6050", 1, 100.0);
+  try {
+    allan_analysis(rec.samples);
+    FAIL() << "analysed 30 s";
+  } catch (const CalibrationError& e) {
+    EXPECT_NE(std::string(e.what()).find("too short"), std::string::npos) << e.what();
+  }
+}
+
+}  // namespace
+}  // namespace imulab::host
