@@ -103,13 +103,15 @@ double rms_inclination_deg(const std::vector<Quaternion<double>>& q, const Motio
 // (the dense reference uses the Joseph form, equal in exact arithmetic for the optimal gain).
 TEST(ErrorStateKf, BlockFormEqualsTheDenseReference) {
   const Motion m = make_motion(60.0, 3.0, 200.0, Vec3<double>(0.01, -0.02, 0.015), 1e-3, 0.02);
-  ErrorStateKf<double> fast;
-  imulab::test::DenseEskf<double> dense;
+  ErrorStateKf<double>::Params every_sample;
+  every_sample.update_s = 0.0;
+  ErrorStateKf<double> fast(every_sample);
+  imulab::test::DenseEskf<double> dense(every_sample);
   double worst_q = 0.0, worst_p = 0.0;
   for (const auto& s : m.samples) {
     ASSERT_EQ(fast.update(s, m.dt), dense.update(s, m.dt));
     worst_q = std::max(worst_q, imulab::test::orientation_distance(fast.orientation(), dense.orientation()));
-    const auto& pf = fast.state().p;
+    const auto pf = fast.covariance();
     const auto& pd = dense.state().p;
     worst_p = std::max(worst_p, (pf - pd).cwiseAbs().maxCoeff() / pd.cwiseAbs().maxCoeff());
     ASSERT_EQ(fast.diagnostics().rest, dense.diagnostics().rest);
@@ -170,6 +172,42 @@ TEST(ErrorStateKf, BoundedUnderMotionAndTheSmootherBeatsTheForwardPass) {
   EXPECT_FALSE(sm.smooth(m.samples, dt, shorter, scratch));
 }
 
+// The filter step at 50 Hz (update_s = 20 ms, the default) on 1 kHz input: the covariance and the
+// corrections run at every twentieth sample with Φ from the accumulated sums and each correction worth
+// twenty samples' information. First-order in the 20 ms step, so its accuracy is that of the filter run at
+// every sample: its RMS inclination error within 5 % (+0.005°) of it, and the two within 0.05° of
+// each other during the motion (a correction arrives at most 19 ms late).
+TEST(ErrorStateKf, FilterStepAtFiftyHzIsAsAccurateAsAtEverySample) {
+  const Motion m =
+      make_motion(60.0, 5.0, 1000.0, Vec3<double>(0.3, -0.2, 0.4) * kDeg, 0.005 * kDeg, 400e-6 * 9.81);
+  ErrorStateKf<double>::Params every;
+  every.update_s = 0.0;
+  ErrorStateKf<double> e_every(every), e_step;
+  ASSERT_DOUBLE_EQ(e_step.params().update_s, 0.02);
+  const auto q_every = run(e_every, m);
+  const auto q_step = run(e_step, m);
+  const double rms_every = rms_inclination_deg(q_every, m, 0);
+  const double rms_step = rms_inclination_deg(q_step, m, 0);
+  EXPECT_LT(rms_step, 1.05 * rms_every + 0.005)
+      << "every sample " << rms_every << "°, 50 Hz " << rms_step << "°";
+  // Pointwise over the motion (from 5 s; the start, where the first zero-velocity updates pull the
+  // initial tilt in, differs by up to 0.2° for a moment) and as an RMS over the whole run.
+  double worst = 0.0, sum = 0.0;
+  const auto motion_from = static_cast<std::size_t>(5.0 / m.dt);
+  for (std::size_t i = 0; i < q_step.size(); ++i) {
+    const double d = inclination_error(q_step[i], q_every[i]);
+    sum += d * d;
+    if (i >= motion_from) worst = std::max(worst, d);
+  }
+  const double rms_diff = std::sqrt(sum / double(q_step.size()));
+  EXPECT_LT(worst / kDeg, 0.05);
+  EXPECT_LT(rms_diff / kDeg, 0.01);
+  RecordProperty("rms_difference_deg", std::to_string(rms_diff / kDeg));
+  RecordProperty("every_sample_incl_rms_deg", std::to_string(rms_every));
+  RecordProperty("fifty_hz_incl_rms_deg", std::to_string(rms_step));
+  RecordProperty("worst_difference_deg", std::to_string(worst / kDeg));
+}
+
 TEST(ErrorStateKf, BadSamplesAreSkippedCountedAndNeverReachTheState) {
   const Motion m = make_motion(10.0, 2.0, 200.0, Vec3<double>::Zero(), 1e-3, 0.02);
   ErrorStateKf<double>::Params p;
@@ -188,16 +226,18 @@ TEST(ErrorStateKf, BadSamplesAreSkippedCountedAndNeverReachTheState) {
     if (i == 900) dt = 3600.0, expect = UpdateStatus::SkippedBadDt;  // a gap, not integrated over
     if (i == 1000) s.acc_sensor_mps2.z() = 3.0 * 9.81, expect = UpdateStatus::AccRejected;  // saturated
     const auto before = e.state();
+    const auto p_before = e.covariance();
     const UpdateStatus st = e.update(s, dt);
     if (expect != UpdateStatus::Ok) {
       EXPECT_EQ(st, expect) << i;
       if (expect != UpdateStatus::AccRejected) {
         EXPECT_EQ(e.state().q_earth_sensor, before.q_earth_sensor) << i;
-        EXPECT_EQ(e.state().p, before.p) << i;
+        EXPECT_EQ(e.covariance(), p_before) << i;
+        EXPECT_EQ(e.state().n_sum, before.n_sum) << i;
       }
     }
     ASSERT_TRUE(imulab::is_finite(e.orientation())) << i;
-    ASSERT_TRUE(e.state().p.allFinite()) << i;
+    ASSERT_TRUE(e.covariance().allFinite()) << i;
   }
   const auto& d = e.diagnostics();
   EXPECT_EQ(d.skipped_nonfinite, 2U);

@@ -1,6 +1,6 @@
 // The slow obvious ErrorStateKf: the same equations with dense 9×9 matrices (Φ·P·Φᵀ, Joseph-form
 // updates), as the reference the block-wise core/estimators/error_state_kf.hpp is compared against.
-// Same Params (the core class' own), same State layout.
+// Same Params (the core class' own; it runs at every sample, as the core class does with update_s = 0).
 #pragma once
 
 #include <Eigen/Cholesky>
@@ -31,7 +31,18 @@ class DenseEskf {
   using Params = typename est::ErrorStateKf<Scalar>::Params;
   static constexpr auto kParams = est::ErrorStateKf<Scalar>::kParams;
 
-  using State = typename est::ErrorStateKf<Scalar>::State;
+  struct State {
+    Quaternion<Scalar> q_earth_sensor = Quaternion<Scalar>::identity();
+    Vec3<Scalar> vel_mps = Vec3<Scalar>::Zero();
+    Vec3<Scalar> bias_radps = Vec3<Scalar>::Zero();
+    Mat9 p = Mat9::Identity();
+    Vec3<Scalar> gyr_lp = Vec3<Scalar>::Zero();
+    Vec3<Scalar> acc_lp = Vec3<Scalar>::Zero();
+    Vec3<Scalar> rate_radps = Vec3<Scalar>::Zero();
+    Scalar rest_s = Scalar(0);
+    bool started = false;
+    bool lp_started = false;
+  };
 
   DenseEskf() : DenseEskf(Params{}) {}
   explicit DenseEskf(const Params& p) : params_(p) { reset(); }

@@ -73,8 +73,7 @@ class Complementary {
     diag_.innovation = Vec3<Scalar>(a.y(), -a.x(), Scalar(0));  // sin(tilt error) × axis, earth frame
     const Scalar alpha = dt / (params_.tau_s + dt);
     const Quaternion<Scalar> blend{Scalar(1) - alpha + alpha * qc.w, alpha * qc.x, alpha * qc.y, Scalar(0)};
-    const QuatResult<Scalar> r = normalise(multiply(blend, qw));
-    state_.q_earth_sensor = r.ok() ? r.q : qw;
+    state_.q_earth_sensor = detail::renormalised_or(multiply(blend, qw), qw);
     count(diag_, st);
     return st;
   }

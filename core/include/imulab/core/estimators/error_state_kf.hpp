@@ -27,6 +27,12 @@
 //             symmetrised; all of it in 3×3 blocks (the dense 9×9 form is the tests' reference).
 //   caps      the variance about the vertical (heading, unobservable from gravity) is capped at
 //             yaw_var_max, so P stays well conditioned over a 24-hour run.
+//   rates     the nominal state (q, v) is propagated at every sample; the covariance prediction and
+//             the corrections run once per update_s (20 ms: 50 Hz; PX4's EKF2 runs its filter at
+//             100 Hz below the IMU rate in the same way),
+//             with Φ built from the accumulated ΣR·dt and Σf·dt and each correction carrying the
+//             information of the n samples it stands for (variance r/n). update_s = 0 runs the
+//             filter at every sample, the form the dense reference in the tests checks.
 //
 // Saturated or non-finite accelerometer samples only predict the attitude; the velocity is not
 // integrated over them and its variance grows by (g·dt)². Diagnostics.innovation: −v (m/s).
@@ -74,9 +80,11 @@ class ErrorStateKf {
     Scalar gravity_mps2 = Scalar(9.81);  // m/s², g removed from the specific force
     Scalar acc_sat_mps2 = Scalar(0);     // m/s², full scale: samples at it do not integrate v (0 = off)
     Scalar latency_s = Scalar(0);        // s, the output is extrapolated this far with the last rate
-    InputLimits<Scalar> limits{};        // dt bounds (not tunable by name)
+    Scalar update_s =
+        Scalar(0.02);  // s, interval of the covariance prediction and corrections (0: every sample)
+    InputLimits<Scalar> limits{};  // dt bounds (not tunable by name)
   };
-  static constexpr std::array<ParamInfo<Params, Scalar>, 17> kParams{{
+  static constexpr std::array<ParamInfo<Params, Scalar>, 18> kParams{{
       {"gyr_noise", "rad/s/sqrt(Hz)", "gyro noise density", &Params::gyr_noise, Scalar(1e-7), Scalar(10)},
       {"gyr_rate_noise", "1/sqrt(Hz)", "gyro error proportional to the rate (scale, misalignment)",
        &Params::gyr_rate_noise, Scalar(0), Scalar(10)},
@@ -108,19 +116,36 @@ class ErrorStateKf {
        &Params::acc_sat_mps2, Scalar(0), Scalar(1000)},
       {"latency", "s", "output extrapolated by the last rate over this time (the sensor's own delay)",
        &Params::latency_s, Scalar(0), Scalar(0.1)},
+      {"update_s", "s",
+       "filter step: covariance prediction and corrections at this interval (0: every sample)",
+       &Params::update_s, Scalar(0), Scalar(0.1)},
   }};
+
+  // P in 3×3 blocks, [[a, b, c], [bᵀ, d, e], [cᵀ, eᵀ, f]] for [δθ, δv, δb]; a, d, f symmetric.
+  struct Cov {
+    Mat3<Scalar> a = Mat3<Scalar>::Identity(), b = Mat3<Scalar>::Zero(), c = Mat3<Scalar>::Zero();
+    Mat3<Scalar> d = Mat3<Scalar>::Identity(), e = Mat3<Scalar>::Zero(), f = Mat3<Scalar>::Identity();
+  };
 
   struct State {
     Quaternion<Scalar> q_earth_sensor = Quaternion<Scalar>::identity();
     Vec3<Scalar> vel_mps = Vec3<Scalar>::Zero();     // earth frame
     Vec3<Scalar> bias_radps = Vec3<Scalar>::Zero();  // sensor frame
-    Mat9 p = Mat9::Identity();                       // covariance of [δθ, δv, δb]
+    Cov p{};                                         // covariance of [δθ, δv, δb], in blocks
     Vec3<Scalar> gyr_lp = Vec3<Scalar>::Zero();      // rest detector low-passes
     Vec3<Scalar> acc_lp = Vec3<Scalar>::Zero();
     Vec3<Scalar> rate_radps = Vec3<Scalar>::Zero();  // last bias-corrected rate (for latency)
     Scalar rest_s = Scalar(0);                       // s, how long the rest conditions have held
-    bool started = false;                            // the first usable accelerometer sample has set the tilt
-    bool lp_started = false;                         // the rest detector's low-passes have their first sample
+    // Accumulated since the last filter step (update_s).
+    Mat3<Scalar> rdt_sum = Mat3<Scalar>::Zero();  // s, Σ R·dt
+    Vec3<Scalar> fdt_sum = Vec3<Scalar>::Zero();  // m/s, Σ f·dt over the samples that integrated v
+    Vec3<Scalar> gyr_sum = Vec3<Scalar>::Zero();  // rad/s, Σ ω_m
+    Scalar qa_sum = Scalar(0);                    // rad², attitude process noise
+    Scalar qv_sum = Scalar(0);                    // (m/s)², velocity process noise
+    Scalar dt_sum = Scalar(0);                    // s
+    int n_sum = 0;                                // samples
+    bool started = false;                         // the first usable accelerometer sample has set the tilt
+    bool lp_started = false;                      // the rest detector's low-passes have their first sample
   };
 
   ErrorStateKf() : ErrorStateKf(Params{}) {}
@@ -146,11 +171,17 @@ class ErrorStateKf {
       st_.acc_lp = s.acc_sensor_mps2;
     }
     const bool rest = detect_rest(s, dt, acc.usable);
-    predict(s, dt, acc.usable);
-    const Scalar sv = rest ? params_.rest_vel : params_.motion_vel;
-    correct_velocity(sv * sv);
-    if (rest) correct_bias(s.gyr_sensor_radps, params_.rest_gyr * params_.rest_gyr);
-    cap_yaw();
+    propagate(s, dt, acc.usable);
+    // The filter step when update_s has passed (to half a sample: 100 Hz input steps at every sample).
+    if (st_.dt_sum >= params_.update_s - Scalar(0.5) * dt) {
+      const Scalar n = Scalar(st_.n_sum);
+      predict_covariance();
+      const Scalar sv = rest ? params_.rest_vel : params_.motion_vel;
+      correct_velocity(sv * sv / n);
+      if (rest) correct_bias(st_.gyr_sum / n, params_.rest_gyr * params_.rest_gyr / n);
+      cap_yaw();
+      restart_sums();
+    }
     diag_.rest = rest;
     diag_.gyr_bias_radps = st_.bias_radps;
     diag_.innovation = -st_.vel_mps;
@@ -167,7 +198,14 @@ class ErrorStateKf {
   // The filter's own estimate at the time of the last sample (no extrapolation).
   const Quaternion<Scalar>& filtered_orientation() const { return st_.q_earth_sensor; }
   // 3×3 covariance of the attitude error δθ (earth frame, rad²).
-  Mat3<Scalar> attitude_covariance() const { return st_.p.template topLeftCorner<3, 3>(); }
+  Mat3<Scalar> attitude_covariance() const { return st_.p.a; }
+  // The whole 9×9 covariance (for tests and logging; the filter keeps it in blocks).
+  Mat9 covariance() const {
+    Mat9 m;
+    const Cov& k = st_.p;
+    m << k.a, k.b, k.c, k.b.transpose(), k.d, k.e, k.c.transpose(), k.e.transpose(), k.f;
+    return m;
+  }
   const Vec3<Scalar>& bias() const { return st_.bias_radps; }
   const Params& params() const { return params_; }
   void set_params(const Params& p) {  // state kept: no jump; new noise from the next step
@@ -191,12 +229,10 @@ class ErrorStateKf {
   }
   // The covariance a start from the accelerometer tilt (or reset(q)) begins with; read from the
   // parameters at the first sample, so parameters set after construction count.
-  Mat9 initial_covariance() const {
-    Mat9 p = Mat9::Zero();
-    const Scalar v0 = Scalar(0.01);  // (m/s)², (m)²: the sensor starts nearly still
-    p.diagonal() << params_.p0_tilt, params_.p0_tilt, params_.p0_tilt, v0, v0, v0, params_.p0_bias,
-        params_.p0_bias, params_.p0_bias;
-    return p;
+  Cov initial_covariance() const {
+    const Scalar v0 = Scalar(0.01);  // (m/s)²: the sensor starts nearly still
+    const Mat3<Scalar> z = Mat3<Scalar>::Zero(), i = Mat3<Scalar>::Identity();
+    return {params_.p0_tilt * i, z, z, v0 * i, z, params_.p0_bias * i};
   }
   const Diagnostics<Scalar>& diagnostics() const { return diag_; }
 
@@ -210,7 +246,9 @@ class ErrorStateKf {
   }
 
   bool detect_rest(const ImuSample<Scalar>& s, Scalar dt, bool acc_usable) {
-    if (dt != lp_dt_) {  // the low-pass coefficient, recomputed only when the step changes
+    // The low-pass coefficient, recomputed only when the step changes by more than rounding (time
+    // stamps differenced give steps that differ in their last bits; exp() per sample costs ~20 ns).
+    if (!(std::fabs(dt - lp_dt_) <= Scalar(1e-6) * dt)) {
       lp_dt_ = dt;
       lp_k_ = Scalar(1) - std::exp(-dt / params_.rest_tau_s);
     }
@@ -224,83 +262,85 @@ class ErrorStateKf {
     return st_.rest_s >= params_.rest_min_s;
   }
 
-  // P in 3×3 blocks, [[A, B, C], [Bᵀ, D, E], [Cᵀ, Eᵀ, F]] for [δθ, δv, δb] (the rows below the
-  // diagonal are written back from these).
-  struct Blocks {
-    Mat3<Scalar> a, b, c, d, e, f;
-  };
-  Blocks blocks() const {
-    const Mat9& p = st_.p;
-    return {p.template block<3, 3>(0, 0), p.template block<3, 3>(0, 3), p.template block<3, 3>(0, 6),
-            p.template block<3, 3>(3, 3), p.template block<3, 3>(3, 6), p.template block<3, 3>(6, 6)};
-  }
-  void store(const Blocks& k) {
-    Mat9& p = st_.p;
-    p.template block<3, 3>(0, 0) = Scalar(0.5) * (k.a + k.a.transpose());
-    p.template block<3, 3>(3, 3) = Scalar(0.5) * (k.d + k.d.transpose());
-    p.template block<3, 3>(6, 6) = Scalar(0.5) * (k.f + k.f.transpose());
-    p.template block<3, 3>(0, 3) = k.b;
-    p.template block<3, 3>(3, 0) = k.b.transpose();
-    p.template block<3, 3>(0, 6) = k.c;
-    p.template block<3, 3>(6, 0) = k.c.transpose();
-    p.template block<3, 3>(3, 6) = k.e;
-    p.template block<3, 3>(6, 3) = k.e.transpose();
-  }
-
-  // Φ·P·Φᵀ + Q with Φ = [[I, 0, G], [H, I, 0], [0, 0, I]], G = −R·dt, H = −[f]×·dt, written out in
-  // blocks (9 products of 3×3 instead of two of 9×9; the dense form is tests/core/eskf_dense_reference.hpp).
-  void predict(const ImuSample<Scalar>& s, Scalar dt, bool acc_usable) {
+  // The nominal state at every sample: q by the bias-corrected rate, v by the specific force; the
+  // sums the next filter step's Φ and Q are built from.
+  void propagate(const ImuSample<Scalar>& s, Scalar dt, bool acc_usable) {
     const Vec3<Scalar> w = s.gyr_sensor_radps - st_.bias_radps;
     st_.rate_radps = w;
     st_.q_earth_sensor = detail::integrate_body_rate(st_.q_earth_sensor, w, dt);
     const Mat3<Scalar> r = to_rotation_matrix(st_.q_earth_sensor);
-    const Mat3<Scalar> g = -r * dt;
-    Blocks k = blocks();
+    st_.rdt_sum += r * dt;
     Scalar qv = params_.acc_noise * params_.acc_noise * dt;
-    const Mat3<Scalar> t1 = k.a + g.lazyProduct(k.c.transpose());
-    const Mat3<Scalar> c1 = k.c + g.lazyProduct(k.f);
-    Blocks n;
-    n.a = t1 + c1.lazyProduct(g.transpose());
-    n.c = c1;
-    n.f = k.f;
     if (acc_usable) {
-      const Vec3<Scalar> f = r * s.acc_sensor_mps2;
-      st_.vel_mps += (f - Vec3<Scalar>(Scalar(0), Scalar(0), params_.gravity_mps2)) * dt;
-      const Mat3<Scalar> h = -skew(f) * dt;
-      const Mat3<Scalar> ht = h.transpose();
-      const Mat3<Scalar> hb = h.lazyProduct(k.b);
-      const Mat3<Scalar> aht = k.a.lazyProduct(ht);
-      n.b = t1.lazyProduct(ht) + k.b + g.lazyProduct(k.e.transpose());
-      n.d = h.lazyProduct(aht) + hb + hb.transpose() + k.d;
-      n.e = h.lazyProduct(k.c) + k.e;
+      const Vec3<Scalar> fdt = r * s.acc_sensor_mps2 * dt;
+      st_.vel_mps += fdt - Vec3<Scalar>(Scalar(0), Scalar(0), params_.gravity_mps2 * dt);
+      st_.fdt_sum += fdt;
     } else {
       const Scalar gd = params_.gravity_mps2 * dt;
       qv += gd * gd;
-      n.b = k.b + g.lazyProduct(k.e.transpose());
-      n.d = k.d;
-      n.e = k.e;
     }
-    const Scalar sg = params_.gyr_noise + params_.gyr_rate_noise * w.norm();
-    n.a.diagonal().array() += sg * sg * dt;
-    n.d.diagonal().array() += qv;
-    n.f.diagonal().array() += params_.bias_walk * params_.bias_walk * dt;
+    const Scalar sg = params_.gyr_rate_noise > Scalar(0)
+                          ? params_.gyr_noise + params_.gyr_rate_noise * w.norm()
+                          : params_.gyr_noise;
+    st_.qa_sum += sg * sg * dt;
+    st_.qv_sum += qv;
+    st_.gyr_sum += s.gyr_sensor_radps;
+    st_.dt_sum += dt;
+    ++st_.n_sum;
+  }
+  void restart_sums() {
+    st_.rdt_sum.setZero();
+    st_.fdt_sum.setZero();
+    st_.gyr_sum.setZero();
+    st_.qa_sum = st_.qv_sum = st_.dt_sum = Scalar(0);
+    st_.n_sum = 0;
+  }
+
+  // Φ·P·Φᵀ + Q with Φ = [[I, 0, G], [H, I, 0], [0, 0, I]], G = −ΣR·dt, H = −[Σf·dt]×, written out in
+  // blocks (9 products of 3×3 instead of two of 9×9; the dense form is tests/core/eskf_dense_reference.hpp).
+  void predict_covariance() {
+    const Cov& k = st_.p;
+    const Mat3<Scalar> g = -st_.rdt_sum;
+    const Mat3<Scalar> h = -skew(st_.fdt_sum);
+    const Mat3<Scalar> ht = h.transpose();
+    const Mat3<Scalar> t1 = k.a + g.lazyProduct(k.c.transpose());
+    const Mat3<Scalar> c1 = k.c + g.lazyProduct(k.f);
+    const Mat3<Scalar> hb = h.lazyProduct(k.b);
+    const Mat3<Scalar> aht = k.a.lazyProduct(ht);
+    Cov n;
+    n.a = t1 + c1.lazyProduct(g.transpose());
+    n.b = t1.lazyProduct(ht) + k.b + g.lazyProduct(k.e.transpose());
+    n.c = c1;
+    n.d = h.lazyProduct(aht) + hb + hb.transpose() + k.d;
+    n.e = h.lazyProduct(k.c) + k.e;
+    n.f = k.f;
+    n.a.diagonal().array() += st_.qa_sum;
+    n.d.diagonal().array() += st_.qv_sum;
+    n.f.diagonal().array() += params_.bias_walk * params_.bias_walk * st_.dt_sum;
     store(n);
+  }
+  void store(const Cov& n) {
+    st_.p = n;
+    st_.p.a = Scalar(0.5) * (n.a + n.a.transpose());
+    st_.p.d = Scalar(0.5) * (n.d + n.d.transpose());
+    st_.p.f = Scalar(0.5) * (n.f + n.f.transpose());
   }
 
   // z = 0 for v (H = [0 I 0]); r = variance per axis.
   void correct_velocity(Scalar r) {
-    const Blocks k = blocks();
-    apply(k, k.b, k.d, k.e.transpose(), k.d, -st_.vel_mps, r);
+    const Cov& k = st_.p;
+    apply(k.b, k.d, k.e.transpose(), k.d, -st_.vel_mps, r);
   }
   // z = ω_m for b (H = [0 0 I]) at rest.
   void correct_bias(const Vec3<Scalar>& gyr, Scalar r) {
-    const Blocks k = blocks();
-    apply(k, k.c, k.e, k.f, k.f, gyr - st_.bias_radps, r);
+    const Cov& k = st_.p;
+    apply(k.c, k.e, k.f, k.f, gyr - st_.bias_radps, r);
   }
   // The update for a measurement of one 3-state group with H = [0 I 0] or [0 0 I]: y1, y2, y3 are
   // the blocks of P·Hᵀ (rows θ, v, b), s0 the group's own block. P ← P − Y S⁻¹ Yᵀ, δx = Y S⁻¹ ν.
-  void apply(const Blocks& k, const Mat3<Scalar>& y1, const Mat3<Scalar>& y2, const Mat3<Scalar>& y3,
-             const Mat3<Scalar>& s0, const Vec3<Scalar>& nu, Scalar r) {
+  // The arguments may alias blocks of P: P is written only at the end, from the new blocks.
+  void apply(const Mat3<Scalar>& y1, const Mat3<Scalar>& y2, const Mat3<Scalar>& y3, const Mat3<Scalar>& s0,
+             const Vec3<Scalar>& nu, Scalar r) {
     Mat3<Scalar> sm = s0;
     sm.diagonal().array() += r;
     // S⁻¹ in closed form (S is symmetric positive definite: a covariance block plus r·I).
@@ -322,7 +362,8 @@ class ErrorStateKf {
     const Vec3<Scalar> sn = si * nu;
     const Vec3<Scalar> dth = y1 * sn, dv = y2 * sn, db = y3 * sn;
     if (!(dth.allFinite() && dv.allFinite() && db.allFinite())) return;
-    Blocks n;
+    const Cov& k = st_.p;
+    Cov n;
     n.a = k.a - y1.lazyProduct(z1);
     n.b = k.b - y1.lazyProduct(z2);
     n.c = k.c - y1.lazyProduct(z3);
@@ -330,19 +371,22 @@ class ErrorStateKf {
     n.e = k.e - y2.lazyProduct(z3);
     n.f = k.f - y3.lazyProduct(z3);
     store(n);
-    const QuatResult<Scalar> qn = normalise(multiply(exp_map(dth), st_.q_earth_sensor));
-    if (qn.ok()) st_.q_earth_sensor = qn.q;
+    st_.q_earth_sensor =
+        detail::renormalised_or(multiply(detail::exp_step(dth), st_.q_earth_sensor), st_.q_earth_sensor);
     st_.vel_mps += dv;
     st_.bias_radps += db;
   }
 
   // Caps the variance of the heading error (δθ_z, earth frame) by scaling its row and column.
+  // Row 2 of P is row 2 of a, b, c; column 2 is column 2 of a and the transposes of those rows.
   void cap_yaw() {
-    const Scalar v = st_.p(2, 2);
+    const Scalar v = st_.p.a(2, 2);
     if (!(v > params_.yaw_var_max)) return;
     const Scalar c = std::sqrt(params_.yaw_var_max / v);
-    st_.p.row(2) *= c;
-    st_.p.col(2) *= c;
+    st_.p.a.row(2) *= c;
+    st_.p.a.col(2) *= c;
+    st_.p.b.row(2) *= c;
+    st_.p.c.row(2) *= c;
   }
 
   Params params_;

@@ -16,12 +16,38 @@ namespace detail {
 template <typename Scalar>
 inline constexpr Scalar kStandardGravity = Scalar(9.80665);  // m/s², for the |a| diagnostics
 
+// p/|p| by one reciprocal square root (normalise() divides four times and checks finiteness first:
+// too slow for a per-sample step). On the hot paths |p| ≈ 1, so a squared norm outside (1e-6, 1e6)
+// means something broke (NaN and Inf fail the test too): then `fallback`.
+template <typename Scalar>
+Quaternion<Scalar> renormalised_or(const Quaternion<Scalar>& p, const Quaternion<Scalar>& fallback) {
+  const Scalar n2 = squared_norm(p);
+  if (!(n2 > Scalar(1e-6) && n2 < Scalar(1e6))) return fallback;
+  const Scalar inv = Scalar(1) / std::sqrt(n2);
+  return {p.w * inv, p.x * inv, p.y * inv, p.z * inv};
+}
+
+// exp of the rotation vector of one sample step. Below θ = 0.1 rad (28 rad/s at 286 Hz) by the
+// Taylor series of cos(θ/2) and sin(θ/2)/θ to θ⁶, whose first omitted terms, θ⁸/10321920 and
+// θ⁸/185794560, stay below 1e-15 there: no sin, cos or sqrt per sample. Larger steps, and NaN, take
+// exp_map.
+template <typename Scalar>
+Quaternion<Scalar> exp_step(const Vec3<Scalar>& v) {
+  const Scalar t2 = v.squaredNorm();
+  if (!(t2 < Scalar(0.01))) return exp_map(v);
+  const Scalar w =
+      Scalar(1) - t2 / Scalar(8) * (Scalar(1) - t2 / Scalar(48) * (Scalar(1) - t2 / Scalar(120)));
+  const Scalar k =
+      Scalar(0.5) *
+      (Scalar(1) - t2 / Scalar(24) * (Scalar(1) - t2 / Scalar(80) * (Scalar(1) - t2 / Scalar(168))));
+  return {w, k * v.x(), k * v.y(), k * v.z()};
+}
+
 // q ⊗ exp(ω·dt) renormalised (the closed-form step, exact for a rate constant over the step). A
 // result that cannot be normalised keeps q, so the state never takes a NaN.
 template <typename Scalar>
 Quaternion<Scalar> integrate_body_rate(const Quaternion<Scalar>& q, const Vec3<Scalar>& w_radps, Scalar dt) {
-  const QuatResult<Scalar> r = normalise(multiply(q, exp_map(Vec3<Scalar>(w_radps * dt))));
-  return r.ok() ? r.q : q;
+  return renormalised_or(multiply(q, exp_step(Vec3<Scalar>(w_radps * dt))), q);
 }
 
 // q + q̇·dt renormalised (first-order step of the reference codes of Madgwick and Mahony). One
