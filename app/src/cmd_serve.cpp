@@ -1,6 +1,7 @@
 // imulab serve — the live dashboard: the pipeline (host/pipeline.hpp) on the simulated board, a log
 // replay or a serial port, and an HTTP server (cpp-httplib) with the built page and its API
 // (docs/dashboard.md). Listens on 127.0.0.1 unless told otherwise; every request is validated.
+#include <array>
 #include <atomic>
 #include <chrono>
 #include <csignal>
@@ -23,12 +24,17 @@
 #include <pthread.h>
 
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 #include <nlohmann/json.hpp>
 
 #include "commands.hpp"
+#include "imulab/host/calibration.hpp"
+#include "imulab/host/calibration_file.hpp"
 #include "imulab/host/estimator_registry.hpp"
 #include "imulab/host/log_io.hpp"
 #include "imulab/host/pipeline.hpp"
+#include "imulab/host/serial.hpp"
+#include "imulab/host/serial_source.hpp"
 #include "imulab/host/sim/scenario.hpp"
 
 // Last: it pulls in <resolv.h>, whose macros clash with Eigen's parameter names.
@@ -52,6 +58,9 @@ struct ServeArgs {
   bool loop = false;
   std::string serial_port;
   int baud = 115200;
+  std::string link_mode = "auto";  // auto, binary, text (the sketch's lines, default column map)
+  std::string calibration;         // calibration file applied to every sample
+  std::string calibrations;        // directory the page saves calibrations to and loads them from
   double rate_hz = 200.0;
   std::uint64_t seed = 1;
   std::string scenario = "random-motion";
@@ -188,18 +197,84 @@ class Capture final : public host::SampleSink {
   std::vector<ImuSampled> samples_;
 };
 
-class GyroBias final : public host::SampleCorrection {
+// The guided accelerometer calibration: every raw sample into a PoseCollector (bounded: ten minutes
+// at the source's rate), which tells the page the poses done and missing.
+class PoseSink final : public host::SampleSink {
  public:
-  explicit GyroBias(const host::Vec3d& b) : b_(b) {}
-  void apply(ImuSampled& s) const override { s.gyr_sensor_radps -= b_; }
-  std::string describe() const override {
-    return fmt::format("gyro bias [{:.6f}, {:.6f}, {:.6f}] rad/s removed", b_.x(), b_.y(), b_.z());
+  explicit PoseSink(std::size_t max_samples) : max_(max_samples) {}
+  void on_samples(std::span<const host::ProcessedSample> s) override {
+    std::lock_guard lock(mutex_);
+    for (const auto& p : s)
+      if (collector_.size() < max_) collector_.add(p.raw.imu);
   }
-  const host::Vec3d& bias() const { return b_; }
+  std::size_t size() const {
+    std::lock_guard lock(mutex_);
+    return collector_.size();
+  }
+  bool full() const { return size() >= max_; }
+  host::PoseCoverage status() const {
+    std::lock_guard lock(mutex_);
+    return collector_.status();
+  }
+  host::AccelCalibrationResult fit() const {
+    std::lock_guard lock(mutex_);
+    return collector_.fit();
+  }
 
  private:
-  host::Vec3d b_;
+  std::size_t max_;
+  mutable std::mutex mutex_;
+  host::PoseCollector collector_;
 };
+
+// One line for the page: what the applied calibration corrects.
+std::string describe_calibration(const host::CalibrationFile& c, const std::string& origin) {
+  std::vector<std::string> parts;
+  if (c.gyr_method != "none") {
+    const host::Vec3d b = c.cal.gyr.bias * (180.0 / M_PI);
+    parts.push_back(
+        fmt::format("gyro bias [{:.3f}, {:.3f}, {:.3f}] °/s ({})", b.x(), b.y(), b.z(), c.gyr_method));
+  }
+  if (c.acc_method != "none") {
+    const host::Vec3d b = c.cal.acc.bias / 9.80665 * 1000.0;
+    parts.push_back(fmt::format("accelerometer {} (bias [{:.1f}, {:.1f}, {:.1f}] mg)", c.acc_method, b.x(),
+                                b.y(), b.z()));
+  }
+  std::string d = fmt::format("{}", fmt::join(parts, ", "));
+  if (!origin.empty()) d += " from " + origin;
+  return d;
+}
+
+// A calibration file's model (core's apply, as the firmware and `record --calibration` use it).
+class FileCorrection final : public host::SampleCorrection {
+ public:
+  FileCorrection(host::CalibrationFile file, std::string description)
+      : file_(std::move(file)), description_(std::move(description)) {}
+  void apply(ImuSampled& s) const override { (void)imulab::apply(file_.cal, s); }
+  std::string describe() const override { return description_; }
+
+ private:
+  host::CalibrationFile file_;
+  std::string description_;
+};
+
+// The baud rates a serial source may be opened with (termios' standard set from 9600 up).
+constexpr std::array<unsigned, 7> kBauds{9600, 38400, 57600, 115200, 230400, 460800, 921600};
+
+host::LinkMode parse_link_mode(const std::string& m) {
+  if (m == "auto") return host::LinkMode::Auto;
+  if (m == "binary") return host::LinkMode::Binary;
+  if (m == "text") return host::LinkMode::Text;
+  throw std::invalid_argument(fmt::format("link mode '{}': expected auto, binary or text", m));
+}
+
+std::unique_ptr<host::Source> serial_source(const std::string& port, unsigned baud, host::LinkMode mode) {
+  host::LiveOptions o;
+  o.port = port;
+  o.baud = baud;
+  o.mode = mode;
+  return std::make_unique<host::SerialSource>(o);
+}
 
 // ---- The server ---------------------------------------------------------------------------------
 
@@ -207,6 +282,9 @@ class Dashboard {
  public:
   explicit Dashboard(const ServeArgs& a) : args_(a), pipeline_(make_options(a)) {
     fs::create_directories(args_.recordings);
+    if (args_.calibrations.empty())
+      args_.calibrations = (fs::path(args_.recordings) / "calibrations").string();
+    fs::create_directories(args_.calibrations);
     page_ = load_page(args_.web);
   }
 
@@ -217,8 +295,10 @@ class Dashboard {
     return o;
   }
 
-  std::unique_ptr<host::Source> sim_source(double rate_hz, std::uint64_t seed, const std::string& scenario) {
+  std::unique_ptr<host::Source> sim_source(double rate_hz, std::uint64_t seed, const std::string& scenario,
+                                           double speed = 1.0) {
     host::SimulatedSource::Options o;
+    o.speed = speed;
     o.config.rate_hz = rate_hz;
     o.config.seed = seed;
     o.scenario = scenario;
@@ -227,10 +307,17 @@ class Dashboard {
   }
 
   int run() {
+    if (!args_.calibration.empty()) {
+      std::lock_guard lock(cal_mutex_);
+      cal_ = host::load_calibration(args_.calibration);
+      cal_origin_ = fs::path(args_.calibration).filename().string();
+      apply_calibration_locked();
+    }
     if (!args_.replay.empty()) {
       pipeline_.set_source(host::ReplaySource::open(args_.replay, args_.speed, args_.loop));
     } else if (!args_.serial_port.empty()) {
-      throw std::invalid_argument("--port: the serial source is not built into this version yet (issue 6)");
+      pipeline_.set_source(serial_source(args_.serial_port, static_cast<unsigned>(args_.baud),
+                                         parse_link_mode(args_.link_mode)));
     } else {
       pipeline_.set_source(sim_source(args_.rate_hz, args_.seed, args_.scenario));
     }
@@ -409,6 +496,156 @@ class Dashboard {
     return {{"directory", fs::absolute(args_.recordings).string()}, {"recordings", list}};
   }
 
+  // The calibration the page built or loaded goes into the pipeline as one correction (core's apply).
+  void apply_calibration_locked() {
+    cal_.cal.apply_acc = cal_.acc_method != "none";
+    cal_.cal.apply_gyr = cal_.gyr_method != "none";
+    if (!cal_.cal.apply_acc && !cal_.cal.apply_gyr) {
+      pipeline_.set_correction(nullptr);
+      return;
+    }
+    pipeline_.set_correction(std::make_shared<FileCorrection>(cal_, describe_calibration(cal_, cal_origin_)));
+  }
+
+  static bool valid_calibration_name(const std::string& n) {
+    static const std::regex re(R"([A-Za-z0-9][A-Za-z0-9_.-]{0,63})");
+    return std::regex_match(n, re) && n.find("..") == std::string::npos;
+  }
+
+  json calibrations_json() {
+    json list = json::array();
+    std::vector<std::string> names;
+    for (const auto& e : fs::directory_iterator(args_.calibrations))
+      if (e.is_regular_file() && e.path().extension() == ".json") names.push_back(e.path().stem().string());
+    std::sort(names.begin(), names.end());
+    for (const auto& n : names) list.push_back(n);
+    return {{"directory", fs::absolute(args_.calibrations).string()}, {"calibrations", list}};
+  }
+
+  json coverage_json() {
+    json j = {{"active", poses_ != nullptr}};
+    if (!poses_) return j;
+    const host::PoseCoverage c = poses_->status();
+    json done = json::array(), missing = json::array();
+    for (const auto f : c.faces_done) done.push_back(host::face_name(f));
+    for (const auto f : c.faces_missing) missing.push_back(host::face_name(f));
+    j["samples"] = poses_->size();
+    j["full"] = poses_->full();
+    j["poses"] = c.poses.size();
+    j["distinct_poses"] = c.distinct_poses;
+    j["faces_done"] = done;
+    j["faces_missing"] = missing;
+    j["enough"] = c.enough;
+    j["message"] = c.message;
+    return j;
+  }
+
+  void calibration_routes() {
+    // The guided multi-position accelerometer calibration (host::PoseCollector, imu_tk's method).
+    server_.Post("/api/calibration/accel/start", api([this](const auto& req, auto&) {
+                   only_keys(body_object(req), {});
+                   const auto st = pipeline_.status();
+                   if (!st.running) throw HttpError(409, "no source is connected");
+                   std::lock_guard lock(cal_mutex_);
+                   if (poses_) pipeline_.remove_sink(poses_);
+                   const double rate = st.rate_hz > 0.0 ? st.rate_hz : 200.0;
+                   poses_ = std::make_shared<PoseSink>(static_cast<std::size_t>(600.0 * rate));
+                   pipeline_.add_sink(poses_);
+                   return coverage_json();
+                 }));
+    server_.Get("/api/calibration/accel", api([this](const auto&, auto&) {
+                  std::lock_guard lock(cal_mutex_);
+                  return coverage_json();
+                }));
+    server_.Post("/api/calibration/accel/cancel", api([this](const auto& req, auto&) {
+                   only_keys(body_object(req), {});
+                   std::lock_guard lock(cal_mutex_);
+                   if (poses_) pipeline_.remove_sink(poses_);
+                   poses_.reset();
+                   return coverage_json();
+                 }));
+    server_.Post("/api/calibration/accel/fit", api([this](const auto& req, auto&) {
+                   const json j = body_object(req);
+                   only_keys(j, {"method"});
+                   // The guided flow collects free poses: the imu_tk fit. (The thesis' three-point method
+                   // needs the six faces exactly; `imulab calibrate accel --method three-point` has it.)
+                   const std::string method =
+                       j.contains("method") ? string_field(j, "method") : "multi-position";
+                   if (method != "multi-position")
+                     throw HttpError(400, fmt::format("field 'method' = '{}': the guided calibration fits "
+                                                      "multi-position",
+                                                      method));
+                   std::lock_guard lock(cal_mutex_);
+                   if (!poses_) throw HttpError(409, "no guided calibration is running (start one first)");
+                   host::AccelCalibrationResult r;
+                   try {
+                     r = poses_->fit();
+                   } catch (const host::CalibrationError& e) {
+                     throw HttpError(422, e.what());  // too few or too similar poses, failed check: say which
+                   }
+                   pipeline_.remove_sink(poses_);
+                   poses_.reset();
+                   cal_.cal.acc = r.cal;
+                   cal_.acc_method = r.method;
+                   cal_.created_utc = host::utc_now_iso8601();
+                   cal_.source = "dashboard: guided " + r.method + " calibration";
+                   cal_.report_json = r.report_json();
+                   cal_origin_.clear();
+                   apply_calibration_locked();
+                   json out = status_json();
+                   out["fit"] = json::parse(r.report_json());
+                   return out;
+                 }));
+    // The applied calibration as a file (download), saved beside the others, or loaded from them.
+    server_.Get("/api/calibration", api([this](const auto&, httplib::Response& res) {
+                  std::lock_guard lock(cal_mutex_);
+                  if (cal_.acc_method == "none" && cal_.gyr_method == "none")
+                    throw HttpError(404, "no calibration is applied");
+                  res.set_header("Content-Disposition", "attachment; filename=\"calibration.json\"");
+                  res.set_content(host::calibration_to_json(cal_), "application/json");
+                  return json{};
+                }));
+    server_.Get("/api/calibrations", api([this](const auto&, auto&) { return calibrations_json(); }));
+    server_.Post("/api/calibration/save", api([this](const auto& req, auto&) {
+                   const json j = body_object(req);
+                   only_keys(j, {"name"});
+                   const std::string name = string_field(j, "name");
+                   if (!valid_calibration_name(name))
+                     throw HttpError(
+                         400, fmt::format("'{}' is not a valid calibration name (letters, digits, _ . -; "
+                                          "at most 64)",
+                                          name));
+                   std::lock_guard lock(cal_mutex_);
+                   if (cal_.acc_method == "none" && cal_.gyr_method == "none")
+                     throw HttpError(409, "no calibration is applied: nothing to save");
+                   host::save_calibration((fs::path(args_.calibrations) / (name + ".json")).string(), cal_);
+                   json out = calibrations_json();
+                   out["saved"] = name;
+                   return out;
+                 }));
+    server_.Post("/api/calibration/load", api([this](const auto& req, auto&) {
+                   const json j = body_object(req);
+                   only_keys(j, {"name"});
+                   const std::string name = string_field(j, "name");
+                   if (!valid_calibration_name(name))
+                     throw HttpError(400, fmt::format("'{}' is not a valid calibration name", name));
+                   const fs::path p = fs::path(args_.calibrations) / (name + ".json");
+                   if (!fs::is_regular_file(p))
+                     throw HttpError(404, fmt::format("no calibration '{}'", name));
+                   host::CalibrationFile c;
+                   try {
+                     c = host::load_calibration(p.string());
+                   } catch (const std::exception& e) {
+                     throw HttpError(422, e.what());  // names the file, the field and the value
+                   }
+                   std::lock_guard lock(cal_mutex_);
+                   cal_ = std::move(c);
+                   cal_origin_ = name;
+                   apply_calibration_locked();
+                   return status_json();
+                 }));
+  }
+
   void routes() {
     // Host header check (a page on another site reaching 127.0.0.1 by DNS rebinding names another host)
     // and, for every POST, JSON only (a cross-site form cannot send it without a preflight we refuse).
@@ -499,14 +736,15 @@ class Dashboard {
           const json j = body_object(req);
           const std::string kind = string_field(j, "kind");
           if (kind == "sim") {
-            only_keys(j, {"kind", "rate_hz", "seed", "scenario"});
+            only_keys(j, {"kind", "rate_hz", "seed", "scenario", "speed"});
+            const double speed = j.contains("speed") ? number_field(j, "speed", 0.1, 100.0) : 1.0;
             const double rate = j.contains("rate_hz") ? number_field(j, "rate_hz", 1.0, 4000.0) : 200.0;
             const double seed = j.contains("seed") ? number_field(j, "seed", 0, 1e15) : 1.0;
             const std::string sc = j.contains("scenario") ? string_field(j, "scenario") : "random-motion";
             const auto& names = host::sim::builtin_scenario_names();
             if (std::find(names.begin(), names.end(), sc) == names.end())
               throw HttpError(400, fmt::format("unknown scenario '{}'", sc));
-            pipeline_.set_source(sim_source(rate, static_cast<std::uint64_t>(seed), sc));
+            pipeline_.set_source(sim_source(rate, static_cast<std::uint64_t>(seed), sc, speed));
           } else if (kind == "replay") {
             only_keys(j, {"kind", "file", "speed", "loop"});
             const std::string file = string_field(j, "file");
@@ -518,7 +756,33 @@ class Dashboard {
             const bool loop = j.contains("loop") && bool_field(j, "loop");
             pipeline_.set_source(host::ReplaySource::open(p.string(), speed, loop));
           } else if (kind == "serial") {
-            throw HttpError(501, "the serial source is not built into this version yet (issue 6)");
+            only_keys(j, {"kind", "port", "baud", "mode"});
+            const std::string port = string_field(j, "port");
+            // A device node only: a real port (/dev/ttyACM0, /dev/rfcomm0) or a pseudo-terminal.
+            if (!port.starts_with("/dev/") || port.find("..") != std::string::npos)
+              throw HttpError(400,
+                              fmt::format("field 'port' = '{}': expected a device path under /dev/", port));
+            std::error_code ec;
+            if (!fs::is_character_file(port, ec))
+              throw HttpError(404, fmt::format("field 'port' = '{}': no such serial device", port));
+            const double baud = j.contains("baud") ? number_field(j, "baud", 1.0, 4e6) : 115200.0;
+            if (std::find(kBauds.begin(), kBauds.end(), static_cast<unsigned>(baud)) == kBauds.end() ||
+                baud != std::floor(baud))
+              throw HttpError(
+                  400, fmt::format("field 'baud' = {}: expected one of {}", baud, fmt::join(kBauds, ", ")));
+            host::LinkMode mode = host::LinkMode::Auto;
+            if (j.contains("mode")) {
+              try {
+                mode = parse_link_mode(string_field(j, "mode"));
+              } catch (const std::invalid_argument& e) {
+                throw HttpError(400, std::string("field 'mode': ") + e.what());
+              }
+            }
+            try {
+              pipeline_.set_source(serial_source(port, static_cast<unsigned>(baud), mode));
+            } catch (const std::runtime_error& e) {
+              throw HttpError(409, e.what());  // exists but cannot be opened (busy, permissions)
+            }
           } else {
             throw HttpError(400, fmt::format("field 'kind' = '{}': expected sim, replay or serial", kind));
           }
@@ -548,22 +812,16 @@ class Dashboard {
                    return status_json();
                  }));
 
-    server_.Get(
-        "/api/ports", api([](const auto&, auto&) {
-          // Serial ports as the OS names them (the issue-6 listing replaces this).
-          json ports = json::array();
-          for (const char* dir : {"/dev/serial/by-id"})
-            if (fs::is_directory(dir))
-              for (const auto& e : fs::directory_iterator(dir))
-                ports.push_back({{"path", e.path().string()}, {"description", e.path().filename().string()}});
-          if (fs::is_directory("/dev"))
-            for (const auto& e : fs::directory_iterator("/dev")) {
-              const std::string n = e.path().filename().string();
-              if (n.starts_with("ttyUSB") || n.starts_with("ttyACM") || n.starts_with("rfcomm"))
-                ports.push_back({{"path", e.path().string()}, {"description", n}});
-            }
-          return json{{"ports", ports}, {"bauds", {9600, 38400, 57600, 115200, 230400, 460800, 921600}}};
-        }));
+    server_.Get("/api/ports", api([](const auto&, auto&) {
+                  // libserialport's list (USB, Bluetooth rfcomm, native); a pty is opened by its path.
+                  json ports = json::array();
+                  for (const auto& p : host::list_ports()) {
+                    std::string d = p.description.empty() ? p.path : p.description;
+                    if (!p.transport.empty() && p.transport != "unknown") d += " (" + p.transport + ")";
+                    ports.push_back({{"path", p.path}, {"description", d}, {"transport", p.transport}});
+                  }
+                  return json{{"ports", ports}, {"bauds", kBauds}};
+                }));
 
     server_.Post("/api/recording/start", api([this](const auto& req, auto&) {
                    const json j = body_object(req);
@@ -650,7 +908,17 @@ class Dashboard {
             throw HttpError(422, fmt::format("the board moved during the capture (gyro spread {:.2f} °/s, "
                                              "at most {:.2f} °/s): hold it still and try again",
                                              worst_std * 180.0 / M_PI, kStillStd * 180.0 / M_PI));
-          pipeline_.set_correction(std::make_shared<GyroBias>(mean));
+          {
+            std::lock_guard lock(cal_mutex_);
+            cal_.cal.gyr = {};
+            cal_.cal.gyr.bias = mean;
+            cal_.gyr_method = "rest";
+            cal_.created_utc = host::utc_now_iso8601();
+            cal_.source =
+                fmt::format("dashboard: {:.1f} s still, {}", seconds, pipeline_.status().source_description);
+            cal_origin_.clear();
+            apply_calibration_locked();
+          }
           json out = status_json();
           out["gyro_bias_radps"] = {mean.x(), mean.y(), mean.z()};
           out["gyro_std_dps"] = worst_std * 180.0 / M_PI;
@@ -659,9 +927,13 @@ class Dashboard {
         }));
     server_.Post("/api/calibration/clear", api([this](const auto& req, auto&) {
                    only_keys(body_object(req), {});
-                   pipeline_.set_correction(nullptr);
+                   std::lock_guard lock(cal_mutex_);
+                   cal_ = {};
+                   cal_origin_.clear();
+                   apply_calibration_locked();
                    return status_json();
                  }));
+    calibration_routes();
 
     // The page's files; anything else under /api is a 404 in JSON, anything else a plain 404.
     server_.Get(R"(/.*)", [this](const httplib::Request& req, httplib::Response& res) {
@@ -692,6 +964,10 @@ class Dashboard {
   httplib::Server server_;
   std::map<std::string, StaticFile> page_;
   int port_ = 0;
+  std::mutex cal_mutex_;  // guards cal_, cal_origin_, poses_
+  host::CalibrationFile cal_{};
+  std::string cal_origin_;  // the file it was loaded from; empty when built on the page
+  std::shared_ptr<PoseSink> poses_;
   std::mutex quit_mutex_;
   std::condition_variable quit_cv_;
   bool quitting_ = false;
@@ -747,7 +1023,16 @@ void add_serve_command(CLI::App& app) {
       ->capture_default_str();
   cmd->add_flag("--loop", a->loop, "Replay from the start again at the end");
   cmd->add_option("--port", a->serial_port, "Serial port of a board (e.g. /dev/ttyUSB0)");
-  cmd->add_option("--baud", a->baud, "Baud rate of the serial port")->capture_default_str();
+  cmd->add_option("--baud", a->baud, "Baud rate of the serial port")
+      ->check(CLI::IsMember(std::vector<int>(kBauds.begin(), kBauds.end())))
+      ->capture_default_str();
+  cmd->add_option("--mode", a->link_mode, "Serial link: auto (detected from the bytes), binary or text")
+      ->check(CLI::IsMember({"auto", "binary", "text"}))
+      ->capture_default_str();
+  cmd->add_option("--calibration", a->calibration, "Calibration file (JSON) applied to every sample")
+      ->check(CLI::ExistingFile);
+  cmd->add_option("--calibrations", a->calibrations,
+                  "Directory of the page's saved calibrations (default: RECORDINGS/calibrations)");
   cmd->add_option("--rate", a->rate_hz, "Sample rate of the simulated board, Hz")
       ->check(CLI::Range(1.0, 4000.0))
       ->capture_default_str();

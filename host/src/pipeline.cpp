@@ -28,6 +28,8 @@ double step_dt(const std::optional<double>& prev_time_s, double time_s,
 // SimulatedSource
 
 SimulatedSource::SimulatedSource(const Options& options) : options_(options) {
+  if (!(options.speed > 0.0 && options.speed <= 1000.0))
+    throw std::invalid_argument(fmt::format("simulated board: speed {} outside (0, 1000]", options.speed));
   sim::ScenarioOptions so;
   if (options.duration_s > 0.0) so.duration_s = options.duration_s;
   const sim::Scenario scenario = sim::builtin_scenario(options.scenario, so);
@@ -37,8 +39,9 @@ SimulatedSource::SimulatedSource(const Options& options) : options_(options) {
 }
 
 std::string SimulatedSource::describe() const {
-  return fmt::format("simulated MPU6050 ({}, model {}, seed {}, {} Hz)", options_.scenario, options_.model,
-                     options_.config.seed, options_.config.rate_hz);
+  return fmt::format("simulated MPU6050 ({}, model {}, seed {}, {} Hz{})", options_.scenario, options_.model,
+                     options_.config.seed, options_.config.rate_hz,
+                     options_.speed == 1.0 ? "" : fmt::format(", {}× real time", options_.speed));
 }
 
 void SimulatedSource::interrupt() { interrupted_ = true; }
@@ -48,7 +51,8 @@ ReadStatus SimulatedSource::read(std::vector<SourceSample>& out, std::chrono::mi
   if (!t0_) t0_ = now;
   // Release what is due now; if nothing is, sleep until the next sample (at most `timeout`).
   const auto due_at = [&](double t_s) {
-    return *t0_ + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(t_s));
+    return *t0_ +
+           std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(t_s / options_.speed));
   };
   interrupted_ = false;
   const std::size_t before = out.size();

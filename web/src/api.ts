@@ -81,4 +81,25 @@ export const api = {
   gyroBias: (seconds: number) =>
     call<Status & { gyro_bias_radps: number[]; gyro_std_dps: number }>('POST', '/api/calibration/gyro-bias', { seconds }),
   calClear: () => call<Status>('POST', '/api/calibration/clear', {}),
+  accStart: () => call<Coverage>('POST', '/api/calibration/accel/start', {}),
+  accStatus: () => call<Coverage>('GET', '/api/calibration/accel'),
+  accCancel: () => call<Coverage>('POST', '/api/calibration/accel/cancel', {}),
+  accFit: () => call<Status & { fit: { residual_rms_mps2: number; raw_residual_rms_mps2: number; distinct_poses: number } }>(
+    'POST', '/api/calibration/accel/fit', { method: 'multi-position' }),
+  calibrations: () => call<{ directory: string; calibrations: string[] }>('GET', '/api/calibrations'),
+  calSave: (name: string) => call<{ saved: string; calibrations: string[] }>('POST', '/api/calibration/save', { name }),
+  calLoad: (name: string) => call<Status>('POST', '/api/calibration/load', { name }),
 };
+
+// The guided accelerometer calibration's progress (GET /api/calibration/accel).
+export interface Coverage {
+  active: boolean;
+  samples?: number;
+  full?: boolean;
+  poses?: number;
+  distinct_poses?: number;
+  faces_done?: string[];
+  faces_missing?: string[];
+  enough?: boolean;
+  message?: string;
+}

@@ -3,7 +3,7 @@
 import uPlot from 'uplot';
 import 'uplot/dist/uPlot.min.css';
 import './style.css';
-import { api, type Frame, type Info, type Status } from './api';
+import { api, type Coverage, type Frame, type Info, type Status } from './api';
 import { BoardView } from './view3d';
 import { mountKalmanPlayground } from './kalman';
 
@@ -346,6 +346,81 @@ async function refreshRecordings() {
   }
 }
 
+// ---- Guided accelerometer calibration ------------------------------------------------------------
+const FACES = ['+x up', '-x up', '+y up', '-y up', '+z up', '-z up'];
+let calPoll: number | undefined;
+
+function renderCoverage(c: Coverage) {
+  const box = $('cal-faces');
+  box.innerHTML = '';
+  for (const f of FACES) {
+    const chip = document.createElement('span');
+    const done = c.faces_done?.includes(f) ?? false;
+    chip.className = `face ${done ? 'done' : 'missing'}`;
+    chip.dataset.face = f;
+    chip.textContent = `${done ? '✓' : '○'} ${f}`;
+    box.appendChild(chip);
+  }
+  $('cal-acc-state').textContent = c.active
+    ? `${c.distinct_poses ?? 0} distinct poses · ${c.message ?? ''}${c.full ? ' · buffer full' : ''}`
+    : '';
+  ($('cal-acc-fit') as HTMLButtonElement).disabled = !(c.active && c.enough);
+  ($('cal-acc-cancel') as HTMLButtonElement).disabled = !c.active;
+  ($('cal-acc-start') as HTMLButtonElement).disabled = c.active;
+  (window as unknown as { __calibration: Coverage }).__calibration = c;
+}
+
+function pollCoverage(on: boolean) {
+  if (calPoll !== undefined) window.clearInterval(calPoll);
+  calPoll = undefined;
+  if (!on) return;
+  calPoll = window.setInterval(async () => {
+    try {
+      const c = await api.accStatus();
+      renderCoverage(c);
+      if (!c.active) pollCoverage(false);
+    } catch { /* the next poll retries */ }
+  }, 500);
+}
+
+async function refreshCalibrations() {
+  const r = await api.calibrations();
+  const sel = $('cal-load-name') as HTMLSelectElement;
+  sel.innerHTML = '';
+  for (const n of r.calibrations) sel.add(new Option(n, n));
+}
+
+function wireGuidedCalibration() {
+  renderCoverage({ active: false });
+  $('cal-acc-start').onclick = async () => {
+    const c = await act('guided calibration', () => api.accStart());
+    if (c) { renderCoverage(c); pollCoverage(true); message('hold still, then turn the board through the poses'); }
+  };
+  $('cal-acc-cancel').onclick = async () => {
+    const c = await act('cancel calibration', () => api.accCancel());
+    if (c) { renderCoverage(c); pollCoverage(false); }
+  };
+  $('cal-acc-fit').onclick = async () => {
+    const r = await act('fit', () => api.accFit());
+    if (!r) return;
+    pollCoverage(false);
+    renderCoverage({ active: false });
+    const mg = (v: number) => (v / 9.80665 * 1000).toFixed(2);
+    message(`accelerometer calibrated from ${r.fit.distinct_poses} poses: residual ${mg(r.fit.residual_rms_mps2)} mg rms (raw ${mg(r.fit.raw_residual_rms_mps2)} mg)`);
+  };
+  $('cal-save').onclick = async () => {
+    const name = ($('cal-name') as HTMLInputElement).value.trim();
+    const r = await act(`save ${name}`, () => api.calSave(name));
+    if (r) { message(`saved calibration ${r.saved}`); await refreshCalibrations(); }
+  };
+  $('cal-load').onclick = () => {
+    const name = ($('cal-load-name') as HTMLSelectElement).value;
+    if (!name) { message('no saved calibration to load', true); return; }
+    void act(`load ${name}`, () => api.calLoad(name));
+  };
+  void refreshCalibrations();
+}
+
 async function refreshPorts() {
   const p = await api.ports();
   const sel = $('port') as HTMLSelectElement;
@@ -373,8 +448,13 @@ function wirePanels() {
     const st = await api.status();
     if (st.replay) void act('speed', () => api.replayControl({ speed: Number(($('replay-speed') as HTMLInputElement).value) }));
   };
-  $('port-connect').onclick = () =>
-    void act('connect', () => api.serial(($('port') as HTMLSelectElement).value, Number(($('baud') as HTMLSelectElement).value)));
+  $('port-connect').onclick = () => {
+    // A typed path (a pseudo-terminal, a port the OS does not list) wins over the list's choice.
+    const typed = ($('port-path') as HTMLInputElement).value.trim();
+    const port = typed || ($('port') as HTMLSelectElement).value;
+    if (!port) { message('choose a port or type its path', true); return; }
+    void act(`connect ${port}`, () => api.serial(port, Number(($('baud') as HTMLSelectElement).value)));
+  };
   $('disconnect').onclick = () => void act('disconnect', () => api.disconnect());
   const add = $('est-add') as HTMLSelectElement;
   for (const d of info.estimators) add.add(new Option(d.name, d.name));
@@ -396,6 +476,7 @@ function wirePanels() {
     if (r) message(`gyro bias ${r.gyro_bias_radps.map((v) => (v * RAD2DEG).toFixed(3)).join(', ')} °/s (spread ${r.gyro_std_dps.toFixed(3)} °/s)`);
   };
   $('cal-clear').onclick = () => void act('clear calibration', () => api.calClear());
+  wireGuidedCalibration();
   $('pause').onclick = () => {
     paused = !paused;
     $('pause').textContent = paused ? 'Resume' : 'Pause';

@@ -175,6 +175,85 @@ async function pageTests(browser) {
     check(true, `applied: ${cal}`);
     await shot(page, 'dashboard-calibrated');
 
+    console.log('guided multi-position accelerometer calibration on the simulated board (14 poses, 4× real time)');
+    r = await post(srv.base, '/api/calibration/clear', {});
+    r = await post(srv.base, '/api/source', { kind: 'sim', scenario: 'multi-position', rate_hz: 200, speed: 4 });
+    check(r.status === 200, `switched to the multi-position board (${r.json?.source?.description})`);
+    await page.click('#cal-acc-start');
+    await page.waitForFunction(() => window.__calibration?.active, null, { timeout: 5000 });
+    // Follow the page's progress: faces shown missing while the board turns, then all done.
+    let mostMissing = 0, cov = null;
+    for (const t0 = Date.now(); Date.now() - t0 < 60000;) {
+      cov = await page.evaluate(() => window.__calibration);
+      mostMissing = Math.max(mostMissing, await page.locator('#cal-faces .face.missing').count());
+      if (cov?.enough) break;
+      await sleep(250);
+    }
+    check(cov?.enough, `enough poses within 60 s (${cov?.message})`);
+    check(mostMissing >= 3, `the page showed the missing faces while the board turned (up to ${mostMissing} of 6)`);
+    check(cov.distinct_poses >= 9, `${cov.distinct_poses} distinct poses collected (≥ 9)`);
+    check((await page.locator('#cal-faces .face.done').count()) === 6, 'all six faces shown done');
+    await shot(page, 'dashboard-calibration-poses');
+    await page.click('#cal-acc-fit');
+    await page.waitForFunction(() => (window.__imulab.last?.status?.calibration ?? '').includes('accelerometer multi-position'), null, { timeout: 15000 });
+    const applied = (await state(page)).last.status.calibration;
+    check(true, `applied: ${applied}`);
+    // The mpu6050 model's accelerometer biases are tens of mg; the fit leaves |a| = g within ~1 mg.
+    // Residual: |a| − g over the poses after the fit. Each pose mean averages ≥ 1 s of 4 mg rms noise
+    // (400 µg/√Hz at 200 Hz) to ~0.2 mg, so a right fit leaves well under 1 mg (the raw chip: tens of mg).
+    const calSt = await (await fetch(srv.base + '/api/calibration')).json();
+    check(calSt.accelerometer && calSt.accelerometer !== null, 'GET /api/calibration returns the applied calibration file');
+    const rep = calSt.report ?? {};
+    check(rep.residual_rms_mps2 < 9.80665e-3 && rep.raw_residual_rms_mps2 > rep.residual_rms_mps2,
+      `fit residual ${(rep.residual_rms_mps2 / 9.80665 * 1000).toFixed(2)} mg rms (< 1 mg; raw ${(rep.raw_residual_rms_mps2 / 9.80665 * 1000).toFixed(1)} mg)`);
+    await page.fill('#cal-name', 'browser-test');
+    await page.click('#cal-save');
+    await page.waitForFunction(() => [...document.querySelectorAll('#cal-load-name option')].some((o) => o.value === 'browser-test'), null, { timeout: 5000 });
+    check(true, 'saved as browser-test and listed');
+    r = await post(srv.base, '/api/calibration/clear', {});
+    check(r.status === 200 && !r.json.calibration, 'cleared');
+    await page.selectOption('#cal-load-name', 'browser-test');
+    await page.click('#cal-load');
+    await page.waitForFunction(() => (window.__imulab.last?.status?.calibration ?? '').includes('from browser-test'), null, { timeout: 10000 });
+    check(true, 'loaded browser-test back from the page');
+    await shot(page, 'dashboard-calibration-applied');
+
+    console.log('serial source: the simulated board on a pseudo-terminal, connected from the page');
+    const board = spawn(bin, ['simulate', '--pty', '--rate', '200', '--baud', '115200', '--scenario', 'random-motion'], { stdio: ['ignore', 'pipe', 'pipe'] });
+    try {
+      const ptyPath = await new Promise((resolve, reject) => {
+        let out = '';
+        const timer = setTimeout(() => reject(new Error(`simulate --pty printed no path: ${out}`)), 10000);
+        board.stdout.on('data', (d) => {
+          out += d;
+          const m = /pty: (\S+)/.exec(out);
+          if (m) { clearTimeout(timer); resolve(m[1]); }
+        });
+      });
+      await page.fill('#port-path', ptyPath);
+      await page.selectOption('#baud', '115200');
+      await page.click('#port-connect');
+      await page.waitForFunction(() => window.__imulab.last.status.source_kind === 'serial' && window.__imulab.last.status.samples > 0, null, { timeout: 10000 });
+      const s0 = (await state(page)).last.status.samples;
+      await sleep(2000);
+      const sp = (await state(page)).last.status;
+      check(sp.source_kind === 'serial' && sp.source.includes(ptyPath), `connected to ${sp.source}`);
+      check(sp.samples > s0 + 300, `samples arrive over the pty (${s0} → ${sp.samples} in 2 s at 200 Hz)`);
+      check(Math.abs(sp.rate_hz - 200) < 15, `the link runs at the board's rate (${sp.rate_hz} Hz, expected 200 ± 15)`);
+      await shot(page, 'dashboard-serial');
+      await page.click('#disconnect');
+      let gone = false;
+      for (let i = 0; i < 50 && !gone; i++) {
+        gone = !(await (await fetch(srv.base + '/api/status')).json()).source.kind;
+        if (!gone) await sleep(100);
+      }
+      check(gone, 'disconnected from the page');
+    } finally {
+      board.kill('SIGTERM');
+    }
+    r = await post(srv.base, '/api/source', { kind: 'serial', port: '/dev/ttyIMULAB-absent' });
+    check(r.status === 404 && String(r.json?.error).includes('no such serial device'), `a port that does not exist → ${r.status} ${r.json?.error}`);
+
     console.log('Kalman playground');
     await page.click('button.tab[data-tab="kalman"]');
     await page.selectOption('#kf-preset', 'fig22');
@@ -217,6 +296,14 @@ async function badRequests() {
       ['/api/recording/start', { name: '../evil' }, 'application/json', 'not a valid recording name'],
       ['/api/calibration/gyro-bias', { seconds: 1e9 }, 'application/json', 'seconds'],
       ['/api/replay', { speed: 0 }, 'application/json', 'speed'],
+      ['/api/source', { kind: 'serial', port: '/etc/passwd' }, 'application/json', 'device path under /dev/'],
+      ['/api/source', { kind: 'serial', port: '/dev/../etc/passwd' }, 'application/json', 'device path under /dev/'],
+      ['/api/source', { kind: 'serial', port: '/dev/null', baud: 12345 }, 'application/json', "'baud'"],
+      ['/api/source', { kind: 'serial', port: '/dev/null', mode: 'morse' }, 'application/json', "'mode'"],
+      ['/api/source', { kind: 'sim', speed: 1e6 }, 'application/json', 'speed'],
+      ['/api/calibration/save', { name: '../../etc/x' }, 'application/json', 'not a valid calibration name'],
+      ['/api/calibration/load', { name: 'a/b' }, 'application/json', 'not a valid calibration name'],
+      ['/api/calibration/accel/fit', { method: 'guess' }, 'application/json', "'method'"],
     ];
     for (const [p, body, type, needle] of cases) {
       const r = await post(srv.base, p, body, type);

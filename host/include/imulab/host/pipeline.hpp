@@ -83,6 +83,7 @@ class SimulatedSource final : public Source {
     double duration_s = 24.0 * 3600.0;       // s, how long the board runs (≤ 0: the scenario's own)
     std::string model = "mpu6050";           // sim::named_model
     sim::SimConfig config{};                 // rate, seed, ranges
+    double speed = 1.0;  // × real time (a fast-forwarded board: guided calibration demos, tests)
   };
   explicit SimulatedSource(const Options& options);
   std::string kind() const override { return "sim"; }
