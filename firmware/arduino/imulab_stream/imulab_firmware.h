@@ -127,7 +127,8 @@ class Firmware {
   }
   void restart_timing(uint32_t now_us) {
     const uint32_t mhz = driver_.rate_mhz();
-    period_us_ = mhz == 0 ? 1000000UL : static_cast<uint32_t>((1000000000ULL + mhz / 2) / mhz);
+    period_us_ =
+        mhz == 0 ? static_cast<uint32_t>(1000000UL) : static_cast<uint32_t>((1000000000ULL + mhz / 2) / mhz);
     next_sample_us_ = now_us;
   }
   void raise(uint8_t flag) { pending_flags_ = static_cast<uint8_t>(pending_flags_ | flag); }
