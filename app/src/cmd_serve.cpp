@@ -4,9 +4,11 @@
 #include <array>
 #include <atomic>
 #include <chrono>
+#include <cmath>
 #include <csignal>
 #include <cstdio>
 #include <ctime>
+#include <deque>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -201,20 +203,48 @@ class Capture final : public host::SampleSink {
 // at the source's rate), which tells the page the poses done and missing.
 class PoseSink final : public host::SampleSink {
  public:
-  explicit PoseSink(std::size_t max_samples) : max_(max_samples) {}
+  PoseSink(std::size_t max_samples, double still_s) : max_(max_samples), still_s_(still_s) {}
+  // The fit needs a still start (its noise thresholds come from it): until the last still_s seconds
+  // of samples are still (accelerometer std below the fit's limit), the oldest ones are dropped, so the user
+  // may press Start and then put the board down.
   void on_samples(std::span<const host::ProcessedSample> s) override {
     std::lock_guard lock(mutex_);
-    for (const auto& p : s)
-      if (collector_.size() < max_) collector_.add(p.raw.imu);
+    for (const auto& p : s) {
+      if (started_) {
+        if (collector_.size() < max_) collector_.add(p.raw.imu);
+        continue;
+      }
+      lead_.push_back(p.raw.imu);
+      while (lead_.back().time_s - lead_.front().time_s > still_s_) lead_.pop_front();
+      if (lead_.back().time_s - lead_.front().time_s >= 0.99 * still_s_ && still(lead_)) {
+        started_ = true;
+        for (const auto& x : lead_) collector_.add(x);
+        lead_.clear();
+      }
+    }
+  }
+  bool started() const {
+    std::lock_guard lock(mutex_);
+    return started_;
   }
   std::size_t size() const {
     std::lock_guard lock(mutex_);
     return collector_.size();
   }
   bool full() const { return size() >= max_; }
+  // What was found stays found: a new sample can move the detector's threshold and merge or split an
+  // interval, but poses the user has held do not turn undone on the page (the fit uses every sample).
   host::PoseCoverage status() const {
     std::lock_guard lock(mutex_);
-    return collector_.status();
+    if (!started_) {
+      host::PoseCoverage w;
+      w.message = "hold the board still to start (2 s)";
+      return w;
+    }
+    host::PoseCoverage c = collector_.status();
+    if (best_ && best_->enough && !c.enough) return *best_;
+    if (c.enough || !best_ || c.distinct_poses >= best_->distinct_poses) best_ = c;
+    return c;
   }
   host::AccelCalibrationResult fit() const {
     std::lock_guard lock(mutex_);
@@ -222,9 +252,24 @@ class PoseSink final : public host::SampleSink {
   }
 
  private:
+  static bool still(const std::deque<ImuSampled>& w) {
+    host::Vec3d sum = host::Vec3d::Zero(), sq = host::Vec3d::Zero();
+    for (const auto& x : w) {
+      sum += x.acc_sensor_mps2;
+      sq += x.acc_sensor_mps2.cwiseProduct(x.acc_sensor_mps2);
+    }
+    const double n = static_cast<double>(w.size());
+    const host::Vec3d var = sq / n - (sum / n).cwiseProduct(sum / n);
+    return var.maxCoeff() < std::pow(host::MultiPositionParams{}.max_init_acc_std_mps2 * 0.5, 2);
+  }
+
   std::size_t max_;
+  double still_s_;
+  bool started_ = false;
+  std::deque<ImuSampled> lead_;
   mutable std::mutex mutex_;
   host::PoseCollector collector_;
+  mutable std::optional<host::PoseCoverage> best_;  // the most complete coverage reported so far
 };
 
 // One line for the page: what the applied calibration corrects.
@@ -549,7 +594,8 @@ class Dashboard {
                    std::lock_guard lock(cal_mutex_);
                    if (poses_) pipeline_.remove_sink(poses_);
                    const double rate = st.rate_hz > 0.0 ? st.rate_hz : 200.0;
-                   poses_ = std::make_shared<PoseSink>(static_cast<std::size_t>(600.0 * rate));
+                   const double init_s = host::MultiPositionParams{}.init_s;
+                   poses_ = std::make_shared<PoseSink>(static_cast<std::size_t>(600.0 * rate), init_s + 0.2);
                    pipeline_.add_sink(poses_);
                    return coverage_json();
                  }));
