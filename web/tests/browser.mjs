@@ -186,12 +186,13 @@ async function pageTests(browser) {
     for (const t0 = Date.now(); Date.now() - t0 < 60000;) {
       cov = await page.evaluate(() => window.__calibration);
       mostMissing = Math.max(mostMissing, await page.locator('#cal-faces .face.missing').count());
-      if (cov?.enough) break;
+      // 12 poses before fitting: with 9 (the minimum) the 9 parameters fit exactly and the residual says nothing.
+      if (cov?.enough && cov.distinct_poses >= 12) break;
       await sleep(250);
     }
-    check(cov?.enough, `enough poses within 60 s (${cov?.message})`);
+    check(cov?.enough && cov.distinct_poses >= 12, `12 poses within 60 s (${cov?.message})`);
     check(mostMissing >= 3, `the page showed the missing faces while the board turned (up to ${mostMissing} of 6)`);
-    check(cov.distinct_poses >= 9, `${cov.distinct_poses} distinct poses collected (≥ 9)`);
+    check(cov.distinct_poses >= 12, `${cov.distinct_poses} distinct poses collected (≥ 12)`);
     check((await page.locator('#cal-faces .face.done').count()) === 6, 'all six faces shown done');
     await shot(page, 'dashboard-calibration-poses');
     await page.click('#cal-acc-fit');
