@@ -214,18 +214,14 @@ class PoseSink final : public host::SampleSink {
         if (collector_.size() < max_) collector_.add(p.raw.imu);
         continue;
       }
-      lead_.push_back(p.raw.imu);
-      while (lead_.back().time_s - lead_.front().time_s > still_s_) lead_.pop_front();
-      if (lead_.back().time_s - lead_.front().time_s >= 0.99 * still_s_ && still(lead_)) {
+      push_lead(p.raw.imu);
+      while (lead_.back().time_s - lead_.front().time_s > still_s_) pop_lead();
+      if (lead_.back().time_s - lead_.front().time_s >= 0.99 * still_s_ && lead_still()) {
         started_ = true;
         for (const auto& x : lead_) collector_.add(x);
         lead_.clear();
       }
     }
-  }
-  bool started() const {
-    std::lock_guard lock(mutex_);
-    return started_;
   }
   std::size_t size() const {
     std::lock_guard lock(mutex_);
@@ -252,21 +248,29 @@ class PoseSink final : public host::SampleSink {
   }
 
  private:
-  static bool still(const std::deque<ImuSampled>& w) {
-    host::Vec3d sum = host::Vec3d::Zero(), sq = host::Vec3d::Zero();
-    for (const auto& x : w) {
-      sum += x.acc_sensor_mps2;
-      sq += x.acc_sensor_mps2.cwiseProduct(x.acc_sensor_mps2);
-    }
-    const double n = static_cast<double>(w.size());
-    const host::Vec3d var = sq / n - (sum / n).cwiseProduct(sum / n);
+  // Running sums over the window, so the per-sample check costs the same at any rate.
+  void push_lead(const ImuSampled& x) {
+    lead_.push_back(x);
+    sum_ += x.acc_sensor_mps2;
+    sq_ += x.acc_sensor_mps2.cwiseProduct(x.acc_sensor_mps2);
+  }
+  void pop_lead() {
+    const host::Vec3d& a = lead_.front().acc_sensor_mps2;
+    sum_ -= a;
+    sq_ -= a.cwiseProduct(a);
+    lead_.pop_front();
+  }
+  bool lead_still() const {
+    const double n = static_cast<double>(lead_.size());
+    const host::Vec3d var = sq_ / n - (sum_ / n).cwiseProduct(sum_ / n);
     return var.maxCoeff() < std::pow(host::MultiPositionParams{}.max_init_acc_std_mps2 * 0.5, 2);
   }
 
   std::size_t max_;
   double still_s_;
   bool started_ = false;
-  std::deque<ImuSampled> lead_;
+  std::deque<ImuSampled> lead_;  // the last still_s of samples before the start
+  host::Vec3d sum_ = host::Vec3d::Zero(), sq_ = host::Vec3d::Zero();  // m/s², (m/s²)² over lead_
   mutable std::mutex mutex_;
   host::PoseCollector collector_;
   mutable std::optional<host::PoseCoverage> best_;  // the most complete coverage reported so far
