@@ -6,6 +6,7 @@
 #include <functional>
 #include <stdexcept>
 #include <string>
+#include <type_traits>
 
 #include <fmt/format.h>
 
@@ -117,7 +118,13 @@ class Erased final : public AnyEstimator {
     if (dt_s.size() != samples.size() || q_out.size() != samples.size())
       throw std::invalid_argument("AnyEstimator::run: samples, dt and output differ in length");
     if constexpr (requires { typename E::Pass; }) {
-      // An offline estimator: the whole log at once (its smooth()), not sample by sample.
+      // An offline estimator: the whole log at once (its smooth()), not sample by sample. In double
+      // the caller's spans are used as they are (a long log's copies cost more than the fusion).
+      if constexpr (std::is_same_v<S, double>) {
+        std::vector<typename E::Pass> scratch(samples.size());
+        e_.smooth(samples, dt_s, q_out, scratch);
+        return;
+      }
       std::vector<ImuSample<S>> in(samples.size());
       std::vector<S> dt(samples.size());
       for (std::size_t i = 0; i < samples.size(); ++i) {

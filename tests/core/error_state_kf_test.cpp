@@ -2,6 +2,7 @@
 // (tilt and all three bias components), bounded-velocity motion, bad input, and the smoother's gain.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <random>
@@ -170,6 +171,50 @@ TEST(ErrorStateKf, BoundedUnderMotionAndTheSmootherBeatsTheForwardPass) {
   // Mismatched sizes: refused, output untouched.
   std::vector<Quaternion<double>> shorter(3);
   EXPECT_FALSE(sm.smooth(m.samples, dt, shorter, scratch));
+}
+
+// The smoother's fusion written out (3×3 LDLᵀ, small-angle series) against its obvious form (Eigen's
+// LDLT, log_map, exp_map) on random covariances and pass differences: the same fused orientation to
+// 1e-12 per component, from differences of 0.001° to 20° (past the series' 0.1 rad range, where both
+// take the general maps) and with the latency extrapolation on; an indefinite sum keeps q_f in both.
+TEST(OfflineSmoother, FastFusionMatchesTheReference) {
+  using Sm = OfflineSmoother<double>;
+  std::mt19937 rng(7);
+  std::normal_distribution<double> g(0.0, 1.0);
+  std::uniform_real_distribution<double> u(-4.0, 1.3);  // log10 of the difference in degrees
+  const auto random_spd = [&](double scale) {
+    Eigen::Matrix3d a;
+    for (int i = 0; i < 9; ++i) a(i / 3, i % 3) = g(rng);
+    return Eigen::Matrix3d(scale * (a * a.transpose() + 0.05 * Eigen::Matrix3d::Identity()));
+  };
+  double worst = 0.0;
+  for (int n = 0; n < 2000; ++n) {
+    Sm::Pass f;
+    f.q = imulab::exp_map(Vec3<double>(g(rng), g(rng), g(rng)));
+    f.p = Sm::upper(random_spd(std::pow(10.0, -6.0 + 3.0 * (n % 7) / 6.0)));
+    f.rate_radps = Vec3<double>(g(rng), g(rng), g(rng));
+    const Vec3<double> dir = Vec3<double>(g(rng), g(rng), g(rng)).normalized();
+    const Quaternion<double> qb =
+        imulab::multiply(imulab::exp_map(Vec3<double>(dir * std::pow(10.0, u(rng)) * kDeg)), f.q);
+    const Eigen::Matrix3d pb = random_spd(std::pow(10.0, -6.0 + 3.0 * (n % 5) / 4.0));
+    const double latency = n % 3 == 0 ? 0.004 : 0.0;
+    const Quaternion<double> a = Sm::fuse(f, qb, pb, latency);
+    const Quaternion<double> b = Sm::fuse_reference(f, qb, pb, latency);
+    const double d =
+        std::max({std::fabs(a.w - b.w), std::fabs(a.x - b.x), std::fabs(a.y - b.y), std::fabs(a.z - b.z)});
+    worst = std::max(worst, d);
+    ASSERT_LT(d, 1e-12) << "case " << n;
+  }
+  RecordProperty("worst_component_difference", std::to_string(worst));
+  Sm::Pass f;
+  f.q = imulab::exp_map(Vec3<double>(0.1, 0.2, 0.3));
+  f.p = {1e-4, 0, 0, -1e-4, 0, 1e-4};  // the sum with P_b below is indefinite
+  const Quaternion<double> qb = imulab::multiply(imulab::exp_map(Vec3<double>(0.01, 0, 0)), f.q);
+  const Eigen::Matrix3d pb = 1e-5 * Eigen::Matrix3d::Identity();
+  for (const Quaternion<double>& q : {Sm::fuse(f, qb, pb, 0.0), Sm::fuse_reference(f, qb, pb, 0.0)})
+    EXPECT_EQ(std::max({std::fabs(q.w - f.q.w), std::fabs(q.x - f.q.x), std::fabs(q.y - f.q.y),
+                        std::fabs(q.z - f.q.z)}),
+              0.0);
 }
 
 // The filter step at 50 Hz (update_s = 20 ms, the default) on 1 kHz input: the covariance and the

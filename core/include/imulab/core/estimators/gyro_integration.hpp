@@ -19,11 +19,23 @@ inline constexpr Scalar kStandardGravity = Scalar(9.80665);  // m/s², for the |
 // p/|p| by one reciprocal square root (normalise() divides four times and checks finiteness first:
 // too slow for a per-sample step). On the hot paths |p| ≈ 1, so a squared norm outside (1e-6, 1e6)
 // means something broke (NaN and Inf fail the test too): then `fallback`.
+//
+// Near |p| = 1 (x = |p|² − 1 within ±2⁻¹⁰) the factor (1 + x)^(−½) is its series
+// 1 − x/2 + 3x²/8 − 5x³/16 + 35x⁴/128, whose first omitted term 63x⁵/256 < 2.2e-16 there: a few
+// multiplications instead of a square root and a division, which on a scalar FPU are the slowest
+// part of a step (a product of two unit quaternions, or a first-order step at sample rate, stays
+// that close).
 template <typename Scalar>
 Quaternion<Scalar> renormalised_or(const Quaternion<Scalar>& p, const Quaternion<Scalar>& fallback) {
   const Scalar n2 = squared_norm(p);
-  if (!(n2 > Scalar(1e-6) && n2 < Scalar(1e6))) return fallback;
-  const Scalar inv = Scalar(1) / std::sqrt(n2);
+  const Scalar x = n2 - Scalar(1);
+  Scalar inv;
+  if (std::fabs(x) < Scalar(1.0 / 1024.0)) {
+    inv = Scalar(1) - x * (Scalar(0.5) - x * (Scalar(0.375) - x * (Scalar(0.3125) - x * Scalar(0.2734375))));
+  } else {
+    if (!(n2 > Scalar(1e-6) && n2 < Scalar(1e6))) return fallback;  // NaN fails too
+    inv = Scalar(1) / std::sqrt(n2);
+  }
   return {p.w * inv, p.x * inv, p.y * inv, p.z * inv};
 }
 
@@ -35,11 +47,12 @@ template <typename Scalar>
 Quaternion<Scalar> exp_step(const Vec3<Scalar>& v) {
   const Scalar t2 = v.squaredNorm();
   if (!(t2 < Scalar(0.01))) return exp_map(v);
-  const Scalar w =
-      Scalar(1) - t2 / Scalar(8) * (Scalar(1) - t2 / Scalar(48) * (Scalar(1) - t2 / Scalar(120)));
-  const Scalar k =
-      Scalar(0.5) *
-      (Scalar(1) - t2 / Scalar(24) * (Scalar(1) - t2 / Scalar(80) * (Scalar(1) - t2 / Scalar(168))));
+  // Multiplications by the reciprocals: a division by a constant that is not a power of two stays a
+  // division (the compiler may not round differently), and six of them per sample fill the divider.
+  constexpr Scalar r8 = Scalar(1.0 / 8.0), r48 = Scalar(1.0 / 48.0), r120 = Scalar(1.0 / 120.0);
+  constexpr Scalar r24 = Scalar(1.0 / 24.0), r80 = Scalar(1.0 / 80.0), r168 = Scalar(1.0 / 168.0);
+  const Scalar w = Scalar(1) - t2 * r8 * (Scalar(1) - t2 * r48 * (Scalar(1) - t2 * r120));
+  const Scalar k = Scalar(0.5) * (Scalar(1) - t2 * r24 * (Scalar(1) - t2 * r80 * (Scalar(1) - t2 * r168)));
   return {w, k * v.x(), k * v.y(), k * v.z()};
 }
 
@@ -50,16 +63,13 @@ Quaternion<Scalar> integrate_body_rate(const Quaternion<Scalar>& q, const Vec3<S
   return renormalised_or(multiply(q, exp_step(Vec3<Scalar>(w_radps * dt))), q);
 }
 
-// q + q̇·dt renormalised (first-order step of the reference codes of Madgwick and Mahony). One
-// reciprocal square root instead of normalise()'s four divisions (the per-sample cost matters); a
-// sum that is not finite or has lost its length keeps q, so the state never takes a NaN.
+// q + q̇·dt renormalised (first-order step of the reference codes of Madgwick and Mahony), by
+// renormalised_or: a sum that is not finite or has lost its length keeps q, so the state never takes
+// a NaN.
 template <typename Scalar>
 Quaternion<Scalar> euler_step(const Quaternion<Scalar>& q, const Quaternion<Scalar>& qdot, Scalar dt) {
-  const Quaternion<Scalar> p{q.w + qdot.w * dt, q.x + qdot.x * dt, q.y + qdot.y * dt, q.z + qdot.z * dt};
-  const Scalar n2 = squared_norm(p);
-  if (!(n2 > Scalar(1e-6) && n2 < Scalar(1e6))) return q;  // NaN fails too; |q| = 1 before the step
-  const Scalar inv = Scalar(1) / std::sqrt(n2);
-  return {p.w * inv, p.x * inv, p.y * inv, p.z * inv};
+  return renormalised_or(
+      Quaternion<Scalar>{q.w + qdot.w * dt, q.x + qdot.x * dt, q.y + qdot.y * dt, q.z + qdot.z * dt}, q);
 }
 
 // ½ q ⊗ [0, ω]: the quaternion derivative of a body rate (Madgwick 2010, eq. 3).
@@ -83,7 +93,8 @@ template <typename Scalar>
 AccUse<Scalar> check_acc(const Vec3<Scalar>& a, Scalar sat_mps2) {
   AccUse<Scalar> u;
   const Scalar n = a.norm();
-  u.rel_error = std::fabs(n - kStandardGravity<Scalar>) / kStandardGravity<Scalar>;
+  constexpr Scalar inv_g = Scalar(1.0 / 9.80665);
+  u.rel_error = std::fabs(n - kStandardGravity<Scalar>) * inv_g;
   if (!(n > Scalar(1e-6) * kStandardGravity<Scalar>)) return u;  // zero: free fall or a dead sensor
   if (sat_mps2 > Scalar(0) && a.cwiseAbs().maxCoeff() >= sat_mps2) return u;
   u.usable = true;

@@ -18,6 +18,7 @@
 #pragma once
 
 #include <Eigen/Cholesky>
+#include <array>
 #include <cstddef>
 #include <span>
 #include <string_view>
@@ -39,11 +40,21 @@ class OfflineSmoother {
   static constexpr auto kParams = Filter::kParams;
 
   // What the forward pass leaves per sample for the fusion.
+  // The covariance is symmetric: its upper triangle (xx, xy, xz, yy, yz, zz) is kept, 104 bytes a
+  // sample in double instead of 128 (the storage of a long log is what the smoother costs most).
   struct Pass {
     Quaternion<Scalar> q = Quaternion<Scalar>::identity();  // filtered q_earth_sensor (no latency)
-    Mat3<Scalar> p = Mat3<Scalar>::Identity();              // rad², attitude error covariance (earth)
+    std::array<Scalar, 6> p{1, 0, 0, 1, 0, 1};              // rad², attitude error covariance (earth)
     Vec3<Scalar> rate_radps = Vec3<Scalar>::Zero();         // bias-corrected rate (for latency)
   };
+  static std::array<Scalar, 6> upper(const Mat3<Scalar>& m) {
+    return {m(0, 0), m(0, 1), m(0, 2), m(1, 1), m(1, 2), m(2, 2)};
+  }
+  static Mat3<Scalar> full(const std::array<Scalar, 6>& u) {
+    Mat3<Scalar> m;
+    m << u[0], u[1], u[2], u[1], u[3], u[4], u[2], u[4], u[5];
+    return m;
+  }
 
   OfflineSmoother() = default;
   explicit OfflineSmoother(const Params& p) : forward_(p) {}
@@ -59,7 +70,7 @@ class OfflineSmoother {
     Filter fwd(p);
     for (std::size_t i = 0; i < n; ++i) {
       fwd.update(samples[i], dt_s[i]);
-      scratch[i] = {fwd.filtered_orientation(), fwd.attitude_covariance(), fwd.state().rate_radps};
+      scratch[i] = {fwd.filtered_orientation(), upper(fwd.attitude_covariance()), fwd.state().rate_radps};
     }
     Filter bwd(p);
     bwd.reset(scratch[n - 1].q);
@@ -85,15 +96,20 @@ class OfflineSmoother {
   void reset(const Quaternion<Scalar>& q) { forward_.reset(q); }
   const Diagnostics<Scalar>& diagnostics() const { return forward_.diagnostics(); }
 
- private:
-  static Quaternion<Scalar> fuse(const Pass& f, const Quaternion<Scalar>& qb, const Mat3<Scalar>& pb,
-                                 Scalar latency_s) {
+  // The fusion of one sample: δ = Log(q_b ⊗ q_f*), q_s = Exp(P_f (P_f + P_b)⁻¹ δ) ⊗ q_f, then the
+  // latency extrapolation. fuse_reference() is the obvious form (Eigen's pivoting LDLT, the general
+  // log and exp maps); fuse() the one smooth() uses: the two passes agree to a fraction of a degree,
+  // so δ and the step are small-angle series, and P_f + P_b, symmetric positive definite, is solved by
+  // LDLᵀ written out for 3×3 (no pivoting needed). A test holds the two to 1e-12.
+  static Quaternion<Scalar> fuse_reference(const Pass& f, const Quaternion<Scalar>& qb,
+                                           const Mat3<Scalar>& pb, Scalar latency_s) {
+    const Mat3<Scalar> pf = full(f.p);
     const Vec3<Scalar> delta = log_map(multiply(qb, conjugate(f.q)));
-    const Eigen::LDLT<Mat3<Scalar>> ldlt(Mat3<Scalar>(f.p + pb));
+    const Eigen::LDLT<Mat3<Scalar>> ldlt(Mat3<Scalar>(pf + pb));
     Quaternion<Scalar> q = f.q;
-    if (ldlt.info() == Eigen::Success) {
+    if (ldlt.info() == Eigen::Success && ldlt.isPositive() && ldlt.vectorD().minCoeff() > Scalar(0)) {
       // W·δ = P_f (P_f + P_b)⁻¹ δ (one right-hand side: no blocked solver, no heap).
-      const Vec3<Scalar> step = f.p * ldlt.solve(delta);
+      const Vec3<Scalar> step = pf * ldlt.solve(delta);
       if (step.allFinite()) {
         const QuatResult<Scalar> r = normalise(multiply(exp_map(step), f.q));
         if (r.ok()) q = r.q;
@@ -103,6 +119,56 @@ class OfflineSmoother {
     return detail::integrate_body_rate(q, f.rate_radps, latency_s);
   }
 
+  static Quaternion<Scalar> fuse(const Pass& f, const Quaternion<Scalar>& qb, const Mat3<Scalar>& pb,
+                                 Scalar latency_s) {
+    const Vec3<Scalar> delta = small_log(multiply(qb, conjugate(f.q)));
+    const std::array<Scalar, 6>& a = f.p;
+    // S = P_f + P_b = L D Lᵀ, L unit lower triangular.
+    const Scalar s00 = a[0] + pb(0, 0), s01 = a[1] + pb(0, 1), s02 = a[2] + pb(0, 2);
+    const Scalar s11 = a[3] + pb(1, 1), s12 = a[4] + pb(1, 2), s22 = a[5] + pb(2, 2);
+    Quaternion<Scalar> q = f.q;
+    const Scalar d0 = s00;
+    if (d0 > Scalar(0)) {
+      const Scalar i0 = Scalar(1) / d0;
+      const Scalar l10 = s01 * i0, l20 = s02 * i0;
+      const Scalar d1 = s11 - l10 * s01;
+      if (d1 > Scalar(0)) {
+        const Scalar i1 = Scalar(1) / d1;
+        const Scalar l21 = (s12 - l20 * s01) * i1;
+        const Scalar d2 = s22 - l20 * s02 - l21 * l21 * d1;
+        if (d2 > Scalar(0)) {  // positive definite (NaN fails every test)
+          const Scalar y1 = delta.y() - l10 * delta.x();
+          const Scalar y2 = delta.z() - l20 * delta.x() - l21 * y1;
+          const Scalar x2 = y2 / d2;
+          const Scalar x1 = y1 * i1 - l21 * x2;
+          const Scalar x0 = delta.x() * i0 - l10 * x1 - l20 * x2;
+          const Vec3<Scalar> step(a[0] * x0 + a[1] * x1 + a[2] * x2, a[1] * x0 + a[3] * x1 + a[4] * x2,
+                                  a[2] * x0 + a[4] * x1 + a[5] * x2);
+          if (is_finite(step)) q = detail::renormalised_or(multiply(detail::exp_step(step), f.q), f.q);
+        }
+      }
+    }
+    if (!(latency_s > Scalar(0))) return q;
+    return detail::integrate_body_rate(q, f.rate_radps, latency_s);
+  }
+
+  // log_map for the small difference of the two passes: below 0.1 rad, θ/|u| = 2/w·(1 − r²/3 + r⁴/5 −
+  // …), r = |u|/w = tan(θ/2) < 0.05, to r¹²/13 (the first omitted term, r¹⁴/15, is below 1e-19): no
+  // square root and no atan2. Larger angles (and NaN) take log_map.
+  static Vec3<Scalar> small_log(const Quaternion<Scalar>& e) {
+    const Quaternion<Scalar> p = e.w < Scalar(0) ? negate(e) : e;
+    const Scalar u2 = p.x * p.x + p.y * p.y + p.z * p.z;
+    if (!(u2 < Scalar(0.0025) * p.w * p.w)) return log_map(e);  // r ≥ 0.05 (θ ≳ 0.1 rad), or NaN
+    const Scalar iw = Scalar(1) / p.w;
+    const Scalar r2 = u2 * iw * iw;
+    constexpr Scalar c3 = Scalar(1.0 / 3), c5 = Scalar(1.0 / 5), c7 = Scalar(1.0 / 7), c9 = Scalar(1.0 / 9);
+    constexpr Scalar c11 = Scalar(1.0 / 11), c13 = Scalar(1.0 / 13);
+    const Scalar k =
+        Scalar(2) * iw * (Scalar(1) - r2 * (c3 - r2 * (c5 - r2 * (c7 - r2 * (c9 - r2 * (c11 - r2 * c13))))));
+    return {k * p.x, k * p.y, k * p.z};
+  }
+
+ private:
   Filter forward_{};
 };
 
