@@ -192,7 +192,7 @@ TEST(OfflineSmoother, FastFusionMatchesTheReference) {
     Sm::Pass f;
     f.q = imulab::exp_map(Vec3<double>(g(rng), g(rng), g(rng)));
     f.p = Sm::upper(random_spd(std::pow(10.0, -6.0 + 3.0 * (n % 7) / 6.0)));
-    f.rate_radps = Vec3<double>(g(rng), g(rng), g(rng));
+    f.rate_radps = {float(g(rng)), float(g(rng)), float(g(rng))};
     const Vec3<double> dir = Vec3<double>(g(rng), g(rng), g(rng)).normalized();
     const Quaternion<double> qb =
         imulab::multiply(imulab::exp_map(Vec3<double>(dir * std::pow(10.0, u(rng)) * kDeg)), f.q);
@@ -208,7 +208,7 @@ TEST(OfflineSmoother, FastFusionMatchesTheReference) {
   RecordProperty("worst_component_difference", std::to_string(worst));
   Sm::Pass f;
   f.q = imulab::exp_map(Vec3<double>(0.1, 0.2, 0.3));
-  f.p = {1e-4, 0, 0, -1e-4, 0, 1e-4};  // the sum with P_b below is indefinite
+  f.p = {1e-4F, 0, 0, -1e-4F, 0, 1e-4F};  // the sum with P_b below is indefinite
   const Quaternion<double> qb = imulab::multiply(imulab::exp_map(Vec3<double>(0.01, 0, 0)), f.q);
   const Eigen::Matrix3d pb = 1e-5 * Eigen::Matrix3d::Identity();
   for (const Quaternion<double>& q : {Sm::fuse(f, qb, pb, 0.0), Sm::fuse_reference(f, qb, pb, 0.0)})

@@ -39,21 +39,30 @@ class OfflineSmoother {
       "offline: forward + backward eskf over the whole log, fused by their covariances";
   static constexpr auto kParams = Filter::kParams;
 
-  // What the forward pass leaves per sample for the fusion.
-  // The covariance is symmetric: its upper triangle (xx, xy, xz, yy, yz, zz) is kept, 104 bytes a
-  // sample in double instead of 128 (the storage of a long log is what the smoother costs most).
+  // What the forward pass leaves per sample for the fusion. The covariance (symmetric: its upper
+  // triangle xx, xy, xz, yy, yz, zz) and the rate are kept in float: they only weight and extrapolate,
+  // and float's 6e-8 relative rounding changes the fused angle by less than 1e-7 of the passes'
+  // difference. 72 bytes a sample in double instead of 128 (the storage of a long log is what the
+  // smoother costs most: 1.2 M samples of BROAD fill 86 MB).
   struct Pass {
     Quaternion<Scalar> q = Quaternion<Scalar>::identity();  // filtered q_earth_sensor (no latency)
-    std::array<Scalar, 6> p{1, 0, 0, 1, 0, 1};              // rad², attitude error covariance (earth)
-    Vec3<Scalar> rate_radps = Vec3<Scalar>::Zero();         // bias-corrected rate (for latency)
+    std::array<float, 6> p{1, 0, 0, 1, 0, 1};               // rad², attitude error covariance (earth)
+    std::array<float, 3> rate_radps{};                      // bias-corrected rate (for latency)
   };
-  static std::array<Scalar, 6> upper(const Mat3<Scalar>& m) {
-    return {m(0, 0), m(0, 1), m(0, 2), m(1, 1), m(1, 2), m(2, 2)};
+  static std::array<float, 6> upper(const Mat3<Scalar>& m) {
+    return {float(m(0, 0)), float(m(0, 1)), float(m(0, 2)), float(m(1, 1)), float(m(1, 2)), float(m(2, 2))};
   }
-  static Mat3<Scalar> full(const std::array<Scalar, 6>& u) {
+  static Mat3<Scalar> full(const std::array<float, 6>& u) {
     Mat3<Scalar> m;
-    m << u[0], u[1], u[2], u[1], u[3], u[4], u[2], u[4], u[5];
+    m << Scalar(u[0]), Scalar(u[1]), Scalar(u[2]), Scalar(u[1]), Scalar(u[3]), Scalar(u[4]), Scalar(u[2]),
+        Scalar(u[4]), Scalar(u[5]);
     return m;
+  }
+  static std::array<float, 3> to_float(const Vec3<Scalar>& v) {
+    return {float(v.x()), float(v.y()), float(v.z())};
+  }
+  static Vec3<Scalar> rate(const Pass& f) {
+    return {Scalar(f.rate_radps[0]), Scalar(f.rate_radps[1]), Scalar(f.rate_radps[2])};
   }
 
   OfflineSmoother() = default;
@@ -70,7 +79,8 @@ class OfflineSmoother {
     Filter fwd(p);
     for (std::size_t i = 0; i < n; ++i) {
       fwd.update(samples[i], dt_s[i]);
-      scratch[i] = {fwd.filtered_orientation(), upper(fwd.attitude_covariance()), fwd.state().rate_radps};
+      scratch[i] = {fwd.filtered_orientation(), upper(fwd.attitude_covariance()),
+                    to_float(fwd.state().rate_radps)};
     }
     Filter bwd(p);
     bwd.reset(scratch[n - 1].q);
@@ -116,13 +126,14 @@ class OfflineSmoother {
       }
     }
     if (!(latency_s > Scalar(0))) return q;
-    return detail::integrate_body_rate(q, f.rate_radps, latency_s);
+    return detail::integrate_body_rate(q, rate(f), latency_s);
   }
 
   static Quaternion<Scalar> fuse(const Pass& f, const Quaternion<Scalar>& qb, const Mat3<Scalar>& pb,
                                  Scalar latency_s) {
     const Vec3<Scalar> delta = small_log(multiply(qb, conjugate(f.q)));
-    const std::array<Scalar, 6>& a = f.p;
+    const std::array<Scalar, 6> a{Scalar(f.p[0]), Scalar(f.p[1]), Scalar(f.p[2]),
+                                  Scalar(f.p[3]), Scalar(f.p[4]), Scalar(f.p[5])};
     // S = P_f + P_b = L D Lᵀ, L unit lower triangular.
     const Scalar s00 = a[0] + pb(0, 0), s01 = a[1] + pb(0, 1), s02 = a[2] + pb(0, 2);
     const Scalar s11 = a[3] + pb(1, 1), s12 = a[4] + pb(1, 2), s22 = a[5] + pb(2, 2);
@@ -149,7 +160,7 @@ class OfflineSmoother {
       }
     }
     if (!(latency_s > Scalar(0))) return q;
-    return detail::integrate_body_rate(q, f.rate_radps, latency_s);
+    return detail::integrate_body_rate(q, rate(f), latency_s);
   }
 
   // log_map for the small difference of the two passes: below 0.1 rad, θ/|u| = 2/w·(1 − r²/3 + r⁴/5 −
