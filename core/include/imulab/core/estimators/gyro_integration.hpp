@@ -23,14 +23,16 @@ inline constexpr Scalar kStandardGravity = Scalar(9.80665);  // m/s², for the |
 // Near |p| = 1 (x = |p|² − 1 within ±2⁻¹⁰) the factor (1 + x)^(−½) is its series
 // 1 − x/2 + 3x²/8 − 5x³/16 + 35x⁴/128, whose first omitted term 63x⁵/256 < 2.2e-16 there: a few
 // multiplications instead of a square root and a division, which on a scalar FPU are the slowest
-// part of a step (a product of two unit quaternions, or a first-order step at sample rate, stays
-// that close).
+// part of a step (a first-order step at sample rate stays that close). A product of two unit
+// quaternions is unit to a few ulp: there (|x| < 2⁻²⁶) the first term alone is exact.
 template <typename Scalar>
 Quaternion<Scalar> renormalised_or(const Quaternion<Scalar>& p, const Quaternion<Scalar>& fallback) {
   const Scalar n2 = squared_norm(p);
   const Scalar x = n2 - Scalar(1);
   Scalar inv;
-  if (std::fabs(x) < Scalar(1.0 / 1024.0)) {
+  if (std::fabs(x) < Scalar(1.0 / 67108864.0)) {  // 2⁻²⁶: 3x²/8 < 1e-16, one term is exact
+    inv = Scalar(1) - Scalar(0.5) * x;
+  } else if (std::fabs(x) < Scalar(1.0 / 1024.0)) {
     inv = Scalar(1) - x * (Scalar(0.5) - x * (Scalar(0.375) - x * (Scalar(0.3125) - x * Scalar(0.2734375))));
   } else {
     if (!(n2 > Scalar(1e-6) && n2 < Scalar(1e6))) return fallback;  // NaN fails too
