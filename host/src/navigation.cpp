@@ -261,14 +261,15 @@ NavResult navigate(const Recording& rec, AnyEstimator& estimator, const NavParam
       s.acc_sensor_mps2 -= al.acc_bias;
       const Vec3d raw_w = s.gyr_sensor_radps;
       s.gyr_sensor_radps -= gyr_bias;
-      // The earth rate seen in the sensor frame, with the orientation so far (ENU is not inertial).
+      // The earth rate seen in the sensor frame, with the orientation at the step's start (ENU is not
+      // inertial).
       const Quatd before = estimator.orientation();
       const Vec3d earth_s = p.earth_rate ? rotate_inverse(before, omega_e) : Vec3d::Zero();
       s.gyr_sensor_radps -= earth_s;
       estimator.update(s, dt[i]);
-      // Before sample i's rate is applied, except at an unaligned start (the estimator's own
-      // first-sample initialisation).
-      q[i] = (i == 0 && !al.ok) ? estimator.orientation() : before;
+      // After sample i: its rate covers the step ending at t_i (causal, as the chip's and the
+      // simulator's), so this is the orientation at t_i, where the specific force was sensed.
+      q[i] = estimator.orientation();
       acc[i] = s.acc_sensor_mps2;
       gyr[i] = s.gyr_sensor_radps;
       if (rest == nullptr) continue;

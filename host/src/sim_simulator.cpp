@@ -92,7 +92,8 @@ void Simulator::setup(const Scenario& sc) {
   // The device clock runs fast by δ: its nominal step dt takes dt/(1 + δ) of true time.
   dt_true_ = dt_nominal_ / (1.0 + model_.clock_drift_ppm * 1e-6);
   n_ = static_cast<std::size_t>(std::llround(motion_.duration_s() / dt_true_));
-  next_state_ = motion_.at(0.0, hint_);
+  // Before t = 0 the motion model holds the start pose (Motion::at), so sample 0's rate is the rest's.
+  prev_state_ = motion_.at(-dt_true_, hint_);
 
   const mpu6050::DlpfSetting& d = mpu6050::kDlpf[std::size_t(c.dlpf_cfg)];
   dlpf_applied_ =
@@ -168,17 +169,20 @@ std::optional<SimSample> Simulator::next() {
   while (k_ < n_) {
     const std::size_t k = k_++;
     const double t = static_cast<double>(k) * dt_true_;
-    const MotionState now = next_state_;
-    next_state_ = motion_.at(static_cast<double>(k + 1) * dt_true_, hint_);
+    const MotionState before = prev_state_;
+    prev_state_ = motion_.at(t, hint_);
+    const MotionState& now = prev_state_;
     SimSample s;
     s.true_time_s = t;
     s.true_q_earth_sensor = now.q_earth_sensor;
     s.true_pos_earth_m = now.pos_earth_m;
     s.true_vel_earth_mps = now.vel_earth_mps;
-    // The gyro sample is the constant body rate that carries q_k to q_k+1 over the step, so that
-    // q ← q ⊗ exp(ω·dt) reproduces the truth to rounding.
-    s.true_gyr_sensor_radps = log_map(conjugate(now.q_earth_sensor) * next_state_.q_earth_sensor) / dt_true_;
-    if (earth_rate_on_) s.true_gyr_sensor_radps += rotate_inverse(now.q_earth_sensor, earth_rate_enu_);
+    // The gyro sample at t_k is causal, as a real chip's: the constant body rate that carried q_k−1 to
+    // q_k over the step ending at t_k, so that q_k = q_k−1 ⊗ exp(ω_k·dt) — the estimators' step —
+    // reproduces the truth to rounding. (The rate over the step ahead would let every estimator lead
+    // the truth by one sample.) The earth rate is seen through the step's starting orientation.
+    s.true_gyr_sensor_radps = log_map(conjugate(before.q_earth_sensor) * now.q_earth_sensor) / dt_true_;
+    if (earth_rate_on_) s.true_gyr_sensor_radps += rotate_inverse(before.q_earth_sensor, earth_rate_enu_);
     s.true_acc_sensor_mps2 = rotate_inverse(now.q_earth_sensor, Vec3d(now.acc_earth_mps2 - g_earth_));
     s.true_temperature_c = temperature_.at(t, motion_.duration_s());
 

@@ -75,7 +75,7 @@ TEST(Navigation, ErrorGrowthAndTiltCoupling) {
 }
 
 // With the ideal sensor the gyro integrator reproduces the simulator's orientation (its rate is defined
-// to carry q_k to q_k+1), so strapdown with it equals strapdown with the truth, and both follow the
+// to carry q_k−1 to q_k), so strapdown with it equals strapdown with the truth, and both follow the
 // walk's truth to the integration error of the trapezoidal rule on smooth motion (sub-millimetre).
 TEST(Navigation, IdealWalkFollowsTruth) {
   const Recording rec = run(sim::builtin_scenario("walk"), "ideal");

@@ -176,13 +176,14 @@ TEST(SimModel, QuantisationStepIsTheRangeLsb) {
 
 // 400 °/s about x with the ±250 °/s range: the word sits at +32767 (and −32768 the other way).
 TEST(SimModel, ClipsAtFullScale) {
+  // From the second sample on: the first is causal, it covers the rest before the spin starts at 0.
   const auto up = run(spin(Vec3d::UnitX(), 400.0, 2.0), named_model("mpu6050"), {});
-  for (const auto& x : up) {
-    ASSERT_EQ(x.raw.gyr[0], 32767);
-    ASSERT_NEAR(x.measured.gyr_sensor_radps.x(), 32767.0 / 131.0 * kDeg, 1e-12);
+  for (std::size_t k = 1; k < up.size(); ++k) {
+    ASSERT_EQ(up[k].raw.gyr[0], 32767);
+    ASSERT_NEAR(up[k].measured.gyr_sensor_radps.x(), 32767.0 / 131.0 * kDeg, 1e-12);
   }
   const auto down = run(spin(Vec3d::UnitX(), -400.0, 2.0), named_model("mpu6050"), {});
-  for (const auto& x : down) ASSERT_EQ(x.raw.gyr[0], -32768);
+  for (std::size_t k = 1; k < down.size(); ++k) ASSERT_EQ(down[k].raw.gyr[0], -32768);
   // The ideal model neither quantises nor clips: it reads the 400 °/s.
   const auto ideal = run(spin(Vec3d::UnitX(), 400.0, 1.0), named_model("ideal"), {});
   EXPECT_NEAR(ideal[10].measured.gyr_sensor_radps.x(), 400.0 * kDeg, 1e-12);

@@ -47,18 +47,21 @@ TEST(SimMotion, MinimumJerkProfile) {
   }
 }
 
-// The criterion: q ← q ⊗ exp(ω·dt) over the ideal gyro reproduces the truth to 1e-9 rad
-// over 60 s of random motion at 200 Hz.
+// The criterion: q_k = q_k−1 ⊗ exp(ω_k·dt) over the ideal gyro reproduces the truth to 1e-9 rad
+// over 60 s of random motion at 200 Hz. The rate is causal (sample k covers the step ending at t_k, as
+// a real chip's and as the estimators apply it): one sample ahead would be a one-step lead, and the
+// sample at t_0 is the rest's, the motion model holding the start pose before 0.
 TEST(SimMotion, IdealGyroIntegratesToTheTruth) {
   const Scenario sc = builtin_scenario("random-motion", {.duration_s = 60.0});
   const auto s = run(sc, named_model("ideal"), at_rate(200.0));
   ASSERT_EQ(s.size(), 12800U);  // 2 s rest + 60 s + 2 s rest at 200 Hz
   const double dt = 1.0 / 200.0;
+  EXPECT_EQ(s.front().measured.gyr_sensor_radps, Vec3d::Zero());
   Quatd q = s.front().true_q_earth_sensor;
   double worst = 0.0, max_rate = 0.0;
-  for (std::size_t k = 0; k + 1 < s.size(); ++k) {
+  for (std::size_t k = 1; k < s.size(); ++k) {
     q = normalise(q * exp_map(s[k].measured.gyr_sensor_radps * dt)).q;
-    worst = std::max(worst, angle_between(q, s[k + 1].true_q_earth_sensor));
+    worst = std::max(worst, angle_between(q, s[k].true_q_earth_sensor));
     max_rate = std::max(max_rate, s[k].measured.gyr_sensor_radps.norm());
   }
   EXPECT_LT(worst, 1e-9);
@@ -123,8 +126,10 @@ TEST(SimMotion, RandomMotionAccelerationMatchesItsVelocity) {
 TEST(SimMotion, ConstantRateIsOneDegreePerSecondForFortyFiveSeconds) {
   const auto s = run(builtin_scenario("constant-rate"), named_model("ideal"), at_rate(100.0));
   ASSERT_EQ(s.size(), 4500U);
-  for (std::size_t k = 0; k + 1 < s.size(); ++k) ASSERT_NEAR(s[k].measured.gyr_sensor_radps.z(), kDeg, 1e-12);
-  // yaw after the last sample's step: 4500 steps of 0.01 s at 1 °/s = 45°
+  // Causal samples: the one at t = 0 covers the rest before the start, every later one the turn.
+  EXPECT_EQ(s[0].measured.gyr_sensor_radps.z(), 0.0);
+  for (std::size_t k = 1; k < s.size(); ++k) ASSERT_NEAR(s[k].measured.gyr_sensor_radps.z(), kDeg, 1e-12);
+  // yaw at the last sample, t = 44.99 s: 4499 steps of 0.01 s at 1 °/s
   const double yaw_last = to_euler_zyx(s.back().true_q_earth_sensor).yaw_rad;
   EXPECT_NEAR(rad_to_deg(yaw_last), 44.99, 1e-9);
 }

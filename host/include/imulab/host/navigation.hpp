@@ -102,9 +102,10 @@ struct NavResult {
   NavReport report;
 };
 
-// Strapdown integration. Scheme: the specific force of sample k is rotated with the orientation
-// before sample k's rate is applied (with the simulator's convention, ω_k carries q_k to q_k+1, so the
-// gyro integrator reproduces q_k), a_k = C_k·f_k + g_E − 2Ω_E × v_k−1; then the trapezoidal rule twice:
+// Strapdown integration. Scheme: the specific force of sample k is rotated with the orientation after
+// sample k's rate is applied (rates are causal: ω_k carries q_k−1 to q_k, as a chip's sample describes
+// the motion before it and the simulator defines it, so the gyro integrator reproduces q_k),
+// a_k = C_k·f_k + g_E − 2Ω_E × v_k−1; then the trapezoidal rule twice:
 // v_k = v_k−1 + ½(a_k−1 + a_k)·dt, p_k = p_k−1 + ½(v_k−1 + v_k)·dt — exact for a constant or linearly
 // varying acceleration in v and for a constant one in p (½·b·t² exactly). Start: at rest at the origin.
 NavResult navigate(const Recording& rec, AnyEstimator& estimator, const NavParams& params);

@@ -123,7 +123,7 @@ class Simulator {
   bool earth_rate_on_ = false;
   double dt_nominal_ = 0.0, dt_true_ = 0.0;
   std::size_t n_ = 0, k_ = 0, hint_ = 0;
-  MotionState next_state_;  // state at t_k (computed as the "k+1" of the previous step)
+  MotionState prev_state_;  // state at t_k−1 (before the first sample: the start, at rest)
   Coeffs gyr_c_, acc_c_;
   State gyr_s_, acc_s_;
   bool dlpf_applied_ = false;
