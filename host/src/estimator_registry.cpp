@@ -3,12 +3,18 @@
 #include <algorithm>
 #include <charconv>
 #include <cmath>
+#include <cstdlib>
 #include <functional>
+#include <memory>
+#include <new>
 #include <stdexcept>
 #include <string>
 #include <type_traits>
 
 #include <fmt/format.h>
+#ifdef __linux__
+#include <sys/mman.h>
+#endif
 
 #include "imulab/core/estimators/complementary.hpp"
 #include "imulab/core/estimators/error_state_kf.hpp"
@@ -45,6 +51,37 @@ ImuSample<S> convert(const ImuSampled& s) {
     return o;
   }
 }
+
+// Storage for the offline smoother's forward pass (one Pass per sample: 86 MB for BROAD's 1.2 M
+// samples). Fresh pages each fault once; on this kind of machine (a VM) the faults of 4 KiB pages cost
+// more than the fusion, so on Linux the buffer asks for transparent huge pages (2 MiB, one fault per
+// 29 000 samples) where the kernel offers them on request ("madvise", Debian's default).
+template <typename T>
+class PassBuffer {
+ public:
+  explicit PassBuffer(std::size_t n) : n_(n) {
+    constexpr std::size_t kHuge = std::size_t(2) << 20;
+    const std::size_t bytes = (n * sizeof(T) + kHuge - 1) / kHuge * kHuge;
+    void* p = n ? std::aligned_alloc(kHuge, bytes) : nullptr;
+    if (n && !p) throw std::bad_alloc();
+#ifdef __linux__
+    if (p) (void)madvise(p, bytes, MADV_HUGEPAGE);  // advice only: 4 KiB pages if refused
+#endif
+    data_ = static_cast<T*>(p);
+    std::uninitialized_default_construct_n(data_, n_);
+  }
+  ~PassBuffer() {
+    std::destroy_n(data_, n_);
+    std::free(data_);
+  }
+  PassBuffer(const PassBuffer&) = delete;
+  PassBuffer& operator=(const PassBuffer&) = delete;
+  std::span<T> span() { return {data_, n_}; }
+
+ private:
+  T* data_ = nullptr;
+  std::size_t n_ = 0;
+};
 
 template <typename S>
 Quatd to_double(const Quaternion<S>& q) {
@@ -120,9 +157,9 @@ class Erased final : public AnyEstimator {
     if constexpr (requires { typename E::Pass; }) {
       // An offline estimator: the whole log at once (its smooth()), not sample by sample. In double
       // the caller's spans are used as they are (a long log's copies cost more than the fusion).
+      PassBuffer<typename E::Pass> scratch(samples.size());
       if constexpr (std::is_same_v<S, double>) {
-        std::vector<typename E::Pass> scratch(samples.size());
-        e_.smooth(samples, dt_s, q_out, scratch);
+        e_.smooth(samples, dt_s, q_out, scratch.span());
         return;
       }
       std::vector<ImuSample<S>> in(samples.size());
@@ -132,8 +169,7 @@ class Erased final : public AnyEstimator {
         dt[i] = static_cast<S>(dt_s[i]);
       }
       std::vector<Quaternion<S>> q(samples.size());
-      std::vector<typename E::Pass> scratch(samples.size());
-      e_.smooth(in, dt, q, scratch);
+      e_.smooth(in, dt, q, scratch.span());
       for (std::size_t i = 0; i < samples.size(); ++i) q_out[i] = to_double(q[i]);
       return;
     }
