@@ -69,7 +69,9 @@ struct ServeArgs {
   std::vector<std::string> estimators;
   std::string recordings = "recordings";
   std::string web = IMULAB_WEB_DIR;
-  double stream_rate = 30.0;
+  // 60 frames/s (the most the API allows): a sample waits at most 1/60 s for its frame, a third of the
+  // page's 100 ms budget at 30/s but a sixth at 60/s (docs/dashboard.md, measurements).
+  double stream_rate = 60.0;
   double quit_after_s = 0.0;
 };
 

@@ -98,15 +98,37 @@ let zoomed = false;
 const plots: Record<string, Plot> = {};
 let angleKey = '';  // the estimator set the angle plot was built for
 let lastFrame: Frame | null = null;
-let dirty = false;
-// What the browser tests and the measurements read: frames, samples, page fps, and the latency of the
-// oldest sample of each frame (time it waited in the pipeline + time on the way to the page).
-const perf = { frames: 0, samples: 0, lastT: NaN, renders: 0, fps: 0, latestArrival: 0, latencyMs: [] as number[] };
+let dirty = false;       // new samples since the plots were last drawn
+let textDirty = false;   // new link status / numbers since they were last written
+let lastText = 0;        // performance.now() of the last numbers/link update (ms)
+let lastBoard = 0;       // performance.now() of the last 3-D draw (ms)
+// Wall clock (ms since the epoch, the server's and the page's clock: both run on this machine when
+// measured) at which the oldest sample not yet drawn arrived in the pipeline; Infinity when all are drawn.
+let undrawnSince = Infinity;
+// Numbers and the link line change at most 10 times a second: nobody reads digits faster, and every
+// change of text costs the page a layout. The 3-D view draws with every plot draw on a GPU, but at most
+// 20 times a second where WebGL is software-rendered (no GPU, a VM, headless Chromium): there each draw
+// is read back into the page on the main thread (~5 ms on a busy 2-core machine), time in which the
+// stream's frames wait.
+const TEXT_PERIOD_MS = 100;
+const BOARD_PERIOD_SOFTWARE_MS = 1000 / 20;
+
+// What the browser tests and the measurements read: frames, samples, page fps, the latency of the
+// oldest sample of each frame at its arrival in the page (time it waited in the pipeline + time on the
+// way + time the frame waited for the page's main thread; ageMs: the first part alone) and at the draw
+// that first shows it, and the main thread's time per frame handled and per plot draw (ms).
+const perf = {
+  frames: 0, samples: 0, lastT: NaN, renders: 0, draws: 0, fps: 0, latestArrival: 0,
+  latencyMs: [] as number[], ageMs: [] as number[], drawnLatencyMs: [] as number[], handleMs: [] as number[], drawMs: [] as number[],
+  reset() { for (const a of [this.latencyMs, this.ageMs, this.drawnLatencyMs, this.handleMs, this.drawMs]) a.length = 0; },
+};
+const keep = (a: number[], x: number) => { a.push(x); if (a.length > 1200) a.splice(0, a.length - 1200); };
 (window as unknown as { __imulab: unknown }).__imulab = {
   perf,
   plots,
   get status() { return status; },
   get last() { return lastFrame; },
+  get board3d() { return board ? { ok: board.ok, antialiased: board.antialiased } : null; },
 };
 
 function message(text: string, error = false) {
@@ -144,15 +166,21 @@ function ensureAnglePlot(f: Frame) {
 }
 
 // ---- The stream ------------------------------------------------------------------------------------
+// A frame is decoded and appended to the plots' windows as it arrives, and nothing is drawn here: the
+// plots, the numbers and the 3-D view are drawn by render(), at most once per animation frame, so a
+// frame never waits behind a draw that the next frame would redo anyway.
 function onFrame(f: Frame) {
+  const h0 = performance.now();
   perf.frames++;
-  perf.latestArrival = performance.now();
+  perf.latestArrival = h0;
   if (f.n > 0) {
-    perf.latencyMs.push(Date.now() - f.sent_ms + f.oldest_age_ms);
-    if (perf.latencyMs.length > 600) perf.latencyMs.shift();
+    const now = Date.now();
+    keep(perf.latencyMs, now - f.sent_ms + f.oldest_age_ms);
+    keep(perf.ageMs, f.oldest_age_ms);
+    undrawnSince = Math.min(undrawnSince, f.sent_ms - f.oldest_age_ms);
   }
   lastFrame = f;
-  updateLink(f);
+  textDirty = true;
   if (f.n === 0) return;
   perf.samples += f.n;
   perf.lastT = f.t[f.n - 1];
@@ -170,8 +198,7 @@ function onFrame(f: Frame) {
   plots.angle.w.push(t, cols);
   for (const p of Object.values(plots)) p.w.trim(windowS);
   dirty = true;
-  updateNumbers(f);
-  board?.set(f.est[0]?.q, f.truth?.q);
+  keep(perf.handleMs, performance.now() - h0);
 }
 
 function connectStream() {
@@ -180,20 +207,42 @@ function connectStream() {
   es.onerror = () => { $('link').textContent = 'stream lost: reconnecting…'; $('link').className = 'link bad'; };
 }
 
-function render() {
+function render(now: number) {
   perf.renders++;
-  if (dirty && !paused) {
+  const live = !$('live').classList.contains('hidden');  // the Kalman tab hides the live view: draw nothing
+  if (lastFrame && textDirty && now - lastText >= TEXT_PERIOD_MS) {
+    textDirty = false;
+    lastText = now;
+    updateLink(lastFrame);
+    if (lastFrame.n > 0 && live && !paused) updateNumbers(lastFrame);
+  }
+  if (dirty && !paused && live) {
+    const d0 = performance.now();
     dirty = false;
+    perf.draws++;
     for (const p of Object.values(plots)) {
       const n = p.w.t.length;
       if (!n) continue;
-      if (zoomed) {
-        p.u.setData(p.w.data(), false);
-      } else {
-        p.u.setData(p.w.view(p.w.t[n - 1] - windowS, p.u.bbox.width / devicePixelRatio), false);
-        p.u.setScale('x', { min: Math.max(p.w.t[0], p.w.t[n - 1] - windowS), max: p.w.t[n - 1] });
-      }
+      // batch(): one synchronous redraw for the data and the scale together (timed here).
+      p.u.batch(() => {
+        if (zoomed) {
+          p.u.setData(p.w.data(), false);
+        } else {
+          p.u.setData(p.w.view(p.w.t[n - 1] - windowS, p.u.bbox.width / devicePixelRatio), false);
+          p.u.setScale('x', { min: Math.max(p.w.t[0], p.w.t[n - 1] - windowS), max: p.w.t[n - 1] });
+        }
+      });
     }
+    // (4 ms early is on time: animation frames come every ~16.7 ms.)
+    if (lastFrame && (board?.antialiased || now - lastBoard >= BOARD_PERIOD_SOFTWARE_MS - 4)) {
+      lastBoard = now;
+      board?.set(lastFrame.est[0]?.q, lastFrame.truth?.q);
+    }
+    keep(perf.drawMs, performance.now() - d0);
+    if (isFinite(undrawnSince)) keep(perf.drawnLatencyMs, Date.now() - undrawnSince);
+    undrawnSince = Infinity;
+  } else if (paused || !live) {
+    undrawnSince = Infinity;  // nothing is drawn on purpose: no latency to count
   }
   requestAnimationFrame(render);
 }

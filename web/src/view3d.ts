@@ -8,12 +8,22 @@ export class BoardView {
   private board = new THREE.Group();
   private truth = new THREE.Group();
   readonly ok: boolean;
+  antialiased = false;  // false where WebGL runs without a GPU
 
   constructor(private el: HTMLElement) {
+    // Antialiasing only on a GPU: a software WebGL (SwiftShader, llvmpipe: no GPU, a VM, headless
+    // Chromium) refuses a context that asks to fail on a major performance caveat, and there the
+    // multisampled draw and its read-back into the page cost the main thread ~10 ms per draw, enough
+    // to delay the stream's frames past 100 ms on a busy machine (docs/dashboard.md, measurements).
     try {
-      this.renderer = new THREE.WebGLRenderer({ antialias: true, preserveDrawingBuffer: true });
+      this.renderer = new THREE.WebGLRenderer({ antialias: true, preserveDrawingBuffer: true, failIfMajorPerformanceCaveat: true });
+      this.antialiased = true;
     } catch {
-      this.renderer = null;
+      try {
+        this.renderer = new THREE.WebGLRenderer({ antialias: false, preserveDrawingBuffer: true });
+      } catch {
+        this.renderer = null;
+      }
     }
     this.ok = this.renderer !== null;
     if (!this.renderer) {

@@ -1,9 +1,10 @@
 // Browser tests of the dashboard: a real `imulab serve` on the simulated board and Debian's Chromium
 // driven by playwright-core (headless). Screenshots go to the artefact directory; their paths are printed.
 //
-//   node web/tests/browser.mjs IMULAB_BINARY ARTEFACT_DIR [--measure]
+//   node web/tests/browser.mjs IMULAB_BINARY ARTEFACT_DIR [--no-measure]
 //
-// --measure adds the performance measurements (1 kHz input: server CPU, page fps, latency).
+// The last part measures the performance at 1 kHz input (server CPU, page fps, latency; ~25 s) and
+// checks it against the issue's targets; --no-measure leaves it out (quicker while iterating).
 import { spawn, execFileSync } from 'node:child_process';
 import { mkdtempSync, mkdirSync, readFileSync, writeFileSync, rmSync } from 'node:fs';
 import http from 'node:http';
@@ -12,9 +13,9 @@ import path from 'node:path';
 import { chromium } from 'playwright-core';
 
 const [bin, artefacts = 'build/web-artifacts'] = process.argv.slice(2).filter((a) => !a.startsWith('--'));
-const measure = process.argv.includes('--measure');
+const measure = !process.argv.includes('--no-measure');
 if (!bin) {
-  console.error('usage: node web/tests/browser.mjs IMULAB_BINARY ARTEFACT_DIR [--measure]');
+  console.error('usage: node web/tests/browser.mjs IMULAB_BINARY ARTEFACT_DIR [--no-measure]');
   process.exit(2);
 }
 mkdirSync(artefacts, { recursive: true });
@@ -370,7 +371,11 @@ async function stalledClients() {
   }
 }
 
-// The performance figures at 1 kHz input (--measure).
+// The performance figures at 1 kHz input: server CPU from /proc, the page's frames per second from its
+// animation frames and performance.now(), and the latency of each frame's oldest sample from its arrival
+// in the pipeline to the page (and to the draw that first shows it), over 10 s once the four plots hold a
+// full 10 s window. The page's start (its first second: code compiled, shaders built, layout) is not
+// steady state and is left out of the latency: its worst frame is printed beside the figures.
 async function measurements(browser) {
   console.log('measurements at 1 kHz: server CPU, page fps with four 10 s plots, latency');
   const srv = await startServer(['--rate', '1000']);
@@ -378,22 +383,33 @@ async function measurements(browser) {
   try {
     await page.goto(srv.base + '/');
     await page.waitForFunction(() => window.__imulab && window.__imulab.perf.lastT > 11, null, { timeout: 30000 });
-    const ticks = os.constants ? 100 : 100;  // USER_HZ
+    const startMax = await page.evaluate(() => Math.max(...window.__imulab.perf.latencyMs));
+    const ticks = 100;  // USER_HZ: /proc/PID/stat counts CPU time in 1/100 s
     const cpu = () => { const f = readFileSync(`/proc/${srv.child.pid}/stat`, 'utf8').split(') ')[1].split(' '); return Number(f[11]) + Number(f[12]); };
+    const p0 = await page.evaluate(() => { const p = window.__imulab.perf; p.reset(); return { renders: p.renders, draws: p.draws, t: performance.now() }; });
     const c0 = cpu(), t0 = Date.now();
     await sleep(10000);
     const c1 = cpu(), t1 = Date.now();
     const cpuPct = ((c1 - c0) / ticks) / ((t1 - t0) / 1000) * 100;
-    const s = await state(page);
-    const lat = s.latency.slice().sort((x, y) => x - y);
-    const q = (p) => lat[Math.min(lat.length - 1, Math.floor(p * lat.length))];
-    const fig = { server_cpu_percent_of_one_core: cpuPct, page_fps: s.fps, points_per_plot: s.accPoints,
-      latency_ms_median: q(0.5), latency_ms_p95: q(0.95), latency_ms_max: lat[lat.length - 1] };
+    const s = await page.evaluate(() => { const p = window.__imulab.perf; return {
+      renders: p.renders, draws: p.draws, t: performance.now(), latency: p.latencyMs.slice(), drawn: p.drawnLatencyMs.slice(),
+      drawMs: p.drawMs.slice(), accPoints: window.__imulab.plots.acc.w.t.length, board: window.__imulab.board3d }; });
+    const fps = (s.renders - p0.renders) / ((s.t - p0.t) / 1000);
+    const drawsPerS = (s.draws - p0.draws) / ((s.t - p0.t) / 1000);
+    const q = (a, p) => { const b = a.slice().sort((x, y) => x - y); return b[Math.min(b.length - 1, Math.floor(p * b.length))]; };
+    const r1 = (x) => Math.round(x * 10) / 10;
+    const fig = { load_average_1min: os.loadavg()[0], server_cpu_percent_of_one_core: r1(cpuPct), page_fps: r1(fps),
+      plot_draws_per_s: r1(drawsPerS), plot_draw_ms_median: r1(q(s.drawMs, 0.5)), points_per_plot: s.accPoints, frames: s.latency.length,
+      latency_ms_median: r1(q(s.latency, 0.5)), latency_ms_p95: r1(q(s.latency, 0.95)), latency_ms_max: r1(Math.max(...s.latency)),
+      drawn_latency_ms_median: r1(q(s.drawn, 0.5)), drawn_latency_ms_p95: r1(q(s.drawn, 0.95)),
+      start_latency_ms_max: r1(startMax), webgl_antialiased: s.board?.antialiased ?? null };
     writeFileSync(path.resolve(artefacts, 'measurements.json'), JSON.stringify(fig, null, 2));
     console.log(`  ${JSON.stringify(fig)}`);
     check(cpuPct <= 10, `server CPU ${cpuPct.toFixed(1)} % of one core at 1 kHz with a page connected (≤ 10 %)`);
-    check(s.fps >= 30, `page ${s.fps.toFixed(1)} frames/s with four plots of a 10 s window (≥ 30)`);
-    check(q(0.95) <= 100, `95 % of frames reach the page within ${q(0.95).toFixed(1)} ms (≤ 100 ms)`);
+    check(fps >= 30, `page ${fps.toFixed(1)} frames/s with four plots of a 10 s window (≥ 30)`);
+    check(s.accPoints >= 9900, `the plots hold a 10 s window at 1 kHz (${s.accPoints} samples)`);
+    check(q(s.latency, 0.95) <= 100, `95 % of frames reach the page within ${q(s.latency, 0.95).toFixed(1)} ms of their oldest sample's arrival (≤ 100 ms)`);
+    console.log(`  (drawn: 95 % of samples are on a plot within ${q(s.drawn, 0.95).toFixed(1)} ms; at the page's start the worst frame took ${startMax.toFixed(0)} ms)`);
     await shot(page, 'dashboard-1khz');
   } finally {
     await page.close();
