@@ -29,6 +29,7 @@ struct NavigateArgs {
   bool truth_orientation = false;
   bool zupt = false;
   bool no_rest_level = false;
+  bool no_zupt_drift = false;
   bool earth_rate = false;
   std::optional<double> latitude;
   double height_m = 0.0;
@@ -123,6 +124,7 @@ void run(const NavigateArgs& a) {
   p.earth_rate = a.earth_rate;
   p.zupt = a.zupt;
   p.rest_level = !a.no_rest_level;
+  p.zupt_drift = !a.no_zupt_drift;
   p.align_s = a.align_s;
   p.align_gyro_bias = !a.no_align_gyro;
   p.initial_yaw_deg = a.yaw_deg;
@@ -155,7 +157,8 @@ void run(const NavigateArgs& a) {
                  rep.gyr_bias_radps.z());
   std::fprintf(stderr, ", %zu rest samples", rep.rest_samples);
   if (a.zupt)
-    std::fprintf(stderr, ", %zu zero-velocity updates, %zu rests levelled", rep.zupt_updates, rep.levellings);
+    std::fprintf(stderr, ", %zu zero-velocity updates, %zu rests levelled, %zu motions de-drifted",
+                 rep.zupt_updates, rep.levellings, rep.drift_corrections);
   if (rep.gaps + rep.skipped > 0) std::fprintf(stderr, ", %zu gaps, %zu skipped", rep.gaps, rep.skipped);
   std::fprintf(stderr, "\n");
   // With a truth position, the error at the end (what the tests and docs quote).
@@ -187,6 +190,8 @@ void add_navigate_command(CLI::App& app) {
   cmd->add_flag("--zupt", a->zupt, "Zero-velocity updates: reset the velocity at detected rest");
   cmd->add_flag("--no-rest-level", a->no_rest_level,
                 "With --zupt: do not level the orientation and re-estimate the gyro bias at each rest");
+  cmd->add_flag("--no-zupt-drift", a->no_zupt_drift,
+                "With --zupt: keep the velocity left at the end of each motion (no linear de-drift)");
   cmd->add_flag("--earth-rate", a->earth_rate,
                 "Remove the earth rate from the gyro, add Coriolis (needs --latitude)");
   cmd->add_option("--latitude", a->latitude,

@@ -143,50 +143,89 @@ NavResult integrate(const Recording& rec, const std::vector<Quatd>& q, const std
 
   NavResult r;
   r.states.resize(n);
-  Vec3d v = Vec3d::Zero(), pos = Vec3d::Zero(), a_prev = Vec3d::Zero();
-  bool have_prev = false;
-  double t_prev = 0.0;
-  for (std::size_t i = 0; i < n; ++i) {
-    NavState& st = r.states[i];
-    const double t = rec.samples[i].time_s;
-    st.time_s = t;
-    st.q_earth_sensor = q[i];
-    st.rest = rest[i] != 0;
-    report.rest_samples += rest[i];
-    Vec3d a = acc_nav[i];
-    if (p.earth_rate) a -= 2.0 * earth_rate_enu.cross(v);  // Coriolis, with the last velocity
-    const bool usable = finite(a) && std::isfinite(t);
-    if (!usable) {
-      ++report.skipped;
-    } else if (!have_prev) {
-      have_prev = true;  // the start: at rest at the origin
-      a_prev = a;
-      t_prev = t;
-    } else {
-      const double dt = t - t_prev;
-      if (!(dt > 0.0)) {
-        ++report.skipped;
-      } else if (dt > p.max_gap_s) {
-        ++report.gaps;  // not integrated over: coast
-        pos += v * dt;
+  // One integration pass. corr[i] (m/s²) is subtracted from the acceleration over the step ending at
+  // sample i; residual[i] receives the velocity sample i had before its zero-velocity reset, and
+  // stepped[i] the length of the step integrated into it (0: none, a start, skip or gap).
+  std::vector<Vec3d> corr(n, Vec3d::Zero()), residual(n, Vec3d::Zero());
+  std::vector<double> stepped(n, 0.0);
+  auto pass = [&](NavReport rep) {
+    Vec3d v = Vec3d::Zero(), pos = Vec3d::Zero(), a_prev = Vec3d::Zero();
+    bool have_prev = false;
+    double t_prev = 0.0;
+    for (std::size_t i = 0; i < n; ++i) {
+      NavState& st = r.states[i];
+      const double t = rec.samples[i].time_s;
+      st.time_s = t;
+      st.q_earth_sensor = q[i];
+      st.rest = rest[i] != 0;
+      rep.rest_samples += rest[i];
+      stepped[i] = 0.0;
+      Vec3d a = acc_nav[i];
+      if (p.earth_rate) a -= 2.0 * earth_rate_enu.cross(v);  // Coriolis, with the last velocity
+      const bool usable = finite(a) && std::isfinite(t);
+      if (!usable) {
+        ++rep.skipped;
+      } else if (!have_prev) {
+        have_prev = true;  // the start: at rest at the origin
         a_prev = a;
         t_prev = t;
       } else {
-        const Vec3d v_new = v + 0.5 * (a_prev + a) * dt;
-        pos += 0.5 * (v + v_new) * dt;
-        v = v_new;
-        a_prev = a;
-        t_prev = t;
+        const double dt = t - t_prev;
+        if (!(dt > 0.0)) {
+          ++rep.skipped;
+        } else if (dt > p.max_gap_s) {
+          ++rep.gaps;  // not integrated over: coast
+          pos += v * dt;
+          a_prev = a;
+          t_prev = t;
+        } else {
+          const Vec3d v_new = v + (0.5 * (a_prev + a) - corr[i]) * dt;
+          pos += 0.5 * (v + v_new) * dt;
+          v = v_new;
+          a_prev = a;
+          t_prev = t;
+          stepped[i] = dt;
+        }
+      }
+      residual[i] = v;
+      if (p.zupt && rest[i] != 0) {
+        v.setZero();
+        ++rep.zupt_updates;
+      }
+      st.pos_m = pos;
+      st.vel_mps = v;
+    }
+    return rep;
+  };
+  NavReport first = pass(report);
+  if (!(p.zupt && p.zupt_drift)) {
+    r.report = std::move(first);
+    return r;
+  }
+  // Every motion between two rests starts and ends at zero velocity, so the velocity left at the
+  // first rest sample after it is that motion's integrated error. Removed as a constant acceleration
+  // error over the motion (a velocity error growing linearly, zero at both rests): exact for a constant
+  // accelerometer or levelling error, it halves the position error of a linearly drifting tilt
+  // (g·b·T³/6 → g·b·T³/12) and of the accelerometer's velocity random walk (σ over the motion
+  // N·√(T³/3) → N·√(T³/12), the Brownian bridge). The rests are known from the whole recording:
+  // offline, as the levelling.
+  std::size_t drifts = 0;
+  constexpr std::size_t kNone = static_cast<std::size_t>(-1);
+  for (std::size_t i = 0, last_rest = kNone; i < n; ++i) {
+    if (rest[i] == 0) continue;
+    if (last_rest != kNone && i > last_rest + 1) {
+      double span = 0.0;
+      for (std::size_t j = last_rest + 1; j <= i; ++j) span += stepped[j];
+      if (span > 0.0 && finite(residual[i])) {
+        const Vec3d c = residual[i] / span;
+        for (std::size_t j = last_rest + 1; j <= i; ++j) corr[j] = c;
+        ++drifts;
       }
     }
-    if (p.zupt && rest[i] != 0) {
-      v.setZero();
-      ++report.zupt_updates;
-    }
-    st.pos_m = pos;
-    st.vel_mps = v;
+    last_rest = i;
   }
-  r.report = std::move(report);
+  report.drift_corrections = drifts;
+  r.report = pass(report);
   return r;
 }
 

@@ -3,6 +3,7 @@
 // walk, redundant chips and the earth rate. Tolerances come from the physics stated beside each.
 #include <cmath>
 #include <numbers>
+#include <string>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -93,7 +94,8 @@ TEST(Navigation, IdealWalkFollowsTruth) {
 // The ZUPT criterion on the 60 s hand-carried walk (4 × 5 m, rests and turns), a calibrated
 // MPU6050 (noise, bias instability and random walk stay), truth orientation: with ZUPT the final error
 // ≤ 2 % of the 20 m. Physics: a velocity random walk N_a = 400 µg/√Hz gives σ_p = N_a·√(T³/3) per axis
-// over one 8 s leg, 5 cm, i.e. ~10 cm over four independent legs; without ZUPT the same noise and
+// over one 8 s leg, 5 cm (the linear de-drift between rests halves it: N_a·√(T³/12)), i.e. ≤ 10 cm
+// over four independent legs; without ZUPT the same noise and
 // the bias terms act for 60 s (σ ≈ 1 m from the noise alone), so it is several times larger.
 TEST(Navigation, ZuptWalk) {
   const Recording rec = run(sim::builtin_scenario("walk"), "mpu6050-calibrated");
@@ -113,26 +115,60 @@ TEST(Navigation, ZuptWalk) {
               e_without / e_with);
 }
 
-// The same walk with an estimator's orientation instead of the truth: the gyro integrator after the
-// alignment, ZUPT levelling the attitude and re-estimating the gyro bias at every rest. What is left is
-// the levelling's own noise: a rest of T_r = 2 s levels to N_a/(g·√T_r) ≈ 0.3 mrad, which leaks
-// ½·N_a·T²/√T_r ≈ 9 cm per axis into an 8 s leg — about 0.3 m over four legs and two axes (σ), so
-// 1 m (5 % of 20 m) is a 3σ bound. Without the levelling the gyro's bias instability tilts it far more.
+// The same walk with an estimator's orientation instead of the truth (the criterion: ≤ 2 % of
+// the 20 m with ZUPT): the gyro integrator after the alignment, ZUPT levelling the attitude and
+// re-estimating the gyro bias at every rest, and the velocity left at the end of each motion removed as
+// a linear drift. Budget per 8 s leg and axis (σ), N_a = 400 µg/√Hz, N_g = 0.005 °/s/√Hz, 2–3 s rests:
+// the levelling's constant tilt error is a constant acceleration error, removed by the de-drift; the
+// velocity random walk's bridge N_a·√(T³/12) = 2.6 cm; the rest's gyro-bias error N_g/√T_r drifting the
+// tilt, g·b·T³/12 = 2 cm; the angle random walk ≈ 2 cm — about 4 cm, 8 cm over four legs, ~0.12 m
+// radial over three axes, so 0.4 m is above a 3σ bound. Without the de-drift the levelling's error
+// stays (≈ 0.3 m σ); without the levelling the gyro's bias instability tilts it far more.
 TEST(Navigation, ZuptWalkWithGyroEstimator) {
   const Recording rec = run(sim::builtin_scenario("walk"), "mpu6050-calibrated");
   nav::NavParams p;
   p.zupt = true;
   auto est = imulab::host::make_estimator("gyro");
+  const auto full = nav::navigate(rec, *est, p);
+  p.zupt_drift = false;
   const auto levelled = nav::navigate(rec, *est, p);
   p.rest_level = false;
   const auto plain = nav::navigate(rec, *est, p);
+  const double e_full = (full.states.back().pos_m - rec.truth_pos_m.back()).norm();
   const double e_levelled = (levelled.states.back().pos_m - rec.truth_pos_m.back()).norm();
   const double e_plain = (plain.states.back().pos_m - rec.truth_pos_m.back()).norm();
+  EXPECT_LE(e_full, 0.02 * 20.0);
   EXPECT_LT(e_levelled, 0.05 * 20.0);
   EXPECT_LT(e_levelled, e_plain);
-  EXPECT_EQ(levelled.report.levellings, 8U);  // 3 s start, 3 × (before and after a turn), 7 s end
-  std::printf("walk, gyro estimator + ZUPT: %.3f m levelled at rests, %.3f m without levelling\n", e_levelled,
-              e_plain);
+  EXPECT_EQ(full.report.levellings, 8U);  // 3 s start, 3 × (before and after a turn), 7 s end
+  // Motions between two rests: 4 legs and 3 turns.
+  EXPECT_EQ(full.report.drift_corrections, 7U);
+  std::printf(
+      "walk, gyro estimator + ZUPT: %.3f m levelled and de-drifted, %.3f m levelled only, %.3f m "
+      "neither\n",
+      e_full, e_levelled, e_plain);
+}
+
+// The default estimator on the same walk. Its bounded-motion pseudo-measurement (velocity ~ N(0, 2 m/s))
+// is a hand-held prior: over an 8 s leg it reads the travelled velocity as a tilt and leans up to 3.4°,
+// so the rest after each leg is hidden from the detector (g·2.5° = 0.43 m/s² > 0.12) and the legs' ends
+// are off by metres mid-walk. With that prior wide (motion_vel = 1000 m/s) it is the gyro integrator
+// between rests plus its own bias estimate, and the budget above holds.
+TEST(Navigation, ZuptWalkWithDefaultEstimator) {
+  const Recording rec = run(sim::builtin_scenario("walk"), "mpu6050-calibrated");
+  nav::NavParams p;
+  p.zupt = true;
+  auto est = imulab::host::make_estimator(imulab::host::kDefaultEstimator);
+  const auto dflt = nav::navigate(rec, *est, p);
+  auto wide = imulab::host::make_estimator(imulab::host::kDefaultEstimator);
+  wide->set_param("motion_vel", 1000.0);
+  const auto r = nav::navigate(rec, *wide, p);
+  const double e_dflt = (dflt.states.back().pos_m - rec.truth_pos_m.back()).norm();
+  const double e_wide = (r.states.back().pos_m - rec.truth_pos_m.back()).norm();
+  EXPECT_LE(e_wide, 0.02 * 20.0);
+  EXPECT_EQ(r.report.levellings, 8U);
+  std::printf("walk, %s + ZUPT: %.3f m with motion_vel = 1000 m/s, %.3f m at its defaults\n",
+              std::string(imulab::host::kDefaultEstimator).c_str(), e_wide, e_dflt);
 }
 
 // The drop from 30 m (thesis outlook) with the full MPU6050 model: fall time within 1 % of √(2h/g)

@@ -63,6 +63,9 @@ struct NavParams {
   // directly. Offline: the rest's end is known from the whole recording.
   bool rest_level = true;
   double rest_level_min_s = 0.5;  // s
+  // With zupt: the velocity left at the end of every motion between two rests is removed as a
+  // constant acceleration error over that motion (linear velocity drift; offline, as rest_level).
+  bool zupt_drift = true;
   RestParams rest{};
   // Stationary alignment over the first align_s seconds (0 = off; skipped, with a note, when the
   // recording does not start at rest): tilt from the mean specific force, heading from initial_yaw_deg;
@@ -82,10 +85,11 @@ struct NavReport {
   Vec3d gyr_bias_radps = Vec3d::Zero();  // removed from every sample (alignment)
   Vec3d acc_bias_mps2 = Vec3d::Zero();   // removed from every sample (alignment; vertical part only)
   std::size_t rest_samples = 0;
-  std::size_t zupt_updates = 0;  // samples whose velocity was reset
-  std::size_t levellings = 0;    // rests at whose end the orientation was levelled (rest_level)
-  std::size_t gaps = 0;          // steps longer than max_gap_s
-  std::size_t skipped = 0;       // samples with NaN/Inf or a step ≤ 0 (state kept)
+  std::size_t zupt_updates = 0;       // samples whose velocity was reset
+  std::size_t levellings = 0;         // rests at whose end the orientation was levelled (rest_level)
+  std::size_t drift_corrections = 0;  // motions between rests whose velocity drift was removed
+  std::size_t gaps = 0;               // steps longer than max_gap_s
+  std::size_t skipped = 0;            // samples with NaN/Inf or a step ≤ 0 (state kept)
 };
 
 // One row of the output, ENU from the start point.
