@@ -1,6 +1,7 @@
 // imulab navigate — strapdown navigation of a recording (position and velocity in ENU from the start
 // point), the thesis' error-growth table (figure 2 and the tilt coupling) and the drop test
 // (docs/navigation.md).
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <memory>
@@ -45,6 +46,29 @@ struct NavigateArgs {
   bool json = false;
   InputOptions input;
 };
+
+// The estimator for navigation. An estimator with a bounded-motion prior (eskf's `motion_vel`:
+// velocity ~ N(0, 2 m/s), for a board turned in the hand or on a rig) reads travel as tilt: on the
+// 60 s walk it leans up to 3.4° and hides the rests from the ZUPT detector (docs/navigation.md). A
+// board that navigates travels, so here that prior is wide unless the user sets it.
+constexpr double kNavigationMotionVel_mps = 1000.0;
+
+std::unique_ptr<host::AnyEstimator> navigation_estimator(const NavigateArgs& a) {
+  auto params = host::parse_param_assignments(a.params);
+  const auto& info = host::estimator_info(a.estimator);
+  const bool has_prior = std::any_of(info.params.begin(), info.params.end(),
+                                     [](const auto& d) { return d.name == "motion_vel"; });
+  const bool user_set =
+      std::any_of(params.begin(), params.end(), [](const auto& v) { return v.name == "motion_vel"; });
+  if (has_prior && !user_set) {
+    params.insert(params.begin(), {"motion_vel", kNavigationMotionVel_mps});
+    std::fprintf(stderr,
+                 "navigate: %s's bounded-motion prior widened (motion_vel = %g m/s: the board travels); "
+                 "--param motion_vel=V sets it\n",
+                 a.estimator.c_str(), kNavigationMotionVel_mps);
+  }
+  return host::make_estimator(a.estimator, params);
+}
 
 void print_error_growth(const NavigateArgs& a) {
   host::nav::ErrorGrowthParams p;
@@ -132,8 +156,7 @@ void run(const NavigateArgs& a) {
   p.rest.gyr_rms_radps = a.rest_gyr;
   p.rest.window_s = a.rest_window;
   std::unique_ptr<host::AnyEstimator> est;
-  if (!a.truth_orientation && !a.drop)
-    est = host::make_estimator(a.estimator, host::parse_param_assignments(a.params));
+  if (!a.truth_orientation && !a.drop) est = navigation_estimator(a);
   if (a.out.empty() && !a.drop) throw std::invalid_argument("--out NAV.csv is required");
   host::Progress progress("reading " + a.in);
   const auto rec = a.input.load(a.in);  // --calibration applied if given
@@ -141,8 +164,7 @@ void run(const NavigateArgs& a) {
   if (a.drop) {
     print_drop(a, rec);
     if (a.out.empty()) return;
-    if (!est && !a.truth_orientation)
-      est = host::make_estimator(a.estimator, host::parse_param_assignments(a.params));
+    if (!est && !a.truth_orientation) est = navigation_estimator(a);
   }
   if (a.truth_orientation && !rec.has_truth())
     throw std::invalid_argument(fmt::format("{}: --truth-orientation, but the recording has no truth", a.in));

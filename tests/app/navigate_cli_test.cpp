@@ -50,6 +50,37 @@ TEST(NavigateCli, WritesTrajectoryColumns) {
   EXPECT_EQ(d.status, 0) << d.out;
 }
 
+// The walk criterion through the command with the default estimator: the 60 s hand-carried
+// walk (4 × 5 m with rests, calibrated MPU6050), `--zupt`, final error ≤ 2 % of the 20 m on seeds
+// 1–3. The physics budget after ZUPT and de-drift is ~0.12 m radial (docs/navigation.md); eskf's
+// bounded-motion prior, which reads the walk's 1.17 m/s as tilt (2.4 % on seed 1), is widened by
+// navigate and says so; set explicitly, it is left as given.
+TEST(NavigateCli, WalkWithTheDefaultEstimatorAndZuptWithinTwoPercent) {
+  imulab::test::TempDir dir;
+  const std::string out = dir.file("nav.csv");
+  for (int seed = 1; seed <= 3; ++seed) {
+    const std::string log = dir.file("walk" + std::to_string(seed) + ".csv");
+    ASSERT_EQ(imulab("simulate --scenario walk --model mpu6050-calibrated --seed " + std::to_string(seed) +
+                     " --out " + quote(log))
+                  .status,
+              0);
+    const auto r = imulab("navigate --in " + quote(log) + " --zupt --out " + quote(out));
+    ASSERT_EQ(r.status, 0) << r.out;
+    EXPECT_NE(r.out.find("bounded-motion prior widened"), std::string::npos) << r.out;
+    const auto at = r.out.find("final position error ");
+    ASSERT_NE(at, std::string::npos) << r.out;
+    const double err = std::stod(r.out.substr(at + 21));
+    EXPECT_LE(err, 0.02 * 20.0) << "seed " << seed << ": " << r.out;
+    RecordProperty("final_error_m_seed" + std::to_string(seed), std::to_string(err));
+    if (seed == 1) {
+      const auto kept =
+          imulab("navigate --in " + quote(log) + " --zupt --param motion_vel=2 --out " + quote(out));
+      ASSERT_EQ(kept.status, 0) << kept.out;
+      EXPECT_EQ(kept.out.find("bounded-motion prior widened"), std::string::npos) << kept.out;
+    }
+  }
+}
+
 // Drop from 30 m: time within 1 % of √(2h/g), height within 2 %.
 TEST(NavigateCli, DropTest) {
   imulab::test::TempDir dir;
