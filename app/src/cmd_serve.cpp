@@ -385,7 +385,8 @@ class Dashboard {
     server_.new_task_queue = [] { return new httplib::ThreadPool(96); };
     // A bounded send buffer per connection (no kernel autotuning to megabytes), so a stalled client's
     // socket fills within seconds; its write then times out and the client is cut off.
-    server_.set_socket_options([](socket_t sock) {
+    server_.set_socket_options([this](socket_t sock) {
+      if (listen_fd_ < 0) listen_fd_ = sock;  // the first socket made is the listening one
       int yes = 1;
       setsockopt(sock, SOL_SOCKET, SO_REUSEADDR, &yes, sizeof yes);
       int sndbuf = 256 * 1024;
@@ -397,6 +398,11 @@ class Dashboard {
     const int bound =
         port == 0 ? server_.bind_to_any_port(host) : (server_.bind_to_port(host, port) ? port : -1);
     if (bound < 0) throw std::runtime_error(fmt::format("cannot listen on {} (in use?)", args_.listen));
+    // Debian's cpp-httplib is a compiled library that listens with a backlog of 5 pending connections;
+    // 50 stream clients connecting at once overflow it, and a connection whose handshake is dropped
+    // waits for SYN retries (1, 3, 7, 15 s): one of the browser test's 50 clients got nothing in 13 s
+    // on a loaded machine. listen() again on the bound socket raises the backlog.
+    if (listen_fd_ >= 0) ::listen(listen_fd_, 128);
     port_ = bound;
     std::printf("imulab serve: http://%s:%d/  (%s)\n", host.c_str(), bound,
                 pipeline_.status().source_description.c_str());
@@ -1016,7 +1022,8 @@ class Dashboard {
   httplib::Server server_;
   std::map<std::string, StaticFile> page_;
   int port_ = 0;
-  std::mutex cal_mutex_;  // guards cal_, cal_origin_, poses_
+  socket_t listen_fd_ = -1;  // the listening socket (httplib keeps it private)
+  std::mutex cal_mutex_;     // guards cal_, cal_origin_, poses_
   host::CalibrationFile cal_{};
   std::string cal_origin_;  // the file it was loaded from; empty when built on the page
   std::shared_ptr<PoseSink> poses_;
