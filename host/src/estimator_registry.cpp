@@ -160,17 +160,17 @@ class Erased final : public AnyEstimator {
       PassBuffer<typename E::Pass> scratch(samples.size());
       if constexpr (std::is_same_v<S, double>) {
         e_.smooth(samples, dt_s, q_out, scratch.span());
-        return;
+      } else {
+        std::vector<ImuSample<S>> in(samples.size());
+        std::vector<S> dt(samples.size());
+        for (std::size_t i = 0; i < samples.size(); ++i) {
+          in[i] = convert<S>(samples[i]);
+          dt[i] = static_cast<S>(dt_s[i]);
+        }
+        std::vector<Quaternion<S>> q(samples.size());
+        e_.smooth(in, dt, q, scratch.span());
+        for (std::size_t i = 0; i < samples.size(); ++i) q_out[i] = to_double(q[i]);
       }
-      std::vector<ImuSample<S>> in(samples.size());
-      std::vector<S> dt(samples.size());
-      for (std::size_t i = 0; i < samples.size(); ++i) {
-        in[i] = convert<S>(samples[i]);
-        dt[i] = static_cast<S>(dt_s[i]);
-      }
-      std::vector<Quaternion<S>> q(samples.size());
-      e_.smooth(in, dt, q, scratch.span());
-      for (std::size_t i = 0; i < samples.size(); ++i) q_out[i] = to_double(q[i]);
       return;
     }
     for (std::size_t i = 0; i < samples.size(); ++i) {

@@ -16,9 +16,9 @@ namespace detail {
 template <typename Scalar>
 inline constexpr Scalar kStandardGravity = Scalar(9.80665);  // m/s², for the |a| diagnostics
 
-// p/|p| by one reciprocal square root (normalise() divides four times and checks finiteness first:
-// too slow for a per-sample step). On the hot paths |p| ≈ 1, so a squared norm outside (1e-6, 1e6)
-// means something broke (NaN and Inf fail the test too): then `fallback`.
+// p/|p| without normalise()'s four divisions and finiteness checks (too slow for a per-sample step).
+// On the hot paths |p| ≈ 1, so a squared norm outside (1e-6, 1e6) means something broke (NaN and
+// Inf fail the test too): then `fallback`.
 //
 // Near |p| = 1 (x = |p|² − 1 within ±2⁻¹⁰) the factor (1 + x)^(−½) is its series
 // 1 − x/2 + 3x²/8 − 5x³/16 + 35x⁴/128, whose first omitted term 63x⁵/256 < 2.2e-16 there: a few

@@ -40,9 +40,9 @@ class OfflineSmoother {
   static constexpr auto kParams = Filter::kParams;
 
   // What the forward pass leaves per sample for the fusion. The covariance (symmetric: its upper
-  // triangle xx, xy, xz, yy, yz, zz) and the rate are kept in float: they only weight and extrapolate,
-  // and float's 6e-8 relative rounding changes the fused angle by less than 1e-7 of the passes'
-  // difference. 72 bytes a sample in double instead of 128 (the storage of a long log is what the
+  // triangle xx, xy, xz, yy, yz, zz) and the rate are kept in float: they only weight and extrapolate
+  // (on BROAD the mean inclination moved by 1.5e-11° against double storage). 72 bytes a sample in
+  // double instead of 128 (the storage of a long log is what the
   // smoother costs most: 1.2 M samples of BROAD fill 86 MB).
   struct Pass {
     Quaternion<Scalar> q = Quaternion<Scalar>::identity();  // filtered q_earth_sensor (no latency)
@@ -131,36 +131,42 @@ class OfflineSmoother {
 
   static Quaternion<Scalar> fuse(const Pass& f, const Quaternion<Scalar>& qb, const Mat3<Scalar>& pb,
                                  Scalar latency_s) {
-    const Vec3<Scalar> delta = small_log(multiply(qb, conjugate(f.q)));
-    const std::array<Scalar, 6> a{Scalar(f.p[0]), Scalar(f.p[1]), Scalar(f.p[2]),
-                                  Scalar(f.p[3]), Scalar(f.p[4]), Scalar(f.p[5])};
-    // S = P_f + P_b = L D Lᵀ, L unit lower triangular.
-    const Scalar s00 = a[0] + pb(0, 0), s01 = a[1] + pb(0, 1), s02 = a[2] + pb(0, 2);
-    const Scalar s11 = a[3] + pb(1, 1), s12 = a[4] + pb(1, 2), s22 = a[5] + pb(2, 2);
+    const std::array<Scalar, 6> pf{Scalar(f.p[0]), Scalar(f.p[1]), Scalar(f.p[2]),
+                                   Scalar(f.p[3]), Scalar(f.p[4]), Scalar(f.p[5])};
+    Vec3<Scalar> x;
     Quaternion<Scalar> q = f.q;
-    const Scalar d0 = s00;
-    if (d0 > Scalar(0)) {
-      const Scalar i0 = Scalar(1) / d0;
-      const Scalar l10 = s01 * i0, l20 = s02 * i0;
-      const Scalar d1 = s11 - l10 * s01;
-      if (d1 > Scalar(0)) {
-        const Scalar i1 = Scalar(1) / d1;
-        const Scalar l21 = (s12 - l20 * s01) * i1;
-        const Scalar d2 = s22 - l20 * s02 - l21 * l21 * d1;
-        if (d2 > Scalar(0)) {  // positive definite (NaN fails every test)
-          const Scalar y1 = delta.y() - l10 * delta.x();
-          const Scalar y2 = delta.z() - l20 * delta.x() - l21 * y1;
-          const Scalar x2 = y2 / d2;
-          const Scalar x1 = y1 * i1 - l21 * x2;
-          const Scalar x0 = delta.x() * i0 - l10 * x1 - l20 * x2;
-          const Vec3<Scalar> step(a[0] * x0 + a[1] * x1 + a[2] * x2, a[1] * x0 + a[3] * x1 + a[4] * x2,
-                                  a[2] * x0 + a[4] * x1 + a[5] * x2);
-          if (is_finite(step)) q = detail::renormalised_or(multiply(detail::exp_step(step), f.q), f.q);
-        }
-      }
+    if (solve_sum(pf, pb, small_log(multiply(qb, conjugate(f.q))), x)) {
+      const Vec3<Scalar> step(pf[0] * x.x() + pf[1] * x.y() + pf[2] * x.z(),
+                              pf[1] * x.x() + pf[3] * x.y() + pf[4] * x.z(),
+                              pf[2] * x.x() + pf[4] * x.y() + pf[5] * x.z());  // P_f·x
+      if (is_finite(step)) q = detail::renormalised_or(multiply(detail::exp_step(step), f.q), f.q);
     }
     if (!(latency_s > Scalar(0))) return q;
     return detail::integrate_body_rate(q, rate(f), latency_s);
+  }
+
+  // x = (P_f + P_b)⁻¹·δ by S = L·D·Lᵀ (L unit lower triangular) written out for 3×3; false when S is
+  // not positive definite (NaN fails every test too).
+  static bool solve_sum(const std::array<Scalar, 6>& pf, const Mat3<Scalar>& pb, const Vec3<Scalar>& d,
+                        Vec3<Scalar>& x) {
+    const Scalar s00 = pf[0] + pb(0, 0), s01 = pf[1] + pb(0, 1), s02 = pf[2] + pb(0, 2);
+    const Scalar s11 = pf[3] + pb(1, 1), s12 = pf[4] + pb(1, 2), s22 = pf[5] + pb(2, 2);
+    const Scalar d0 = s00;
+    if (!(d0 > Scalar(0))) return false;
+    const Scalar i0 = Scalar(1) / d0;
+    const Scalar l10 = s01 * i0, l20 = s02 * i0;
+    const Scalar d1 = s11 - l10 * s01;
+    if (!(d1 > Scalar(0))) return false;
+    const Scalar i1 = Scalar(1) / d1;
+    const Scalar l21 = (s12 - l20 * s01) * i1;
+    const Scalar d2 = s22 - l20 * s02 - l21 * l21 * d1;
+    if (!(d2 > Scalar(0))) return false;
+    const Scalar y1 = d.y() - l10 * d.x();
+    const Scalar y2 = d.z() - l20 * d.x() - l21 * y1;
+    const Scalar x2 = y2 / d2;
+    const Scalar x1 = y1 * i1 - l21 * x2;
+    x = {d.x() * i0 - l10 * x1 - l20 * x2, x1, x2};
+    return true;
   }
 
   // log_map for the small difference of the two passes: below 0.1 rad, θ/|u| = 2/w·(1 − r²/3 + r⁴/5 −
