@@ -78,9 +78,10 @@ constexpr double kOfflineVqfDeg = 0.497;
 TEST(EvalBroad, DefaultEstimatorBeatsVqfAndTheSmootherBeatsIt) {
   IMULAB_REQUIRE_FILE(broad_trial("02_undisturbed_slow_rotation_B"));
   const double eskf = broad_mean("");  // no --estimator: the default
-  EXPECT_LT(eskf, kVqfDeg);
+  EXPECT_LT(eskf, 0.9 * kVqfDeg);      // the 0.58°: 10 % better than VQF
   const double offline = broad_mean("--estimator offline");
-  EXPECT_LT(offline, 0.85 * eskf);
+  EXPECT_LT(offline, kOfflineVqfDeg);
+  EXPECT_LT(offline, eskf);
 }
 
 // The IMU of BROAD lags its optical reference by about 2 ms (the error falls when the estimate is

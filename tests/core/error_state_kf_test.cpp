@@ -43,7 +43,8 @@ Quaternion<double> to_d(const Quaternion<S>& q) {
 
 // A hand-held motion with its truth: still for `still_s`, then smooth rotations about all axes and a
 // velocity v(t) = V·sin(2π f t) per axis (bounded, as the filter's motion model assumes), sampled at
-// `rate_hz`, with a constant gyro bias and white noise of the given densities.
+// `rate_hz`, with a constant gyro bias, a gyro scale error per axis (measured = (1 + scale)·true) and
+// white noise of the given densities.
 struct Motion {
   std::vector<ImuSample<double>> samples;
   std::vector<Quaternion<double>> truth;
@@ -54,7 +55,8 @@ Motion make_motion(double duration_s, double still_s, double rate_hz, const Vec3
                    double gyr_nd, double acc_nd,
                    const Quaternion<double>& q_start = imulab::to_quaternion(EulerZyx<double>{0.3, -0.2,
                                                                                               0.5}),
-                   double rate_amp_radps = 1.0, double vel_amp_mps = 0.3) {
+                   double rate_amp_radps = 1.0, double vel_amp_mps = 0.3,
+                   const Vec3<double>& gyr_scale = Vec3<double>::Zero()) {
   Motion m;
   m.dt = 1.0 / rate_hz;
   std::mt19937 rng(kSeed);
@@ -75,7 +77,8 @@ Motion make_motion(double duration_s, double still_s, double rate_hz, const Vec3
                                             2 * kPi * 0.5 * std::cos(2 * kPi * 0.5 * t + 2.0));
     ImuSample<double> s;
     s.time_s = t;
-    s.gyr_sensor_radps = w + bias_radps + sg * Vec3<double>(n(rng), n(rng), n(rng));
+    s.gyr_sensor_radps = (Vec3<double>::Ones() + gyr_scale).cwiseProduct(w) + bias_radps +
+                         sg * Vec3<double>(n(rng), n(rng), n(rng));
     s.acc_sensor_mps2 = imulab::rotate_inverse(q, Vec3<double>(a_lin + Vec3<double>(0, 0, kG))) +
                         sa * Vec3<double>(n(rng), n(rng), n(rng));
     m.samples.push_back(s);
@@ -103,9 +106,12 @@ double rms_inclination_deg(const std::vector<Quaternion<double>>& q, const Motio
 // The block-wise products are the dense Φ·P·Φᵀ and P − P Hᵀ S⁻¹ H P regrouped: equal up to rounding
 // (the dense reference uses the Joseph form, equal in exact arithmetic for the optimal gain).
 TEST(ErrorStateKf, BlockFormEqualsTheDenseReference) {
-  const Motion m = make_motion(60.0, 3.0, 200.0, Vec3<double>(0.01, -0.02, 0.015), 1e-3, 0.02);
+  const Vec3<double> scale(0.004, -0.003, 0.005);
+  const Motion m = make_motion(60.0, 3.0, 200.0, Vec3<double>(0.01, -0.02, 0.015), 1e-3, 0.02,
+                               imulab::to_quaternion(EulerZyx<double>{0.3, -0.2, 0.5}), 1.0, 0.3, scale);
   ErrorStateKf<double>::Params every_sample;
   every_sample.update_s = 0.0;
+  every_sample.gyr_scale_p0 = 1e-4;  // the scale estimate at work (default 3e-6), and gated by rate
   ErrorStateKf<double> fast(every_sample);
   imulab::test::DenseEskf<double> dense(every_sample);
   double worst_q = 0.0, worst_p = 0.0;
@@ -120,6 +126,38 @@ TEST(ErrorStateKf, BlockFormEqualsTheDenseReference) {
   EXPECT_LT(worst_q, 1e-9);
   EXPECT_LT(worst_p, 1e-9);
   EXPECT_LT((fast.bias() - dense.state().bias_radps).norm(), 1e-10);
+  EXPECT_LT((fast.gyr_scale() - dense.state().gyr_scale).norm(), 1e-10);
+  EXPECT_GT((fast.gyr_scale() - Vec3<double>::Ones()).norm(), 1e-3);  // it did move
+}
+
+// A gyro whose scale is off by 1.5–2.5 % (the MPU6050 allows ±3 %), rotating at up to 1 rad/s about
+// every axis for 3 minutes: with the scale estimated (the prior of an uncalibrated chip, σ ≈ 3 %),
+// each axis' correction k = 1/(1 + s) lands within three of its own standard deviations, those are
+// below 0.2 % (a tenth of the error), and the tilt is better than with the scale not estimated (each
+// 1 % at 1 rad/s is 0.6 °/s of rate error the accelerometer must pull back).
+TEST(ErrorStateKf, EstimatesTheGyroScaleErrorWithinItsOwnUncertainty) {
+  const Vec3<double> scale(0.02, -0.015, 0.025);
+  const Motion m = make_motion(180.0, 5.0, 200.0, Vec3<double>(0.3, -0.2, 0.4) * kDeg, 0.005 * kDeg,
+                               400e-6 * 9.81, imulab::to_quaternion(EulerZyx<double>{0.3, -0.2, 0.5}),
+                               1.0, 0.3, scale);
+  ErrorStateKf<double>::Params with, without;
+  with.gyr_scale_p0 = 1e-3;
+  without.gyr_scale_p0 = 0.0;
+  ErrorStateKf<double> fw(with), fo(without);
+  const auto qw = run(fw, m);
+  const auto qo = run(fo, m);
+  const auto p = fw.covariance();
+  for (int k = 0; k < 3; ++k) {
+    const double truth = 1.0 / (1.0 + scale(k)), sigma = std::sqrt(p(9 + k, 9 + k));
+    EXPECT_LT(sigma, 2e-3) << "axis " << k;  // a tenth of the error it started from
+    EXPECT_NEAR(fw.gyr_scale()(k), truth, 3.0 * sigma) << "axis " << k << ", sigma " << sigma;
+  }
+  EXPECT_EQ(fo.gyr_scale(), Vec3<double>::Ones());
+  const std::size_t half = m.samples.size() / 2;  // after the estimate has settled
+  const double e_with = rms_inclination_deg(qw, m, half), e_without = rms_inclination_deg(qo, m, half);
+  EXPECT_LT(e_with, e_without) << "with " << e_with << "°, without " << e_without << "°";
+  RecordProperty("incl_rms_with_scale_deg", std::to_string(e_with));
+  RecordProperty("incl_rms_without_scale_deg", std::to_string(e_without));
 }
 
 // Still, tilted, with a gyro bias on every axis: the tilt within 0.1° and, since rest is detected and

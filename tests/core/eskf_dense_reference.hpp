@@ -1,6 +1,7 @@
-// The slow obvious ErrorStateKf: the same equations with dense 9×9 matrices (Φ·P·Φᵀ, Joseph-form
-// updates), as the reference the block-wise core/estimators/error_state_kf.hpp is compared against.
-// Same Params (the core class' own; it runs at every sample, as the core class does with update_s = 0).
+// The slow obvious ErrorStateKf: the same equations with dense 12×12 matrices (Φ·P·Φᵀ, Joseph-form
+// updates with the scale's consider rows zeroed in the gain), as the reference the block-wise
+// core/estimators/error_state_kf.hpp is compared against. Same Params (the core class' own; it runs at every
+// sample, as the core class does with update_s = 0).
 #pragma once
 
 #include <Eigen/Cholesky>
@@ -21,9 +22,9 @@ template <typename Scalar>
 class DenseEskf {
  public:
   using ScalarType = Scalar;
-  static constexpr int kN = 9;  // [δθ, δv, δb]
-  using Mat9 = Eigen::Matrix<Scalar, kN, kN>;
-  using Vec9 = Eigen::Matrix<Scalar, kN, 1>;
+  static constexpr int kN = 12;  // [δθ, δv, δb, δk]
+  using MatN = Eigen::Matrix<Scalar, kN, kN>;
+  using VecN = Eigen::Matrix<Scalar, kN, 1>;
   static constexpr std::string_view kName = "eskf";
   static constexpr std::string_view kSummary =
       "error-state KF: attitude, velocity, gyro bias; bounded-motion pseudo-measurement, rest detection";
@@ -35,7 +36,8 @@ class DenseEskf {
     Quaternion<Scalar> q_earth_sensor = Quaternion<Scalar>::identity();
     Vec3<Scalar> vel_mps = Vec3<Scalar>::Zero();
     Vec3<Scalar> bias_radps = Vec3<Scalar>::Zero();
-    Mat9 p = Mat9::Identity();
+    Vec3<Scalar> gyr_scale = Vec3<Scalar>::Ones();
+    MatN p = MatN::Identity();
     Vec3<Scalar> gyr_lp = Vec3<Scalar>::Zero();
     Vec3<Scalar> acc_lp = Vec3<Scalar>::Zero();
     Vec3<Scalar> rate_radps = Vec3<Scalar>::Zero();
@@ -67,10 +69,13 @@ class DenseEskf {
       st_.acc_lp = s.acc_sensor_mps2;
     }
     const bool rest = detect_rest(s, dt, acc.usable);
+    const Vec3<Scalar> u = s.gyr_sensor_radps - st_.bias_radps;
+    const Scalar th = params_.gyr_scale_rate;
+    const Vec3<Scalar> excited = (u.array().square() > th * th).template cast<Scalar>();
     predict(s, dt, acc.usable);
     const Scalar sv = rest ? params_.rest_vel : params_.motion_vel;
-    correct_velocity(sv * sv);
-    if (rest) correct_bias(s.gyr_sensor_radps, params_.rest_gyr * params_.rest_gyr);
+    correct_velocity(sv * sv, excited);
+    if (rest) correct_bias(s.gyr_sensor_radps, params_.rest_gyr * params_.rest_gyr, Vec3<Scalar>::Zero());
     cap_yaw();
     diag_.rest = rest;
     diag_.gyr_bias_radps = st_.bias_radps;
@@ -109,11 +114,11 @@ class DenseEskf {
   }
   // The covariance a start from the accelerometer tilt (or reset(q)) begins with; read from the
   // parameters at the first sample, so parameters set after construction count.
-  Mat9 initial_covariance() const {
-    Mat9 p = Mat9::Zero();
+  MatN initial_covariance() const {
+    MatN p = MatN::Zero();
     const Scalar v0 = Scalar(0.01);  // (m/s)², (m)²: the sensor starts nearly still
     p.diagonal() << params_.p0_tilt, params_.p0_tilt, params_.p0_tilt, v0, v0, v0, params_.p0_bias,
-        params_.p0_bias, params_.p0_bias;
+        params_.p0_bias, params_.p0_bias, params_.gyr_scale_p0, params_.gyr_scale_p0, params_.gyr_scale_p0;
     return p;
   }
   const Diagnostics<Scalar>& diagnostics() const { return diag_; }
@@ -140,12 +145,14 @@ class DenseEskf {
   }
 
   void predict(const ImuSample<Scalar>& s, Scalar dt, bool acc_usable) {
-    const Vec3<Scalar> w = s.gyr_sensor_radps - st_.bias_radps;
+    const Vec3<Scalar> u = s.gyr_sensor_radps - st_.bias_radps;
+    const Vec3<Scalar> w = st_.gyr_scale.cwiseProduct(u);
     st_.rate_radps = w;
     st_.q_earth_sensor = est::detail::integrate_body_rate(st_.q_earth_sensor, w, dt);
     const Mat3<Scalar> r = to_rotation_matrix(st_.q_earth_sensor);
-    Mat9 phi = Mat9::Identity();
+    MatN phi = MatN::Identity();
     phi.template block<3, 3>(0, 6) = -r * dt;
+    phi.template block<3, 3>(0, 9) = r * u.asDiagonal() * dt;
     Scalar qv = params_.acc_noise * params_.acc_noise * dt;
     if (acc_usable) {
       const Vec3<Scalar> f = r * s.acc_sensor_mps2;
@@ -155,47 +162,53 @@ class DenseEskf {
       const Scalar gd = params_.gravity_mps2 * dt;
       qv += gd * gd;
     }
-    Mat9 p = phi * st_.p * phi.transpose();
+    MatN p = phi * st_.p * phi.transpose();
     const Scalar sg = params_.gyr_noise + params_.gyr_rate_noise * w.norm();
     const Scalar qg = sg * sg * dt;
     const Scalar qb = params_.bias_walk * params_.bias_walk * dt;
-    p.diagonal() += (Vec9() << qg, qg, qg, qv, qv, qv, qb, qb, qb).finished();
+    const Scalar qk = params_.gyr_scale_walk * params_.gyr_scale_walk * dt;
+    p.diagonal() += (VecN() << qg, qg, qg, qv, qv, qv, qb, qb, qb, qk, qk, qk).finished();
     st_.p = Scalar(0.5) * (p + p.transpose());
   }
 
   // z = 0 for v (H = [0 I 0]); r = variance per axis.
-  void correct_velocity(Scalar r) {
+  void correct_velocity(Scalar r, const Vec3<Scalar>& excited) {
     const Vec3<Scalar> nu = -st_.vel_mps;
     Mat3<Scalar> sm = st_.p.template block<3, 3>(3, 3);
     sm.diagonal().array() += r;
-    apply<3>(nu, sm, st_.p.template middleCols<3>(3), r);
+    apply<3>(nu, sm, st_.p.template middleCols<3>(3), r, excited);
   }
   // z = ω_m for b (H = [0 0 I]) at rest.
-  void correct_bias(const Vec3<Scalar>& gyr, Scalar r) {
+  void correct_bias(const Vec3<Scalar>& gyr, Scalar r, const Vec3<Scalar>& excited) {
     const Vec3<Scalar> nu = gyr - st_.bias_radps;
     Mat3<Scalar> sm = st_.p.template block<3, 3>(6, 6);
     sm.diagonal().array() += r;
-    apply<6>(nu, sm, st_.p.template middleCols<3>(6), r);
+    apply<6>(nu, sm, st_.p.template middleCols<3>(6), r, excited);
   }
   // The update for a measurement whose H selects the 3 states from `first`: PHᵀ = P.middleCols.
+  // The scale rows of K are zeroed where the axis is not `excited` (consider states); the Joseph form
+  // holds for any gain.
   template <int First, typename Cols>
-  void apply(const Vec3<Scalar>& nu, const Mat3<Scalar>& sm, const Cols& pht_in, Scalar r) {
+  void apply(const Vec3<Scalar>& nu, const Mat3<Scalar>& sm, const Cols& pht_in, Scalar r,
+             const Vec3<Scalar>& excited) {
     const Eigen::Matrix<Scalar, kN, 3> pht = pht_in;
     const Eigen::LDLT<Mat3<Scalar>> ldlt(sm);
     if (ldlt.info() != Eigen::Success) return;
     Eigen::Matrix<Scalar, kN, 3> k;
     for (int i = 0; i < kN; ++i) k.row(i) = ldlt.solve(Vec3<Scalar>(pht.row(i).transpose())).transpose();
-    const Vec9 dx = k * nu;
+    for (int i = 0; i < 3; ++i) k.row(9 + i) *= excited(i);
+    const VecN dx = k * nu;
     if (!dx.allFinite()) return;
-    Mat9 ikh = Mat9::Identity();
+    MatN ikh = MatN::Identity();
     ikh.template middleCols<3>(First) -= k;
-    Mat9 p = ikh * st_.p * ikh.transpose() + r * k * k.transpose();
+    MatN p = ikh * st_.p * ikh.transpose() + r * k * k.transpose();
     st_.p = Scalar(0.5) * (p + p.transpose());
     const QuatResult<Scalar> qn =
         normalise(multiply(exp_map(Vec3<Scalar>(dx.template head<3>())), st_.q_earth_sensor));
     if (qn.ok()) st_.q_earth_sensor = qn.q;
     st_.vel_mps += dx.template segment<3>(3);
-    st_.bias_radps += dx.template tail<3>();
+    st_.bias_radps += dx.template segment<3>(6);
+    st_.gyr_scale = (st_.gyr_scale + dx.template tail<3>()).cwiseMax(Scalar(0.9)).cwiseMin(Scalar(1.1));
   }
 
   // Caps the variance of the heading error (δθ_z, earth frame) by scaling its row and column.

@@ -3,14 +3,21 @@
 // are: accelerations, which integrate to a velocity that stays bounded for a hand-held sensor.
 //
 // Nominal state: q = q_earth_sensor, v (earth frame, m/s: the velocity the specific force integrates
-// to after gravity is removed), b (gyro bias, sensor frame, rad/s). Error state x = [δθ, δv, δb] (9),
+// to after gravity is removed), b (gyro bias, sensor frame, rad/s), k (gyro scale correction per
+// sensor axis, 1 = none: ω = k∘(ω_m − b)). Error state x = [δθ, δv, δb, δk] (12),
 // with the global attitude error q_true = Exp(δθ) ⊗ q (δθ in the earth frame, so gravity couples to
 // the horizontal components only; J. Solà, "Quaternion kinematics for the error-state Kalman
 // filter", 2017, sec. 7.2 and 7.4 with global error).
 //
-//   predict   ω = ω_m − b;  q ← q ⊗ Exp(ω·dt);  f = R(q)·a_m;  v ← (v + (f − g·e_z)·dt)
-//             Φ = I + F·dt,  F = [[0, 0, −R], [−[f]×, 0, 0], [0, 0, 0]]
-//             Q = diag(σ_g²·dt·I, σ_a²·dt·I, σ_b²·dt·I)
+//   predict   u = ω_m − b;  ω = k∘u;  q ← q ⊗ Exp(ω·dt);  f = R(q)·a_m;  v ← (v + (f − g·e_z)·dt)
+//             Φ = I + F·dt,  F = [[0, 0, −R, R·diag(u)], [−[f]×, 0, 0, 0], 0, 0]
+//             Q = diag(σ_g²·dt·I, σ_a²·dt·I, σ_b²·dt·I, σ_k²·dt·I)
+//   scale     a gyro scale error s turns a rotation at ω into an attitude error growing at s·ω; with
+//             the accelerometer holding the tilt it settles at s·|ω_h|·T (T the correction's time
+//             constant), which the bounded-motion measurement then sees. The MPU6050's gyro
+//             sensitivity is specified to ±3 % (product specification rev. 3.4, 6.1); on BROAD a
+//             0.2 % error already moves the mean inclination error by 0.1°. k starts at 1 with
+//             variance gyr_scale_p0 (0 switches the estimate off) and is held within ±10 %.
 //   bounded   a hand-held sensor does not fly away: z = 0 as a measurement of v with std σ_v (the
 //   motion   velocity a hand moves a sensor at). A tilt error θ leaks g·θ into the horizontal
 //             acceleration, the integrated velocity drifts, and this pseudo-measurement turns the
@@ -55,36 +62,38 @@ template <typename Scalar>
 class ErrorStateKf {
  public:
   using ScalarType = Scalar;
-  static constexpr int kN = 9;  // [δθ, δv, δb]
-  using Mat9 = Eigen::Matrix<Scalar, kN, kN>;
-  using Vec9 = Eigen::Matrix<Scalar, kN, 1>;
+  static constexpr int kN = 12;  // [δθ, δv, δb, δk]
+  using MatN = Eigen::Matrix<Scalar, kN, kN>;
   static constexpr std::string_view kName = "eskf";
   static constexpr std::string_view kSummary =
       "error-state KF: attitude, velocity, gyro bias; bounded-motion pseudo-measurement, rest detection";
 
   struct Params {
-    Scalar gyr_noise = Scalar(0.003);    // rad/s/√Hz, σ_g: gyro noise density
-    Scalar gyr_rate_noise = Scalar(0);   // 1/√Hz, k: gyro error growing with the rate, σ = σ_g + k·|ω|
-    Scalar acc_noise = Scalar(0.01);     // m/s²/√Hz, σ_a: accel noise and model error (velocity walk)
-    Scalar bias_walk = Scalar(1e-4);     // rad/s/√s, σ_b: gyro bias random walk
-    Scalar motion_vel = Scalar(2);       // m/s, σ_v: std of the velocity of the motion (bounded motion)
-    Scalar rest_th_gyr = Scalar(0.035);  // rad/s, rest: gyro deviation and low-passed rate below
-    Scalar rest_th_acc = Scalar(0.5);    // m/s², rest: accel deviation from its low-pass below
-    Scalar rest_min_s = Scalar(1.5);     // s, rest: conditions held this long
-    Scalar rest_tau_s = Scalar(0.5);     // s, time constant of the rest detector's low-passes
-    Scalar rest_vel = Scalar(0.01);      // m/s, σ_zupt: velocity std at rest
-    Scalar rest_gyr = Scalar(0.05);      // rad/s, σ_rest: per-sample gyro std at rest (bias measurement)
-    Scalar p0_tilt = Scalar(0.01);       // rad², initial attitude error variance per axis
-    Scalar p0_bias = Scalar(7.6e-5);     // (rad/s)², initial bias variance per axis ((0.5 °/s)²)
-    Scalar yaw_var_max = Scalar(1);      // rad², cap of the heading error variance
-    Scalar gravity_mps2 = Scalar(9.81);  // m/s², g removed from the specific force
-    Scalar acc_sat_mps2 = Scalar(0);     // m/s², full scale: samples at it do not integrate v (0 = off)
-    Scalar latency_s = Scalar(0);        // s, the output is extrapolated this far with the last rate
+    Scalar gyr_noise = Scalar(0.003);     // rad/s/√Hz, σ_g: gyro noise density
+    Scalar gyr_rate_noise = Scalar(0);    // 1/√Hz, k: gyro error growing with the rate, σ = σ_g + k·|ω|
+    Scalar acc_noise = Scalar(0.01);      // m/s²/√Hz, σ_a: accel noise and model error (velocity walk)
+    Scalar bias_walk = Scalar(1e-4);      // rad/s/√s, σ_b: gyro bias random walk
+    Scalar motion_vel = Scalar(2);        // m/s, σ_v: std of the velocity of the motion (bounded motion)
+    Scalar rest_th_gyr = Scalar(0.035);   // rad/s, rest: gyro deviation and low-passed rate below
+    Scalar rest_th_acc = Scalar(0.5);     // m/s², rest: accel deviation from its low-pass below
+    Scalar rest_min_s = Scalar(1.5);      // s, rest: conditions held this long
+    Scalar rest_tau_s = Scalar(0.5);      // s, time constant of the rest detector's low-passes
+    Scalar rest_vel = Scalar(0.01);       // m/s, σ_zupt: velocity std at rest
+    Scalar rest_gyr = Scalar(0.05);       // rad/s, σ_rest: per-sample gyro std at rest (bias measurement)
+    Scalar p0_tilt = Scalar(0.01);        // rad², initial attitude error variance per axis
+    Scalar p0_bias = Scalar(7.6e-5);      // (rad/s)², initial bias variance per axis ((0.5 °/s)²)
+    Scalar gyr_scale_p0 = Scalar(3e-6);   // 1, initial variance of the gyro scale correction per axis
+    Scalar gyr_scale_walk = Scalar(0);    // 1/√s, random walk of the gyro scale correction
+    Scalar gyr_scale_rate = Scalar(0.5);  // rad/s, an axis' scale is corrected only above this rms rate
+    Scalar yaw_var_max = Scalar(1);       // rad², cap of the heading error variance
+    Scalar gravity_mps2 = Scalar(9.81);   // m/s², g removed from the specific force
+    Scalar acc_sat_mps2 = Scalar(0);      // m/s², full scale: samples at it do not integrate v (0 = off)
+    Scalar latency_s = Scalar(0);         // s, the output is extrapolated this far with the last rate
     Scalar update_s =
         Scalar(0.02);  // s, interval of the covariance prediction and corrections (0: every sample)
     InputLimits<Scalar> limits{};  // dt bounds (not tunable by name)
   };
-  static constexpr std::array<ParamInfo<Params, Scalar>, 18> kParams{{
+  static constexpr std::array<ParamInfo<Params, Scalar>, 21> kParams{{
       {"gyr_noise", "rad/s/sqrt(Hz)", "gyro noise density", &Params::gyr_noise, Scalar(1e-7), Scalar(10)},
       {"gyr_rate_noise", "1/sqrt(Hz)", "gyro error proportional to the rate (scale, misalignment)",
        &Params::gyr_rate_noise, Scalar(0), Scalar(10)},
@@ -108,6 +117,13 @@ class ErrorStateKf {
       {"p0_tilt", "rad^2", "initial attitude error variance per axis", &Params::p0_tilt, Scalar(1e-12),
        Scalar(10)},
       {"p0_bias", "(rad/s)^2", "initial gyro bias variance per axis", &Params::p0_bias, Scalar(0), Scalar(1)},
+      {"gyr_scale_p0", "1", "initial variance of the gyro scale correction per axis (0: not estimated)",
+       &Params::gyr_scale_p0, Scalar(0), Scalar(0.01)},
+      {"gyr_scale_walk", "1/sqrt(s)", "random walk of the gyro scale correction", &Params::gyr_scale_walk,
+       Scalar(0), Scalar(1)},
+      {"gyr_scale_rate", "rad/s",
+       "an axis' scale correction is updated only while its rms rate over the filter step exceeds this",
+       &Params::gyr_scale_rate, Scalar(0), Scalar(100)},
       {"yaw_var_max", "rad^2", "cap of the heading error variance", &Params::yaw_var_max, Scalar(1e-9),
        Scalar(10)},
       {"gravity", "m/s^2", "gravity magnitude removed from the specific force", &Params::gravity_mps2,
@@ -121,31 +137,37 @@ class ErrorStateKf {
        &Params::update_s, Scalar(0), Scalar(0.1)},
   }};
 
-  // P in 3×3 blocks, [[a, b, c], [bᵀ, d, e], [cᵀ, eᵀ, f]] for [δθ, δv, δb]; a, d, f symmetric.
+  // P in 3×3 blocks, [[a, b, c, g], [bᵀ, d, e, h], [cᵀ, eᵀ, f, k], [gᵀ, hᵀ, kᵀ, m]] for
+  // [δθ, δv, δb, δk]; a, d, f, m symmetric.
   struct Cov {
     Mat3<Scalar> a = Mat3<Scalar>::Identity(), b = Mat3<Scalar>::Zero(), c = Mat3<Scalar>::Zero();
     Mat3<Scalar> d = Mat3<Scalar>::Identity(), e = Mat3<Scalar>::Zero(), f = Mat3<Scalar>::Identity();
+    Mat3<Scalar> g = Mat3<Scalar>::Zero(), h = Mat3<Scalar>::Zero(), k = Mat3<Scalar>::Zero();
+    Mat3<Scalar> m = Mat3<Scalar>::Zero();
   };
 
   struct State {
     Quaternion<Scalar> q_earth_sensor = Quaternion<Scalar>::identity();
     Vec3<Scalar> vel_mps = Vec3<Scalar>::Zero();     // earth frame
     Vec3<Scalar> bias_radps = Vec3<Scalar>::Zero();  // sensor frame
-    Cov p{};                                         // covariance of [δθ, δv, δb], in blocks
+    Vec3<Scalar> gyr_scale = Vec3<Scalar>::Ones();   // 1, ω = gyr_scale∘(ω_m − b)
+    Cov p{};                                         // covariance of [δθ, δv, δb, δk], in blocks
     Vec3<Scalar> gyr_lp = Vec3<Scalar>::Zero();      // rest detector low-passes
     Vec3<Scalar> acc_lp = Vec3<Scalar>::Zero();
     Vec3<Scalar> rate_radps = Vec3<Scalar>::Zero();  // last bias-corrected rate (for latency)
     Scalar rest_s = Scalar(0);                       // s, how long the rest conditions have held
     // Accumulated since the last filter step (update_s).
-    Mat3<Scalar> rdt_sum = Mat3<Scalar>::Zero();  // s, Σ R·dt
-    Vec3<Scalar> fdt_sum = Vec3<Scalar>::Zero();  // m/s, Σ f·dt over the samples that integrated v
-    Vec3<Scalar> gyr_sum = Vec3<Scalar>::Zero();  // rad/s, Σ ω_m
-    Scalar qa_sum = Scalar(0);                    // rad², attitude process noise
-    Scalar qv_sum = Scalar(0);                    // (m/s)², velocity process noise
-    Scalar dt_sum = Scalar(0);                    // s
-    int n_sum = 0;                                // samples
-    bool started = false;                         // the first usable accelerometer sample has set the tilt
-    bool lp_started = false;                      // the rest detector's low-passes have their first sample
+    Mat3<Scalar> rdt_sum = Mat3<Scalar>::Zero();   // s, Σ R·dt
+    Mat3<Scalar> rudt_sum = Mat3<Scalar>::Zero();  // rad, Σ R·diag(u)·dt
+    Vec3<Scalar> fdt_sum = Vec3<Scalar>::Zero();   // m/s, Σ f·dt over the samples that integrated v
+    Vec3<Scalar> gyr_sum = Vec3<Scalar>::Zero();   // rad/s, Σ ω_m
+    Vec3<Scalar> u2_sum = Vec3<Scalar>::Zero();    // (rad/s)², Σ u² per axis
+    Scalar qa_sum = Scalar(0);                     // rad², attitude process noise
+    Scalar qv_sum = Scalar(0);                     // (m/s)², velocity process noise
+    Scalar dt_sum = Scalar(0);                     // s
+    int n_sum = 0;                                 // samples
+    bool started = false;                          // the first usable accelerometer sample has set the tilt
+    bool lp_started = false;                       // the rest detector's low-passes have their first sample
   };
 
   ErrorStateKf() : ErrorStateKf(Params{}) {}
@@ -191,14 +213,16 @@ class ErrorStateKf {
   const Quaternion<Scalar>& filtered_orientation() const { return st_.q_earth_sensor; }
   // 3×3 covariance of the attitude error δθ (earth frame, rad²).
   Mat3<Scalar> attitude_covariance() const { return st_.p.a; }
-  // The whole 9×9 covariance (for tests and logging; the filter keeps it in blocks).
-  Mat9 covariance() const {
-    Mat9 m;
+  // The whole 12×12 covariance (for tests and logging; the filter keeps it in blocks).
+  MatN covariance() const {
+    MatN m;
     const Cov& k = st_.p;
-    m << k.a, k.b, k.c, k.b.transpose(), k.d, k.e, k.c.transpose(), k.e.transpose(), k.f;
+    m << k.a, k.b, k.c, k.g, k.b.transpose(), k.d, k.e, k.h, k.c.transpose(), k.e.transpose(), k.f, k.k,
+        k.g.transpose(), k.h.transpose(), k.k.transpose(), k.m;
     return m;
   }
   const Vec3<Scalar>& bias() const { return st_.bias_radps; }
+  const Vec3<Scalar>& gyr_scale() const { return st_.gyr_scale; }
   const Params& params() const { return params_; }
   void set_params(const Params& p) {  // state kept: no jump; new noise from the next step
     params_ = p;
@@ -224,7 +248,7 @@ class ErrorStateKf {
   Cov initial_covariance() const {
     const Scalar v0 = Scalar(0.01);  // (m/s)²: the sensor starts nearly still
     const Mat3<Scalar> z = Mat3<Scalar>::Zero(), i = Mat3<Scalar>::Identity();
-    return {params_.p0_tilt * i, z, z, v0 * i, z, params_.p0_bias * i};
+    return {params_.p0_tilt * i, z, z, v0 * i, z, params_.p0_bias * i, z, z, z, params_.gyr_scale_p0 * i};
   }
   const Diagnostics<Scalar>& diagnostics() const { return diag_; }
 
@@ -257,11 +281,13 @@ class ErrorStateKf {
   // The nominal state at every sample: q by the bias-corrected rate, v by the specific force; the
   // sums the next filter step's Φ and Q are built from.
   void propagate(const ImuSample<Scalar>& s, Scalar dt, bool acc_usable) {
-    const Vec3<Scalar> w = s.gyr_sensor_radps - st_.bias_radps;
+    const Vec3<Scalar> u = s.gyr_sensor_radps - st_.bias_radps;
+    const Vec3<Scalar> w = st_.gyr_scale.cwiseProduct(u);
     st_.rate_radps = w;
     st_.q_earth_sensor = detail::integrate_body_rate(st_.q_earth_sensor, w, dt);
     const Mat3<Scalar> r = to_rotation_matrix(st_.q_earth_sensor);
     st_.rdt_sum += r * dt;
+    st_.rudt_sum += r * (u * dt).asDiagonal();
     Scalar qv = params_.acc_noise * params_.acc_noise * dt;
     if (acc_usable) {
       const Vec3<Scalar> fdt = r * s.acc_sensor_mps2 * dt;
@@ -277,6 +303,7 @@ class ErrorStateKf {
     st_.qa_sum += sg * sg * dt;
     st_.qv_sum += qv;
     st_.gyr_sum += s.gyr_sensor_radps;
+    st_.u2_sum += u.cwiseAbs2();
     st_.dt_sum += dt;
     ++st_.n_sum;
   }
@@ -288,40 +315,54 @@ class ErrorStateKf {
     const Scalar n = Scalar(st_.n_sum);
     predict_covariance();
     const Scalar sv = rest ? params_.rest_vel : params_.motion_vel;
-    correct_velocity(sv * sv / n);
-    if (rest) correct_bias(st_.gyr_sum / n, params_.rest_gyr * params_.rest_gyr / n);
+    const Scalar th2 = params_.gyr_scale_rate * params_.gyr_scale_rate * n;
+    const Vec3<Scalar> excited = (st_.u2_sum.array() > th2).template cast<Scalar>();
+    correct_velocity(sv * sv / n, excited);
+    if (rest) correct_bias(st_.gyr_sum / n, params_.rest_gyr * params_.rest_gyr / n, Vec3<Scalar>::Zero());
     cap_yaw();
     restart_sums();
   }
   void restart_sums() {
     st_.rdt_sum.setZero();
+    st_.rudt_sum.setZero();
     st_.fdt_sum.setZero();
     st_.gyr_sum.setZero();
+    st_.u2_sum.setZero();
     st_.qa_sum = st_.qv_sum = st_.dt_sum = Scalar(0);
     st_.n_sum = 0;
   }
 
-  // Φ·P·Φᵀ + Q with Φ = [[I, 0, G], [H, I, 0], [0, 0, I]], G = −ΣR·dt, H = −[Σf·dt]×, written out in
-  // blocks (9 products of 3×3 instead of two of 9×9; the dense form is tests/core/eskf_dense_reference.hpp).
+  // Φ·P·Φᵀ + Q with Φ = [[I, 0, G, U], [H, I, 0, 0], [0, 0, I, 0], [0, 0, 0, I]], G = −ΣR·dt,
+  // U = ΣR·diag(u)·dt, H = −[Σf·dt]×, written out in blocks (16 products of 3×3 instead of two of
+  // 12×12; the dense form is tests/core/eskf_dense_reference.hpp).
   void predict_covariance() {
     const Cov& k = st_.p;
     const Mat3<Scalar> g = -st_.rdt_sum;
+    const Mat3<Scalar>& u = st_.rudt_sum;
     const Mat3<Scalar> h = -skew(st_.fdt_sum);
     const Mat3<Scalar> ht = h.transpose();
-    const Mat3<Scalar> t1 = k.a + g.lazyProduct(k.c.transpose());
-    const Mat3<Scalar> c1 = k.c + g.lazyProduct(k.f);
+    // Row θ of Φ·P: [t1, t2, c1, g1].
+    const Mat3<Scalar> t1 = k.a + g.lazyProduct(k.c.transpose()) + u.lazyProduct(k.g.transpose());
+    const Mat3<Scalar> t2 = k.b + g.lazyProduct(k.e.transpose()) + u.lazyProduct(k.h.transpose());
+    const Mat3<Scalar> c1 = k.c + g.lazyProduct(k.f) + u.lazyProduct(k.k.transpose());
+    const Mat3<Scalar> g1 = k.g + g.lazyProduct(k.k) + u.lazyProduct(k.m);
     const Mat3<Scalar> hb = h.lazyProduct(k.b);
     const Mat3<Scalar> aht = k.a.lazyProduct(ht);
     Cov n;
-    n.a = t1 + c1.lazyProduct(g.transpose());
-    n.b = t1.lazyProduct(ht) + k.b + g.lazyProduct(k.e.transpose());
+    n.a = t1 + c1.lazyProduct(g.transpose()) + g1.lazyProduct(u.transpose());
+    n.b = t1.lazyProduct(ht) + t2;
     n.c = c1;
+    n.g = g1;
     n.d = h.lazyProduct(aht) + hb + hb.transpose() + k.d;
     n.e = h.lazyProduct(k.c) + k.e;
+    n.h = h.lazyProduct(k.g) + k.h;
     n.f = k.f;
+    n.k = k.k;
+    n.m = k.m;
     n.a.diagonal().array() += st_.qa_sum;
     n.d.diagonal().array() += st_.qv_sum;
     n.f.diagonal().array() += params_.bias_walk * params_.bias_walk * st_.dt_sum;
+    n.m.diagonal().array() += params_.gyr_scale_walk * params_.gyr_scale_walk * st_.dt_sum;
     store(n);
   }
   void store(const Cov& n) {
@@ -329,23 +370,29 @@ class ErrorStateKf {
     st_.p.a = Scalar(0.5) * (n.a + n.a.transpose());
     st_.p.d = Scalar(0.5) * (n.d + n.d.transpose());
     st_.p.f = Scalar(0.5) * (n.f + n.f.transpose());
+    st_.p.m = Scalar(0.5) * (n.m + n.m.transpose());
   }
 
   // z = 0 for v (H = [0 I 0]); r = variance per axis.
-  void correct_velocity(Scalar r) {
+  void correct_velocity(Scalar r, const Vec3<Scalar>& excited) {
     const Cov& k = st_.p;
-    apply(k.b, k.d, k.e.transpose(), k.d, -st_.vel_mps, r);
+    apply(k.b, k.d, k.e.transpose(), k.h.transpose(), k.d, -st_.vel_mps, r, excited);
   }
   // z = ω_m for b (H = [0 0 I]) at rest.
-  void correct_bias(const Vec3<Scalar>& gyr, Scalar r) {
+  void correct_bias(const Vec3<Scalar>& gyr, Scalar r, const Vec3<Scalar>& excited) {
     const Cov& k = st_.p;
-    apply(k.c, k.e, k.f, k.f, gyr - st_.bias_radps, r);
+    apply(k.c, k.e, k.f, k.k.transpose(), k.f, gyr - st_.bias_radps, r, excited);
   }
-  // The update for a measurement of one 3-state group with H = [0 I 0] or [0 0 I]: y1, y2, y3 are
-  // the blocks of P·Hᵀ (rows θ, v, b), s0 the group's own block. P ← P − Y S⁻¹ Yᵀ, δx = Y S⁻¹ ν.
+  // The update for a measurement of one 3-state group with H = [0 I 0 0] or [0 0 I 0]: y1 … y4 are
+  // the blocks of P·Hᵀ (rows θ, v, b, k), s0 the group's own block. P ← P − Y S⁻¹ Yᵀ, δx = Y S⁻¹ ν.
+  // The scale components not `excited` (0/1 per axis: D) are consider states (S. F. Schmidt, 1966):
+  // their gain rows are zero, so K = [K_θ; K_v; K_b; D·K_k], and the Joseph form for that gain leaves
+  // the cross blocks as for the full gain and the scale block at m − D·A − A·D + D·A·D, A = y4 S⁻¹ y4ᵀ.
+  // Without rotation about an axis its scale is unobservable, and the bounded-motion model's errors
+  // (a translation is not white velocity noise) would otherwise be read as a scale error.
   // The arguments may alias blocks of P: P is written only at the end, from the new blocks.
-  void apply(const Mat3<Scalar>& y1, const Mat3<Scalar>& y2, const Mat3<Scalar>& y3, const Mat3<Scalar>& s0,
-             const Vec3<Scalar>& nu, Scalar r) {
+  void apply(const Mat3<Scalar>& y1, const Mat3<Scalar>& y2, const Mat3<Scalar>& y3, const Mat3<Scalar>& y4,
+             const Mat3<Scalar>& s0, const Vec3<Scalar>& nu, Scalar r, const Vec3<Scalar>& excited) {
     Mat3<Scalar> sm = s0;
     sm.diagonal().array() += r;
     // S⁻¹ in closed form (S is symmetric positive definite: a covariance block plus r·I).
@@ -363,10 +410,11 @@ class ErrorStateKf {
     si(2, 1) = si(1, 2);
     si *= Scalar(1) / det;
     const Mat3<Scalar> z1 = si.lazyProduct(y1.transpose()), z2 = si.lazyProduct(y2.transpose()),
-                       z3 = si.lazyProduct(y3.transpose());
+                       z3 = si.lazyProduct(y3.transpose()), z4 = si.lazyProduct(y4.transpose());
     const Vec3<Scalar> sn = si * nu;
     const Vec3<Scalar> dth = y1 * sn, dv = y2 * sn, db = y3 * sn;
-    if (!(dth.allFinite() && dv.allFinite() && db.allFinite())) return;
+    const Vec3<Scalar> dk = excited.cwiseProduct(y4 * sn);
+    if (!(dth.allFinite() && dv.allFinite() && db.allFinite() && dk.allFinite())) return;
     const Cov& k = st_.p;
     Cov n;
     n.a = k.a - y1.lazyProduct(z1);
@@ -375,15 +423,23 @@ class ErrorStateKf {
     n.d = k.d - y2.lazyProduct(z2);
     n.e = k.e - y2.lazyProduct(z3);
     n.f = k.f - y3.lazyProduct(z3);
+    n.g = k.g - y1.lazyProduct(z4);
+    n.h = k.h - y2.lazyProduct(z4);
+    n.k = k.k - y3.lazyProduct(z4);
+    const Mat3<Scalar> am = y4.lazyProduct(z4);
+    const Mat3<Scalar> da = excited.asDiagonal() * am;
+    n.m = k.m - da - da.transpose() + da * excited.asDiagonal();
     store(n);
     st_.q_earth_sensor =
         detail::renormalised_or(multiply(detail::exp_step(dth), st_.q_earth_sensor), st_.q_earth_sensor);
     st_.vel_mps += dv;
     st_.bias_radps += db;
+    // Held within ±10 %: a guard against a runaway estimate, far outside any sensor's tolerance.
+    st_.gyr_scale = (st_.gyr_scale + dk).cwiseMax(Scalar(0.9)).cwiseMin(Scalar(1.1));
   }
 
   // Caps the variance of the heading error (δθ_z, earth frame) by scaling its row and column.
-  // Row 2 of P is row 2 of a, b, c; column 2 is column 2 of a and the transposes of those rows.
+  // Row 2 of P is row 2 of a, b, c, g; column 2 is column 2 of a and the transposes of those rows.
   void cap_yaw() {
     const Scalar v = st_.p.a(2, 2);
     if (!(v > params_.yaw_var_max)) return;
@@ -392,6 +448,7 @@ class ErrorStateKf {
     st_.p.a.col(2) *= c;
     st_.p.b.row(2) *= c;
     st_.p.c.row(2) *= c;
+    st_.p.g.row(2) *= c;
   }
 
   Params params_;
