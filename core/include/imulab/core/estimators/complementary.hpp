@@ -65,7 +65,7 @@ class Complementary {
     Quaternion<Scalar> qc{Scalar(1) + a.z(), a.y(), -a.x(), Scalar(0)};
     const Scalar n2 = Scalar(2) * qc.w;
     if (n2 > Scalar(1e-3)) {  // away from 180°: closed form
-      const Scalar inv = Scalar(1) / std::sqrt(n2);
+      const Scalar inv = std::sqrt(n2) * (Scalar(1) / n2);
       qc = {qc.w * inv, qc.x * inv, qc.y * inv, Scalar(0)};
     } else {  // upside down: the axis needs the careful construction
       qc = detail::tilt_from_acc(a);

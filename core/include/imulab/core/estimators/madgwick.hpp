@@ -66,7 +66,7 @@ class Madgwick {
       diag_.innovation = Vec3<Scalar>(fx, fy, fz);
       if (n2 > imulab::detail::Eps<Scalar>::eps *
                    imulab::detail::Eps<Scalar>::eps) {  // at the optimum ∇f = 0: no step
-        const Scalar k = params_.beta / std::sqrt(n2);  // eq. 33 normalised, eq. 42
+        const Scalar k = params_.beta * std::sqrt(n2) * (Scalar(1) / n2);  // eq. 33 normalised, eq. 42
         qdot = {qdot.w - k * s0, qdot.x - k * s1, qdot.y - k * s2, qdot.z - k * s3};
       }
     } else {
