@@ -480,6 +480,7 @@ class Dashboard {
         {"stream",
          {{"clients", st.stream_clients}, {"dropped", st.stream_dropped}, {"frames", st.frames_published}}},
         {"calibration", st.calibration},
+        {"sensor_delay", st.sensor_delay},
         {"load", st.processing_load}};
     json est = json::array();
     for (const auto& s : pipeline_.estimators()) {

@@ -10,6 +10,7 @@
 
 #include "imulab/core/rotation.hpp"
 #include "imulab/host/log_io.hpp"
+#include "imulab/host/sensor_delay.hpp"
 #include "imulab/host/sim/scenario.hpp"
 #include "imulab/host/sim/sensor_model.hpp"
 
@@ -328,13 +329,53 @@ std::vector<EstimatorSlot> Pipeline::estimators() const {
   return out;
 }
 
+Pipeline::Slot Pipeline::make_slot(const EstimatorSpec& spec) {
+  Slot s{0, make_estimator(spec.name, spec.params)};  // may throw
+  const auto& info = estimator_info(spec.name);
+  const auto has = [](const auto& list) {
+    return std::any_of(list.begin(), list.end(), [](const auto& p) { return p.name == "latency"; });
+  };
+  s.auto_latency = has(info.params) && !has(spec.params);
+  return s;
+}
+
+// An auto_latency slot gets the source's delay, or its estimator's default when none is known.
+void Pipeline::apply_sensor_delay_locked(Slot& slot) const {
+  if (!slot.auto_latency) return;
+  double value = 0.0;
+  if (sensor_delay_s_) {
+    value = *sensor_delay_s_;
+  } else {
+    for (const auto& d : estimator_info(slot.est->name()).params)
+      if (d.name == "latency") value = d.default_value;
+  }
+  for (const auto& p : slot.est->params())
+    if (p.name == "latency" && p.value != value) slot.est->set_param("latency", value);
+}
+
+// A live board's device info (with its DLPF setting) arrives after the connection, so the metadata
+// is looked at again twice a second; the estimators change only when the delay does.
+void Pipeline::check_sensor_delay(const Source* src) {
+  const auto now = Clock::now();
+  if (now - delay_checked_ < std::chrono::milliseconds(500)) return;
+  delay_checked_ = now;
+  const auto d = src ? sensor_delay(src->metadata()) : std::nullopt;
+  const std::optional<double> s = d ? std::optional(d->seconds) : std::nullopt;
+  std::lock_guard lock(est_mutex_);
+  sensor_delay_text_ = d ? fmt::format("{:g} ms, {}", d->seconds * 1e3, d->source) : "";
+  if (s == sensor_delay_s_) return;
+  sensor_delay_s_ = s;
+  for (auto& slot : slots_) apply_sensor_delay_locked(slot);
+}
+
 int Pipeline::add_estimator(const EstimatorSpec& spec) {
-  auto est = make_estimator(spec.name, spec.params);
+  Slot slot = make_slot(spec);
   std::lock_guard lock(est_mutex_);
   if (slots_.size() >= kMaxEstimators)
     throw std::invalid_argument(fmt::format("at most {} estimators run at once", kMaxEstimators));
-  const int id = next_id_++;
-  slots_.push_back({id, std::move(est)});
+  const int id = slot.id = next_id_++;
+  apply_sensor_delay_locked(slot);
+  slots_.push_back(std::move(slot));
   return id;
 }
 
@@ -351,9 +392,12 @@ void Pipeline::replace_estimators(const std::vector<EstimatorSpec>& specs) {
     throw std::invalid_argument(fmt::format("at most {} estimators run at once", kMaxEstimators));
   std::vector<Slot> fresh;
   fresh.reserve(specs.size());
-  for (const auto& spec : specs) fresh.push_back({0, make_estimator(spec.name, spec.params)});  // may throw
+  for (const auto& spec : specs) fresh.push_back(make_slot(spec));  // may throw
   std::lock_guard lock(est_mutex_);
-  for (auto& s : fresh) s.id = next_id_++;
+  for (auto& s : fresh) {
+    s.id = next_id_++;
+    apply_sensor_delay_locked(s);
+  }
   slots_ = std::move(fresh);
 }
 
@@ -362,6 +406,7 @@ void Pipeline::set_estimator_param(int id, std::string_view key, double value) {
   const auto it = std::find_if(slots_.begin(), slots_.end(), [&](const Slot& s) { return s.id == id; });
   if (it == slots_.end()) throw std::invalid_argument(fmt::format("no running estimator has id {}", id));
   it->est->set_param(key, value);
+  if (key == "latency") it->auto_latency = false;  // the user's value stays, whatever the source
 }
 
 void Pipeline::set_correction(std::shared_ptr<const SampleCorrection> correction) {
@@ -433,6 +478,7 @@ PipelineStatus Pipeline::status() const {
     s.recording_path = recording_path_;
     s.recorded_rows = recorder_ ? recorder_->rows() : 0;
     s.calibration = correction_ ? correction_->describe() : "";
+    s.sensor_delay = sensor_delay_text_;
   }
   s.stream_clients = hub_.clients();
   s.stream_dropped = hub_.dropped_total();
@@ -468,8 +514,10 @@ void Pipeline::loop() {
         std::lock_guard el(est_mutex_);
         for (auto& s : slots_) s.est->reset();
         nominal_dt_ = source_ && source_->nominal_rate_hz() ? 1.0 / *source_->nominal_rate_hz() : 0.0;
+        delay_checked_ = {};  // look at the new source's metadata now
       }
       src = source_.get();
+      check_sensor_delay(src);
     }
     batch.clear();
     if (!src) {

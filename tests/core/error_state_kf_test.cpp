@@ -137,9 +137,9 @@ TEST(ErrorStateKf, BlockFormEqualsTheDenseReference) {
 // 1 % at 1 rad/s is 0.6 °/s of rate error the accelerometer must pull back).
 TEST(ErrorStateKf, EstimatesTheGyroScaleErrorWithinItsOwnUncertainty) {
   const Vec3<double> scale(0.02, -0.015, 0.025);
-  const Motion m = make_motion(180.0, 5.0, 200.0, Vec3<double>(0.3, -0.2, 0.4) * kDeg, 0.005 * kDeg,
-                               400e-6 * 9.81, imulab::to_quaternion(EulerZyx<double>{0.3, -0.2, 0.5}),
-                               1.0, 0.3, scale);
+  const Motion m =
+      make_motion(180.0, 5.0, 200.0, Vec3<double>(0.3, -0.2, 0.4) * kDeg, 0.005 * kDeg, 400e-6 * 9.81,
+                  imulab::to_quaternion(EulerZyx<double>{0.3, -0.2, 0.5}), 1.0, 0.3, scale);
   ErrorStateKf<double>::Params with, without;
   with.gyr_scale_p0 = 1e-3;
   without.gyr_scale_p0 = 0.0;

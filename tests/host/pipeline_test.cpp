@@ -13,6 +13,7 @@
 #include <thread>
 #include <vector>
 
+#include "imulab/core/mpu6050.hpp"
 #include "imulab/core/quaternion.hpp"
 #include "imulab/host/csv_log.hpp"
 #include "imulab/host/estimator_registry.hpp"
@@ -27,12 +28,13 @@ namespace {
 
 using namespace std::chrono_literals;
 
-Recording sim_recording(double duration_s, double rate_hz = 200.0) {
+Recording sim_recording(double duration_s, double rate_hz = 200.0, int dlpf_cfg = 0) {
   sim::ScenarioOptions so;
   so.duration_s = duration_s;
   sim::SimConfig cfg;
   cfg.rate_hz = rate_hz;
   cfg.seed = 7;
+  cfg.dlpf_cfg = dlpf_cfg;
   return sim::simulate(sim::builtin_scenario("random-motion", so), sim::named_model("mpu6050"), cfg);
 }
 
@@ -169,6 +171,44 @@ TEST(Pipeline, RunsSeveralEstimatorsAndRejectsBadOnes) {
     const Quatd q = sink->samples.back().q_earth_sensor[k];
     EXPECT_NEAR(q.w * q.w + q.x * q.x + q.y * q.y + q.z * q.z, 1.0, 1e-6) << specs[k].name;
   }
+}
+
+double latency_of(const Pipeline& p, std::size_t slot) {
+  for (const auto& v : p.estimators().at(slot).params)
+    if (v.name == "latency") return v.value;
+  return std::nan("");
+}
+
+// A source that states its DLPF setting (here the simulator's, as a board's device info does) gives
+// every estimator with a `latency` that was not given one the gyro delay of that setting (register
+// map rev. 4.2, register 26); a latency the user gave stays, before and after; a source that states
+// none (DLPF_CFG 0's 256 Hz is above a 200 Hz board's Nyquist rate: the simulator does not apply it)
+// puts the default back.
+TEST(Pipeline, EstimatorsTakeTheDelayTheSourceStates) {
+  Pipeline p({30.0, {{"eskf", {}}, {"eskf", {{"latency", 0.001}}}, {"mahony", {}}}});
+  const auto delay_s = [](int cfg) { return mpu6050::kDlpf[std::size_t(cfg)].gyro_delay_ms * 1e-3; };
+  p.set_source(std::make_unique<ReplaySource>(sim_recording(4.0, 200.0, 3), 1.0, true));
+  p.start();
+  wait_for([&] { return !p.status().sensor_delay.empty(); });
+  EXPECT_NE(p.status().sensor_delay.find("DLPF_CFG 3"), std::string::npos) << p.status().sensor_delay;
+  EXPECT_DOUBLE_EQ(latency_of(p, 0), delay_s(3));
+  EXPECT_DOUBLE_EQ(latency_of(p, 1), 0.001);
+  EXPECT_TRUE(std::isnan(latency_of(p, 2)));  // Mahony has none
+  // An estimator added while the source runs starts with it; one the user sets keeps the value.
+  const int added = p.add_estimator({"offline", {}});
+  EXPECT_DOUBLE_EQ(latency_of(p, 3), delay_s(3));
+  p.set_estimator_param(added, "latency", 0.0);
+  p.set_source(std::make_unique<ReplaySource>(sim_recording(4.0, 200.0, 6), 1.0, true));
+  wait_for([&] { return p.status().sensor_delay.find("DLPF_CFG 6") != std::string::npos; });
+  EXPECT_DOUBLE_EQ(latency_of(p, 0), delay_s(6));
+  EXPECT_DOUBLE_EQ(latency_of(p, 1), 0.001);
+  EXPECT_DOUBLE_EQ(latency_of(p, 3), 0.0);
+  p.set_source(std::make_unique<ReplaySource>(sim_recording(4.0, 200.0, 0), 1.0, true));
+  wait_for([&] { return p.status().sensor_delay.empty(); });
+  EXPECT_EQ(p.status().sensor_delay, "");
+  EXPECT_DOUBLE_EQ(latency_of(p, 0), 0.0);
+  EXPECT_DOUBLE_EQ(latency_of(p, 1), 0.001);
+  p.stop();
 }
 
 TEST(StreamHub, StalledClientIsDroppedWithoutBlockingOthers) {

@@ -233,6 +233,9 @@ struct PipelineStatus {
   std::uint64_t frames_published = 0;
   std::string calibration;       // describe() of the applied correction, "" for none
   double processing_load = 0.0;  // fraction of wall time the pipeline thread spent working
+  // The source's own sensor delay (sensor_delay.hpp), made the `latency` of every estimator that has
+  // one and was not given it: e.g. "4.8 ms, DLPF_CFG 3 (gyro 42 Hz, 4.8 ms)"; "" when none is known.
+  std::string sensor_delay;
 };
 
 struct PipelineOptions {
@@ -280,7 +283,11 @@ class Pipeline {
   struct Slot {
     int id;
     std::unique_ptr<AnyEstimator> est;
+    bool auto_latency = false;  // has `latency`, not set by the user: it follows the sensor's delay
   };
+  static Slot make_slot(const EstimatorSpec& spec);
+  void apply_sensor_delay_locked(Slot& slot) const;
+  void check_sensor_delay(const Source* src);  // pipeline thread, under source_mutex_
   void loop();
   void process(std::vector<SourceSample>& batch);
   void publish_frame();
@@ -305,6 +312,9 @@ class Pipeline {
   std::unique_ptr<CsvLogWriter> recorder_;
   std::string recording_path_;
   bool recorder_truth_ = false;
+  std::optional<double> sensor_delay_s_;  // the attached source's, applied to auto_latency slots
+  std::string sensor_delay_text_;
+  std::chrono::steady_clock::time_point delay_checked_;  // pipeline thread: last look at the metadata
 
   // Pipeline-thread state, read by status() under stats_mutex_.
   mutable std::mutex stats_mutex_;

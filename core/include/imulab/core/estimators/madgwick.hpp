@@ -65,7 +65,7 @@ class Madgwick {
       const Scalar n2 = s0 * s0 + s1 * s1 + s2 * s2 + s3 * s3;
       diag_.innovation = Vec3<Scalar>(fx, fy, fz);
       if (n2 > imulab::detail::Eps<Scalar>::eps *
-                   imulab::detail::Eps<Scalar>::eps) {  // at the optimum ∇f = 0: no step
+                   imulab::detail::Eps<Scalar>::eps) {                     // at the optimum ∇f = 0: no step
         const Scalar k = params_.beta * std::sqrt(n2) * (Scalar(1) / n2);  // eq. 33 normalised, eq. 42
         qdot = {qdot.w - k * s0, qdot.x - k * s1, qdot.y - k * s2, qdot.z - k * s3};
       }
