@@ -3,7 +3,9 @@
 #include <filesystem>
 #include <memory>
 #include <numbers>
+#include <span>
 #include <string>
+#include <vector>
 
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
@@ -21,6 +23,7 @@ constexpr double kMg = 1e3 / host::kStandardGravity;  // m/s² → mg
 
 struct CalArgs {
   std::string in, out, plot, sensor_id, method = "multi-position";
+  std::vector<std::string> ins;  // --in, repeatable for `temperature` (several coolings of one chip)
   bool merge = false, json = false, level = false;
   double gravity = host::kStandardGravity;
   double init_s = 2.0;
@@ -63,7 +66,7 @@ void put_report(host::CalibrationFile& f, const char* key, const std::string& se
 }
 
 void add_common(CLI::App& cmd, CalArgs& a) {
-  cmd.add_option("--in", a.in, "Recording (imulab CSV, other CSV, BROAD HDF5)")->required();
+  cmd.add_option("--in", a.ins, "Recording (imulab CSV, other CSV, BROAD HDF5)")->required();
   cmd.add_option("--out", a.out, "Calibration file to write (JSON)")->required();
   cmd.add_flag("--merge", a.merge,
                "Keep the other sections of an existing --out file (e.g. gyro, then accel)");
@@ -164,9 +167,33 @@ void run_accel(const CalArgs& a) {
   fmt::print("wrote {}{}\n", a.out, a.plot.empty() ? "" : ", " + a.plot);
 }
 
-void run_temperature(const CalArgs& a) {
-  const auto rec = load_raw(a);
-  const auto r = host::fit_temperature(rec.samples);
+// The one --in of gyro and accel.
+void one_input(CalArgs& a, const char* what) {
+  if (a.ins.size() != 1)
+    throw std::invalid_argument(fmt::format("calibrate {} takes one --in (got {})", what, a.ins.size()));
+  a.in = a.ins.front();
+}
+
+// One recording, or several coolings of the same chip (--in A --in B …): one slope per axis for all,
+// an offset per recording (host::fit_temperature).
+void run_temperature(CalArgs a) {
+  std::vector<host::Recording> recs;
+  for (const auto& path : a.ins) {
+    a.in = path;
+    recs.push_back(load_raw(a));
+  }
+  a.in = fmt::format("{}", fmt::join(a.ins, ","));
+  std::vector<std::span<const ImuSampled>> spans;
+  for (const auto& rec : recs) spans.emplace_back(rec.samples);
+  host::TemperatureFitResult r;
+  try {
+    r = host::fit_temperature(std::span<const std::span<const ImuSampled>>(spans));
+  } catch (const host::CalibrationError& e) {
+    // Name the file: the fit counts the recordings from 1 in the order given.
+    if (a.ins.size() == 1) throw;
+    throw host::CalibrationError(fmt::format("{} (--in: {})", e.what(), a.in));
+  }
+  const auto& rec = recs.front();
   auto f = start_file(a, rec);
   if (!f.cal.apply_acc) f.cal.acc = {};
   f.cal.apply_acc = f.cal.apply_gyr = true;
@@ -180,8 +207,9 @@ void run_temperature(const CalArgs& a) {
     fmt::print("{}\n", nlohmann::json::parse(r.report_json()).dump(2));
     return;
   }
-  fmt::print("temperature model from {} still samples over {:.2f} … {:.2f} °C (reference {:.1f} °C)\n",
-             r.samples, r.min_c, r.max_c, r.reference_c);
+  fmt::print("temperature model from {} still samples{} over {:.2f} … {:.2f} °C (reference {:.1f} °C)\n",
+             r.samples, r.recordings > 1 ? fmt::format(" of {} recordings", r.recordings) : "", r.min_c,
+             r.max_c, r.reference_c);
   const char ax[] = {'x', 'y', 'z'};
   for (int i = 0; i < 3; ++i) {
     const auto& g = r.gyr[std::size_t(i)];
@@ -214,7 +242,10 @@ void add_calibrate_command(CLI::App& app) {
   auto* gyro =
       cal->add_subcommand("gyro", "Gyroscope bias from a still recording (rest detected, not assumed)");
   add_common(*gyro, *ga);
-  gyro->callback([ga] { run_gyro(*ga); });
+  gyro->callback([ga] {
+    one_input(*ga, "gyro");
+    run_gyro(*ga);
+  });
 
   auto aa = std::make_shared<CalArgs>();
   auto* accel = cal->add_subcommand(
@@ -233,7 +264,10 @@ void add_calibrate_command(CLI::App& app) {
   accel->add_flag("--level-first-pose", aa->level,
                   "The first pose lay level: rotate the calibrated frame so it reads gravity on +z only");
   accel->add_option("--plot", aa->plot, "Write the residual of every pose as an SVG plot");
-  accel->callback([aa] { run_accel(*aa); });
+  accel->callback([aa] {
+    one_input(*aa, "accel");
+    run_accel(*aa);
+  });
 
   auto ta = std::make_shared<CalArgs>();
   auto* temp = cal->add_subcommand(

@@ -679,44 +679,95 @@ json axis_json(const AxisTemperatureModel& m) {
 }  // namespace
 
 TemperatureFitResult fit_temperature(std::span<const ImuSampled> s, const TemperatureFitParams& p) {
-  if (s.empty() || std::isnan(s.front().temperature_c))
-    throw CalibrationError("the recording has no temperature column: a temperature model needs one");
-  const auto rest = detect_rest(s, p.rest);
+  const std::array<std::span<const ImuSampled>, 1> one{s};
+  return fit_temperature(std::span<const std::span<const ImuSampled>>(one), p);
+}
+
+TemperatureFitResult fit_temperature(std::span<const std::span<const ImuSampled>> recs,
+                                     const TemperatureFitParams& p) {
+  if (recs.empty()) throw CalibrationError("no recording given: a temperature model needs one");
+  const auto which = [&](std::size_t r) {
+    return recs.size() > 1 ? fmt::format("recording {} of {}: ", r + 1, recs.size()) : std::string();
+  };
+  std::vector<std::vector<StaticInterval>> rest(recs.size());
   double tmin = INFINITY, tmax = -INFINITY;
-  for (const auto& iv : rest)
-    for (std::size_t i = iv.begin; i < iv.end; ++i) {
-      tmin = std::min(tmin, s[i].temperature_c);
-      tmax = std::max(tmax, s[i].temperature_c);
-    }
-  if (!(tmax - tmin >= p.min_range_c))
-    throw CalibrationError(
-        fmt::format("the still samples span only {:.2f} °C ({:.2f} … {:.2f}); a temperature "
-                    "model needs at least {:.1f} °C",
-                    tmax - tmin, tmin, tmax, p.min_range_c));
-  const auto nb = std::size_t(std::ceil((tmax - tmin) / p.bin_c)) + 1;
-  std::vector<TemperatureBin> acc(nb);
-  std::vector<double> tsum(nb, 0.0);
-  TemperatureFitResult r;
-  for (const auto& iv : rest)
-    for (std::size_t i = iv.begin; i < iv.end; ++i) {
-      const auto k = std::size_t((s[i].temperature_c - tmin) / p.bin_c);
-      acc[k].samples++;
-      acc[k].gyr_mean_radps += s[i].gyr_sensor_radps;
-      acc[k].acc_mean_mps2 += s[i].acc_sensor_mps2;
-      tsum[k] += s[i].temperature_c;
-      ++r.samples;
-    }
-  for (std::size_t k = 0; k < nb; ++k) {
-    if (acc[k].samples == 0) continue;
-    const double n = double(acc[k].samples);
-    acc[k].temperature_c = tsum[k] / n;
-    acc[k].gyr_mean_radps /= n;
-    acc[k].acc_mean_mps2 /= n;
-    r.bins.push_back(acc[k]);
+  for (std::size_t r = 0; r < recs.size(); ++r) {
+    const auto s = recs[r];
+    if (s.empty() || std::isnan(s.front().temperature_c))
+      throw CalibrationError(which(r) +
+                             "the recording has no temperature column: a temperature model needs one");
+    rest[r] = detect_rest(s, p.rest);
+    double lo = INFINITY, hi = -INFINITY;
+    for (const auto& iv : rest[r])
+      for (std::size_t i = iv.begin; i < iv.end; ++i) {
+        lo = std::min(lo, s[i].temperature_c);
+        hi = std::max(hi, s[i].temperature_c);
+      }
+    if (!(hi - lo >= p.min_range_c))
+      throw CalibrationError(
+          which(r) + fmt::format("the still samples span only {:.2f} °C ({:.2f} … {:.2f}); a temperature "
+                                 "model needs at least {:.1f} °C",
+                                 hi - lo, lo, hi, p.min_range_c));
+    tmin = std::min(tmin, lo);
+    tmax = std::max(tmax, hi);
   }
-  r.min_c = tmin;
-  r.max_c = tmax;
+  // Bins on one grid for every recording; with several, only the bins every recording covers, each
+  // the mean of the recordings' bin means (their power-up offsets average into one offset, their
+  // independent wander by 1/√R).
+  const auto nb = std::size_t(std::ceil((tmax - tmin) / p.bin_c)) + 1;
+  std::vector<TemperatureBin> sum(nb);
+  std::vector<double> tsum(nb, 0.0);
+  std::vector<std::size_t> covered(nb, 0);
+  TemperatureFitResult r;
+  for (std::size_t ri = 0; ri < recs.size(); ++ri) {
+    const auto s = recs[ri];
+    std::vector<TemperatureBin> acc(nb);
+    std::vector<double> ts(nb, 0.0);
+    for (const auto& iv : rest[ri])
+      for (std::size_t i = iv.begin; i < iv.end; ++i) {
+        const auto k = std::size_t((s[i].temperature_c - tmin) / p.bin_c);
+        acc[k].samples++;
+        acc[k].gyr_mean_radps += s[i].gyr_sensor_radps;
+        acc[k].acc_mean_mps2 += s[i].acc_sensor_mps2;
+        ts[k] += s[i].temperature_c;
+        ++r.samples;
+      }
+    for (std::size_t k = 0; k < nb; ++k) {
+      if (acc[k].samples == 0) continue;
+      const double n = double(acc[k].samples);
+      sum[k].samples += acc[k].samples;
+      sum[k].gyr_mean_radps += acc[k].gyr_mean_radps / n;
+      sum[k].acc_mean_mps2 += acc[k].acc_mean_mps2 / n;
+      tsum[k] += ts[k] / n;
+      ++covered[k];
+    }
+  }
+  r.min_c = INFINITY;
+  r.max_c = -INFINITY;
+  for (std::size_t k = 0; k < nb; ++k) {
+    if (covered[k] != recs.size()) continue;
+    const double m = double(recs.size());
+    TemperatureBin b = sum[k];
+    b.temperature_c = tsum[k] / m;
+    b.gyr_mean_radps /= m;
+    b.acc_mean_mps2 /= m;
+    r.bins.push_back(b);
+    r.min_c = std::min(r.min_c, tmin + double(k) * p.bin_c);
+    r.max_c = std::max(r.max_c, std::min(tmax, tmin + double(k + 1) * p.bin_c));
+  }
+  if (recs.size() == 1) {
+    r.min_c = tmin;
+    r.max_c = tmax;
+  } else if (!(r.max_c - r.min_c >= p.min_range_c)) {
+    throw CalibrationError(
+        fmt::format("the {} recordings share only {:.2f} °C of still samples; fitted together they need at "
+                    "least {:.1f} °C",
+                    recs.size(), std::max(0.0, r.max_c - r.min_c), p.min_range_c));
+  }
+  tmin = r.min_c;
+  tmax = r.max_c;
   r.reference_c = p.reference_c;
+  r.recordings = recs.size();
   for (int a = 0; a < 3; ++a) {
     std::vector<double> yg, ya;
     for (const auto& b : r.bins) {
@@ -748,6 +799,7 @@ void apply_temperature_fit(const TemperatureFitResult& fit, Calibrationd& cal) {
 std::string TemperatureFitResult::report_json() const {
   json j;
   j["samples"] = samples;
+  j["recordings"] = recordings;
   j["range_c"] = json::array({min_c, max_c});
   j["reference_c"] = reference_c;
   auto& g = j["gyroscope_radps"] = json::array();

@@ -96,4 +96,31 @@ TEST(CalibrateCli, BadInputGivesAClearMessageNotAFit) {
   EXPECT_NE(notcal.out.find("not valid JSON"), std::string::npos) << notcal.out;
 }
 
+// Several coolings fitted together (`--in A --in B`): the same recording twice is its own mean, so the
+// slopes are those of the single fit, and the report counts two recordings. A fit that takes one
+// recording says so when given two.
+TEST(CalibrateCli, TemperatureTakesSeveralCoolingsGyroTakesOne) {
+  imulab::test::TempDir dir;
+  const std::string cool = dir.file("cool.csv"), one = dir.file("one.json"), two = dir.file("two.json");
+  ASSERT_EQ(imulab("simulate --scenario cooling --model thesis-unit --rate 20 --seed 2 --out " + quote(cool))
+                .status,
+            0);
+  const auto a = imulab("calibrate temperature --json --in " + quote(cool) + " --out " + quote(one));
+  ASSERT_EQ(a.status, 0) << a.out;
+  const auto b = imulab("calibrate temperature --json --in " + quote(cool) + " --in " + quote(cool) +
+                        " --out " + quote(two));
+  ASSERT_EQ(b.status, 0) << b.out;
+  const auto ja = json_of(a.out), jb = json_of(b.out);
+  EXPECT_EQ(ja["recordings"].get<int>(), 1);
+  EXPECT_EQ(jb["recordings"].get<int>(), 2);
+  for (int k = 0; k < 3; ++k)
+    EXPECT_NEAR(jb["gyroscope_radps"][k]["slope_per_k"].get<double>(),
+                ja["gyroscope_radps"][k]["slope_per_k"].get<double>(), 1e-12)
+        << k;
+  const auto g =
+      imulab("calibrate gyro --in " + quote(cool) + " --in " + quote(cool) + " --out " + quote(one));
+  EXPECT_NE(g.status, 0);
+  EXPECT_NE(g.out.find("takes one --in (got 2)"), std::string::npos) << g.out;
+}
+
 }  // namespace

@@ -5,6 +5,8 @@
 
 #include <cmath>
 #include <numbers>
+#include <span>
+#include <vector>
 
 #include "imulab/core/calibration.hpp"
 #include "imulab/host/allan.hpp"
@@ -106,6 +108,39 @@ TEST(CoolingScenario, SlopesAndCompensatedOffsetOnSixThesisUnits) {
   EXPECT_NEAR(mean.below, 1.0, 0.05);
   EXPECT_NEAR(mean.above, 1.0, 0.05);
   EXPECT_NEAR(mean.acc, 1.0, 0.05);
+}
+
+// Four coolings of the same chip (one chip drawn, four runs of its noise and bias wander: new power-ups),
+// fitted together (the bins all four cover, each their mean): the wander of separate runs is
+// independent, so the slopes scatter by about half of one cooling's σ ≈ 3.9 % / 3.4 %
+// (docs/calibration.md: over 40 chips 39 within 5 %), and each of eight thesis units lands within the
+// issue's 5 % of its own slopes, below and above the knee.
+TEST(CoolingScenario, FourCoolingsOfOneChipGiveItsSlopesWithinFivePercent) {
+  const sim::Scenario sc = sim::builtin_scenario("cooling", {});
+  const sim::SensorModel model = sim::named_model("thesis-unit");
+  for (std::uint64_t seed = 1; seed <= 8; ++seed) {
+    const sim::Chip chip = sim::draw_chip(model, seed);
+    std::vector<std::vector<ImuSampled>> runs(4);
+    for (std::size_t k = 0; k < runs.size(); ++k) {
+      sim::SimConfig cfg;
+      cfg.seed = 1000 * seed + k + 1;  // the run's noise; the chip stays
+      cfg.rate_hz = 100.0;
+      sim::Simulator sim(sc, model, chip, cfg);
+      while (auto x = sim.next()) runs[k].push_back(x->measured);
+    }
+    std::vector<std::span<const ImuSampled>> spans(runs.begin(), runs.end());
+    const auto fit = fit_temperature(std::span<const std::span<const ImuSampled>>(spans));
+    EXPECT_EQ(fit.recordings, 4U);
+    const auto& gx = fit.gyr[0];
+    EXPECT_TRUE(gx.has_knee) << seed;
+    const double below = gx.slope / chip.gyr.bias_tc.x();
+    const double above =
+        (gx.slope + gx.slope_above) / (chip.gyr.bias_tc.x() + chip.gyr.bias_tc_above_knee.x());
+    EXPECT_NEAR(below, 1.0, 0.05) << seed;
+    EXPECT_NEAR(above, 1.0, 0.05) << seed;
+    EXPECT_NEAR(fit.acc[0].slope / chip.acc.bias_tc.x(), 1.0, 0.05) << seed;
+    for (std::size_t a = 1; a < 3; ++a) EXPECT_FALSE(fit.gyr[a].has_knee) << "seed " << seed << " axis " << a;
+  }
 }
 
 // A still mpu6050 for 2 hours at 50 Hz (360 000 samples; the white-noise part of the curve does not

@@ -232,6 +232,7 @@ struct TemperatureFitResult {
   std::array<AxisTemperatureModel, 3> gyr{}, acc{};
   double min_c = 0.0, max_c = 0.0;  // °C, validity range (the data's)
   std::size_t samples = 0;
+  std::size_t recordings = 1;
   std::vector<TemperatureBin> bins;
   double reference_c = 25.0;
   std::string report_json() const;
@@ -240,6 +241,13 @@ struct TemperatureFitResult {
 // Offsets against temperature from a still recording over a temperature range. Throws CalibrationError
 // without temperature, rest, or enough span.
 TemperatureFitResult fit_temperature(std::span<const ImuSampled> samples, const TemperatureFitParams& p = {});
+// From several recordings of the same chip (several coolings): the bins every recording covers, each
+// the mean of the recordings' bin means, fitted as one recording's bins are (so the offset is the
+// mean of the power-ups' offsets). The bias wander of separate runs is independent, so R coolings
+// scatter the slopes by 1/√R of one (docs/calibration.md). The validity range is the shared one. The
+// message of a recording that fails names it ("recording 2 of 4: …").
+TemperatureFitResult fit_temperature(std::span<const std::span<const ImuSampled>> recordings,
+                                     const TemperatureFitParams& p = {});
 
 // Puts a temperature fit into a calibration: the gyroscope's bias, slopes and knee; the
 // accelerometer's slopes and knee (its bias stays: gravity is in a still reading).
