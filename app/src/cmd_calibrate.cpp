@@ -174,16 +174,18 @@ void one_input(CalArgs& a, const char* what) {
   a.in = a.ins.front();
 }
 
-// One recording, or several coolings of the same chip (--in A --in B …): one slope per axis for all,
-// an offset per recording (host::fit_temperature).
+// One recording, or several coolings of the same chip (--in A --in B …): the bins they all cover,
+// averaged, give one model (host::fit_temperature).
 void run_temperature(CalArgs a) {
   std::vector<host::Recording> recs;
+  recs.reserve(a.ins.size());
   for (const auto& path : a.ins) {
     a.in = path;
     recs.push_back(load_raw(a));
   }
   a.in = fmt::format("{}", fmt::join(a.ins, ","));
   std::vector<std::span<const ImuSampled>> spans;
+  spans.reserve(recs.size());
   for (const auto& rec : recs) spans.emplace_back(rec.samples);
   host::TemperatureFitResult r;
   try {
