@@ -174,7 +174,8 @@ TEST(Pipeline, RunsSeveralEstimatorsAndRejectsBadOnes) {
 }
 
 double latency_of(const Pipeline& p, std::size_t slot) {
-  for (const auto& v : p.estimators().at(slot).params)
+  const auto slots = p.estimators();  // a copy: the loop must not run over a temporary's member
+  for (const auto& v : slots.at(slot).params)
     if (v.name == "latency") return v.value;
   return std::nan("");
 }
