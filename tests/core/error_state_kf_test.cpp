@@ -347,4 +347,29 @@ TEST(ErrorStateKf, SetParamsKeepsTheStateAndLatencyExtrapolatesTheOutput) {
   EXPECT_NEAR(turned, w.norm() * 0.004, 1e-12);
 }
 
+// set_state does not let NaN in: not in q, the velocity, the bias or the scale, and a scale past the
+// ±10 % guard is held at it; the filter then runs on with a finite, unit orientation.
+TEST(ErrorStateKf, SetStateRefusesNaNAndHoldsTheScaleGuard) {
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  ErrorStateKf<double> e;
+  auto s = e.state();
+  s.q_earth_sensor = {nan, 0.0, 0.0, 0.0};
+  s.vel_mps = Vec3<double>(nan, 0.0, 0.0);
+  s.bias_radps = Vec3<double>(0.0, nan, 0.0);
+  s.gyr_scale = Vec3<double>(1.0, 1.0, nan);
+  e.set_state(s);
+  EXPECT_EQ(e.state().q_earth_sensor, Quaternion<double>::identity());
+  EXPECT_EQ(e.state().vel_mps, Vec3<double>::Zero());
+  EXPECT_EQ(e.state().bias_radps, Vec3<double>::Zero());
+  EXPECT_EQ(e.gyr_scale(), Vec3<double>::Ones());
+  s = e.state();
+  s.gyr_scale = Vec3<double>(2.0, 0.5, 1.05);
+  e.set_state(s);
+  EXPECT_EQ(e.gyr_scale(), Vec3<double>(1.1, 0.9, 1.05));
+  const Motion m = make_motion(5.0, 1.0, 200.0, Vec3<double>::Zero(), 1e-3, 0.02);
+  for (const auto& x : m.samples) e.update(x, m.dt);
+  EXPECT_TRUE(std::isfinite(imulab::norm(e.orientation())));
+  EXPECT_NEAR(imulab::norm(e.orientation()), 1.0, 1e-9);
+}
+
 }  // namespace

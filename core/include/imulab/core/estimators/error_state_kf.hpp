@@ -229,9 +229,15 @@ class ErrorStateKf {
     lp_dt_ = Scalar(-1);
   }
   const State& state() const { return st_; }
+  // A state from outside (a saved one, a smoother's pass) cannot put NaN in: q is normalised (or the
+  // identity), a non-finite velocity or bias becomes 0, a scale 1, and the scale is held within ±10 %.
   void set_state(const State& s) {
     st_ = s;
     st_.q_earth_sensor = detail::unit_or_identity(s.q_earth_sensor);
+    if (!st_.vel_mps.allFinite()) st_.vel_mps.setZero();
+    if (!st_.bias_radps.allFinite()) st_.bias_radps.setZero();
+    if (!st_.gyr_scale.allFinite()) st_.gyr_scale.setOnes();
+    st_.gyr_scale = st_.gyr_scale.cwiseMax(Scalar(0.9)).cwiseMin(Scalar(1.1));
   }
   void reset() {
     st_ = State{};
