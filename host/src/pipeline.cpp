@@ -331,11 +331,7 @@ std::vector<EstimatorSlot> Pipeline::estimators() const {
 
 Pipeline::Slot Pipeline::make_slot(const EstimatorSpec& spec) {
   Slot s{0, make_estimator(spec.name, spec.params)};  // may throw
-  const auto& info = estimator_info(spec.name);
-  const auto has = [](const auto& list) {
-    return std::any_of(list.begin(), list.end(), [](const auto& p) { return p.name == "latency"; });
-  };
-  s.auto_latency = has(info.params) && !has(spec.params);
+  s.auto_latency = follows_sensor_delay(spec.name, spec.params);
   return s;
 }
 

@@ -44,14 +44,18 @@ std::optional<SensorDelay> sensor_delay(const Metadata& meta) {
   return delay_of(*cfg);
 }
 
-std::vector<ParamValue> with_sensor_delay(std::string_view estimator, std::vector<ParamValue> params,
-                                          const Metadata& meta, std::string* note) {
+bool follows_sensor_delay(std::string_view estimator, std::span<const ParamValue> params) {
   const auto& info = estimator_info(estimator);
   const bool has_latency = std::any_of(info.params.begin(), info.params.end(),
                                        [](const ParamDesc& d) { return d.name == "latency"; });
   const bool set =
       std::any_of(params.begin(), params.end(), [](const ParamValue& p) { return p.name == "latency"; });
-  if (!has_latency || set) return params;
+  return has_latency && !set;
+}
+
+std::vector<ParamValue> with_sensor_delay(std::string_view estimator, std::vector<ParamValue> params,
+                                          const Metadata& meta, std::string* note) {
+  if (!follows_sensor_delay(estimator, params)) return params;
   const auto d = sensor_delay(meta);
   if (!d) return params;
   params.push_back({"latency", d->seconds});

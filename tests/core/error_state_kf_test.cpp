@@ -347,6 +347,27 @@ TEST(ErrorStateKf, SetParamsKeepsTheStateAndLatencyExtrapolatesTheOutput) {
   EXPECT_NEAR(turned, w.norm() * 0.004, 1e-12);
 }
 
+// The rate gate: with every axis turning slower than gyr_scale_rate (0.5 rad/s rms; here at most
+// 0.3 rad/s peak) the scale is a consider state, never corrected, however wide its prior, while
+// the same motion turned three times faster corrects it.
+TEST(ErrorStateKf, ScaleIsNotCorrectedBelowTheRateGate) {
+  const Vec3<double> scale(0.02, -0.015, 0.025);
+  const auto q0 = imulab::to_quaternion(EulerZyx<double>{0.3, -0.2, 0.5});
+  ErrorStateKf<double>::Params p;
+  p.gyr_scale_p0 = 1e-3;
+  for (const double amp : {0.3, 0.9}) {
+    const Motion m =
+        make_motion(60.0, 2.0, 200.0, Vec3<double>::Zero(), 0.005 * kDeg, 400e-6 * 9.81, q0, amp, 0.3, scale);
+    ErrorStateKf<double> e(p);
+    run(e, m);
+    if (amp < 0.5) {
+      EXPECT_EQ(e.gyr_scale(), Vec3<double>::Ones());
+    } else {
+      EXPECT_GT((e.gyr_scale() - Vec3<double>::Ones()).cwiseAbs().minCoeff(), 1e-3);
+    }
+  }
+}
+
 // set_state does not let NaN in: not in q, the velocity, the bias or the scale, and a scale past the
 // ±10 % guard is held at it; the filter then runs on with a finite, unit orientation.
 TEST(ErrorStateKf, SetStateRefusesNaNAndHoldsTheScaleGuard) {

@@ -14,6 +14,7 @@
 #pragma once
 
 #include <optional>
+#include <span>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -30,6 +31,10 @@ struct SensorDelay {
 
 // nullopt when the metadata does not tell, or the filter was not applied.
 std::optional<SensorDelay> sensor_delay(const Metadata& meta);
+
+// Whether `estimator` takes the sensor's delay as its latency: it has a `latency` parameter and
+// `params` (what the user gave) does not set it. `filter` and the live pipeline both ask this.
+bool follows_sensor_delay(std::string_view estimator, std::span<const ParamValue> params);
 
 // `params` with latency = the sensor's delay appended, when the estimator has a `latency` parameter,
 // `params` does not set it and the metadata gives a delay; `note` (if given) then says so for stderr.

@@ -154,7 +154,7 @@ class ErrorStateKf {
     Cov p{};                                         // covariance of [δθ, δv, δb, δk], in blocks
     Vec3<Scalar> gyr_lp = Vec3<Scalar>::Zero();      // rest detector low-passes
     Vec3<Scalar> acc_lp = Vec3<Scalar>::Zero();
-    Vec3<Scalar> rate_radps = Vec3<Scalar>::Zero();  // last bias-corrected rate (for latency)
+    Vec3<Scalar> rate_radps = Vec3<Scalar>::Zero();  // last corrected rate k∘(ω_m − b) (for latency)
     Scalar rest_s = Scalar(0);                       // s, how long the rest conditions have held
     // Accumulated since the last filter step (update_s).
     Mat3<Scalar> rdt_sum = Mat3<Scalar>::Zero();   // s, Σ R·dt
