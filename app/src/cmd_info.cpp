@@ -1,8 +1,10 @@
 // imulab info FILE — what is in a recording: timing, gaps, per-axis statistics, saturation, truth.
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <memory>
 #include <numbers>
+#include <optional>
 #include <string>
 
 #include <fmt/format.h>
@@ -12,6 +14,7 @@
 #include "imulab/host/log_io.hpp"
 #include "imulab/host/log_stats.hpp"
 #include "imulab/host/progress.hpp"
+#include "imulab/host/reference_delay.hpp"
 
 namespace imulab::app {
 namespace {
@@ -38,8 +41,42 @@ nlohmann::json axes_json(const std::array<host::AxisStats, 3>& a) {
   return j;
 }
 
+nlohmann::json optional_number(const std::optional<double>& v) {
+  return v ? number(*v) : nlohmann::json(nullptr);
+}
+
+nlohmann::json delay_json(const std::optional<host::ReferenceDelay>& d) {
+  if (!d) return nullptr;
+  return {{"gyr_delay_s", optional_number(d->gyr_delay_s)},
+          {"gyr_residual_radps", number(d->gyr_residual_radps)},
+          {"acc_delay_s", optional_number(d->acc_delay_s)},
+          {"acc_residual_mps2", number(d->acc_residual_mps2)},
+          {"lever_arm_m", d->acc_delay_s
+                              ? nlohmann::json({d->lever_arm_m.x(), d->lever_arm_m.y(), d->lever_arm_m.z()})
+                              : nlohmann::json(nullptr)},
+          {"estimator_latency_s", optional_number(d->latency_s())}};
+}
+
+std::string delay_text(const std::optional<host::ReferenceDelay>& d) {
+  if (!d) return "none (no reference orientation)";
+  auto ms = [](const std::optional<double>& v, const char* what) {
+    return v ? fmt::format("{} {:.2f} ms", what, *v * 1e3) : fmt::format("{} not measurable", what);
+  };
+  std::string out =
+      ms(d->gyr_delay_s, "gyroscope") + ", " +
+      (d->acc_delay_s ? ms(d->acc_delay_s, "accelerometer") +
+                            fmt::format(" (lever arm {:.1f}, {:.1f}, {:.1f} mm)", d->lever_arm_m.x() * 1e3,
+                                        d->lever_arm_m.y() * 1e3, d->lever_arm_m.z() * 1e3)
+                      : std::string("accelerometer not measurable (no reference positions or motion)"));
+  if (const auto l = d->latency_s())
+    out += fmt::format("\n                 estimators' latency {:.2f} ms (--param latency={:.4f})", *l * 1e3,
+                       std::max(0.0, *l));
+  return out;
+}
+
 nlohmann::json to_json(const std::string& file, host::LogFormat format, const host::Recording& rec,
-                       const host::LogStats& st, std::size_t max_gaps) {
+                       const host::LogStats& st, std::size_t max_gaps,
+                       const std::optional<host::ReferenceDelay>& delay) {
   nlohmann::json j;
   j["file"] = file;
   j["format"] = format == host::LogFormat::BroadHdf5 ? "broad-hdf5" : "csv";
@@ -77,6 +114,7 @@ nlohmann::json to_json(const std::string& file, host::LogFormat format, const ho
   auto sat = [](const auto& o) { return o ? nlohmann::json(*o) : nlohmann::json(nullptr); };
   j["saturated"] = {{"acc", sat(st.acc_saturated)}, {"gyr", sat(st.gyr_saturated)}};
   j["ground_truth"] = {{"present", st.has_truth}, {"valid_samples", st.truth_valid}};
+  j["reference_delay"] = delay_json(delay);
   j["movement_samples"] = st.has_movement ? nlohmann::json(st.movement_samples) : nlohmann::json(nullptr);
   auto& meta = j["metadata"] = nlohmann::json::object();
   for (const auto& [k, v] : rec.meta.entries()) meta[k] = v;
@@ -84,7 +122,7 @@ nlohmann::json to_json(const std::string& file, host::LogFormat format, const ho
 }
 
 void print_text(const std::string& file, host::LogFormat format, const host::LogStats& st,
-                std::size_t max_gaps) {
+                std::size_t max_gaps, const std::optional<host::ReferenceDelay>& delay) {
   fmt::print("{} ({})\n", file, format == host::LogFormat::BroadHdf5 ? "BROAD HDF5" : "CSV");
   fmt::print("  samples        {}\n", st.samples);
   fmt::print("  duration       {:.3f} s\n", st.duration_s);
@@ -133,6 +171,7 @@ void print_text(const std::string& file, host::LogFormat format, const host::Log
   fmt::print("  ground truth   {}\n",
              st.has_truth ? fmt::format("orientation, {} of {} samples valid", st.truth_valid, st.samples)
                           : std::string("none"));
+  if (st.has_truth) fmt::print("  IMU behind it  {}\n", delay_text(delay));
   if (st.has_movement) fmt::print("  movement phase {} samples\n", st.movement_samples);
 }
 
@@ -143,7 +182,7 @@ void add_info_command(CLI::App& app) {
   auto* cmd = app.add_subcommand(
       "info",
       "Show what a recording holds: samples, rate and jitter, gaps, per-axis statistics, saturation, "
-      "ground truth (imulab CSV, other CSVs, BROAD HDF5)");
+      "ground truth and how far the IMU lags it (imulab CSV, other CSVs, BROAD HDF5)");
   cmd->add_option("file", args->file, "Recording (CSV or BROAD HDF5)")->required();
   cmd->add_flag("--json", args->json, "Print the report as JSON");
   cmd->add_option("--max-gaps", args->max_gaps, "How many gaps to list (all are counted)");
@@ -154,10 +193,11 @@ void add_info_command(CLI::App& app) {
     const auto rec = args->input.load(args->file);
     progress.finish();
     const auto st = host::compute_stats(rec);
+    const auto delay = host::reference_delay(rec);
     if (args->json) {
-      fmt::print("{}\n", to_json(args->file, format, rec, st, args->max_gaps).dump(2));
+      fmt::print("{}\n", to_json(args->file, format, rec, st, args->max_gaps, delay).dump(2));
     } else {
-      print_text(args->file, format, st, args->max_gaps);
+      print_text(args->file, format, st, args->max_gaps, delay);
     }
   });
 }

@@ -65,6 +65,25 @@ TEST(SimCli, InfoReadsTheLog) {
   EXPECT_EQ(j["metadata"]["sample_rate_hz"], "500");
 }
 
+// `info` times the IMU against the log's truth. The simulator's gyroscope sample is the rate over the
+// step ending at t_k (half a step, 2.5 ms at 200 Hz, behind t_k) and its accelerometer the specific
+// force at t_k; the estimators' latency that follows (the gyro delay less half a step) is then 0.
+TEST(SimCli, InfoTimesTheImuAgainstTheTruth) {
+  imulab::test::TempDir dir;
+  const std::string out = dir.file("m.csv");
+  ASSERT_EQ(imulab("simulate --scenario random-motion --duration 60 --rate 200 --out " + quote(out)).status,
+            0);
+  const auto r = imulab("info --json " + quote(out));
+  ASSERT_EQ(r.status, 0) << r.out;
+  const auto d = nlohmann::json::parse(r.out)["reference_delay"];
+  ASSERT_TRUE(d.is_object()) << r.out;
+  EXPECT_NEAR(d["gyr_delay_s"].get<double>(), 0.0025, 0.15e-3);
+  EXPECT_NEAR(d["acc_delay_s"].get<double>(), 0.0, 0.3e-3);
+  EXPECT_NEAR(d["estimator_latency_s"].get<double>(), 0.0, 0.15e-3);
+  const auto text = imulab("info " + quote(out)).out;
+  EXPECT_NE(text.find("IMU behind it  gyroscope 2."), std::string::npos) << text;
+}
+
 // The chip in the metadata is what the data shows: mean of a still, flat log at 25 °C = drawn gyro
 // bias + g-sensitivity·g (truth rate 0), within 0.05 °/s; and the same seed gives the same chip in
 // another scenario, another seed another chip.

@@ -63,7 +63,7 @@ struct SimSample {
   ImuSampled measured;    // SI, the raw words converted back (ideal model: the truth itself)
   mpu6050::RawWords raw;  // the 7 words of registers 0x3B..0x48
   Quatd true_q_earth_sensor = Quatd::identity();
-  Vec3d true_gyr_sensor_radps = Vec3d::Zero();  // ideal gyro: body rate over [t_k, t_k+1), + earth rate
+  Vec3d true_gyr_sensor_radps = Vec3d::Zero();  // ideal gyro: body rate over [t_k−1, t_k], + earth rate
   Vec3d true_acc_sensor_mps2 = Vec3d::Zero();   // specific force Rᵀ(a − g_E) at t_k
   Vec3d true_pos_earth_m = Vec3d::Zero();
   Vec3d true_vel_earth_mps = Vec3d::Zero();
