@@ -4,5 +4,6 @@ foreach(src ${IMULAB_BENCH_SOURCES})
   get_filename_component(name ${src} NAME_WE)
   add_executable(${name} ${src})
   target_link_libraries(${name} PRIVATE imulab::host benchmark::benchmark)
+  target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/tests/support)  # reference codes
   imulab_warnings(${name})
 endforeach()

@@ -1,7 +1,8 @@
 // ns/sample of each estimator (per-sample update(), the core class itself, no type erasure) over the
 // samples of the 22 BROAD trials loaded once; over 10 min of simulated random motion when
 // ../shared/data/broad is absent. Targets (issue 4): ≤ 25 ns for Complementary/Mahony/Madgwick, double;
-// ≤ 130 ns for the best real-time estimator (eskf); ≤ 600 ns for the offline one.
+// ≤ 130 ns for the best real-time estimator (eskf); ≤ 600 ns for the offline one. The authors'
+// reference codes of Madgwick and Mahony run beside them, as the cost of the published arithmetic.
 #include <benchmark/benchmark.h>
 
 #include <cstdlib>
@@ -20,6 +21,7 @@
 #include "imulab/host/evaluation.hpp"
 #include "imulab/host/log_io.hpp"
 #include "imulab/host/sim/simulator.hpp"
+#include "reference_ahrs.hpp"
 
 namespace {
 
@@ -101,6 +103,29 @@ void BM_Estimator(benchmark::State& state) {
       benchmark::Counter(static_cast<double>(n), benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
 }
 
+// The authors' reference codes (tests/support/reference_ahrs.hpp) on the same samples, at the
+// estimators' defaults (Madgwick β = 0.1, Mahony Kp = 0.5, Ki = 0): what the published code costs on
+// this machine, beside imulab's forms, which add the input checks and diagnostics.
+template <typename R>
+void BM_ReferenceCode(benchmark::State& state, R start) {
+  const auto& d = data();
+  std::int64_t n = 0;
+  for (auto _ : state) {
+    R r = start;
+    for (std::size_t i = 0; i < d.samples.size(); ++i) {
+      const auto& s = d.samples[i];
+      r.update(s.gyr_sensor_radps.x(), s.gyr_sensor_radps.y(), s.gyr_sensor_radps.z(), s.acc_sensor_mps2.x(),
+               s.acc_sensor_mps2.y(), s.acc_sensor_mps2.z(), d.dt[i]);
+    }
+    benchmark::DoNotOptimize(r.q0);
+    n += static_cast<std::int64_t>(d.samples.size());
+  }
+  state.SetItemsProcessed(n);
+  state.SetLabel(d.source);
+  state.counters["ns_per_sample"] =
+      benchmark::Counter(static_cast<double>(n), benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+}
+
 // The host path the CLI uses (AnyEstimator::run, type-erased, double), for comparison.
 void BM_AnyEstimatorRun(benchmark::State& state, const char* name) {
   const auto& d = data();
@@ -124,6 +149,10 @@ BENCHMARK(BM_Estimator<est::Madgwick<double>>)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Estimator<est::Complementary<float>>)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Estimator<est::Mahony<float>>)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Estimator<est::Madgwick<float>>)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_ReferenceCode, MahonyAHRS_c, imulab::test::MahonyC{2 * 0.5, 0.0})
+    ->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_ReferenceCode, MadgwickAHRS_c, imulab::test::MadgwickC{0.1})
+    ->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Estimator<est::ErrorStateKf<double>>)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Estimator<est::ErrorStateKf<float>>)->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_AnyEstimatorRun, madgwick, "madgwick")->Unit(benchmark::kMillisecond);
