@@ -34,14 +34,25 @@ std::optional<SensorDelay> sensor_delay(const Metadata& meta) {
   }
   const auto cfg = dlpf_index(meta.get_number("dlpf_cfg"));  // a device's log (record, serve)
   if (!cfg) return std::nullopt;
+  const auto rate = meta.get_number("sample_rate_hz");
   if (meta.get("device_simulated").value_or("no") == "yes") {
     // The simulated board filters as `imulab simulate` does: only below the Nyquist rate.
-    const auto rate = meta.get_number("sample_rate_hz");
     const auto& d = mpu6050::kDlpf[*cfg];
     if (!rate || !(d.gyro_bandwidth_hz < *rate / 2.0 && d.accel_bandwidth_hz < *rate / 2.0))
       return std::nullopt;
+    return delay_of(*cfg);
   }
-  return delay_of(*cfg);
+  // A chip's sample is the filtered rate at one instant, and the estimators' step applies it over the
+  // step that ends there, half a step ahead of it (host/reference_delay.hpp; on BROAD's real IMU the
+  // latency sweep's optimum is its measured gyro delay less half a step). The simulator's gyroscope is
+  // the mean rate over that step, so its delay is the filter's alone.
+  SensorDelay d = delay_of(*cfg);
+  if (rate && *rate > 0.0) {
+    const double half_step = 0.5 / *rate;
+    d.seconds = std::max(0.0, d.seconds - half_step);
+    d.source += fmt::format(", less half the {:g} ms sample step", 2e3 * half_step);
+  }
+  return d;
 }
 
 bool follows_sensor_delay(std::string_view estimator, std::span<const ParamValue> params) {

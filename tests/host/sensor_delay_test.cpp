@@ -29,6 +29,23 @@ TEST(SensorDelay, TheRegisterMapsGyroDelayForADevicesDlpfSetting) {
   }
 }
 
+// A chip samples the filtered rate at an instant, and the estimators' step applies it over the step
+// ending there, half a step ahead: with the rate known, the latency is the delay less half a step,
+// and never below 0 (a lead is not a latency).
+TEST(SensorDelay, ARealChipsDelayLessHalfASampleStep) {
+  const auto at200 =
+      sensor_delay(meta({{"dlpf_cfg", "3"}, {"device_simulated", "no"}, {"sample_rate_hz", "200"}}));
+  ASSERT_TRUE(at200);
+  EXPECT_NEAR(at200->seconds, 0.0048 - 0.0025, 1e-15);
+  EXPECT_NE(at200->source.find("less half the 5 ms sample step"), std::string::npos) << at200->source;
+  const auto at1k = sensor_delay(meta({{"dlpf_cfg", "0"}, {"sample_rate_hz", "1000"}}));
+  ASSERT_TRUE(at1k);
+  EXPECT_NEAR(at1k->seconds, 0.00098 - 0.0005, 1e-15);
+  const auto at100 = sensor_delay(meta({{"dlpf_cfg", "0"}, {"sample_rate_hz", "100"}}));
+  ASSERT_TRUE(at100);
+  EXPECT_EQ(at100->seconds, 0.0);  // 0.98 ms less 5 ms
+}
+
 TEST(SensorDelay, ASimulatedLogOnlyWhenTheFilterWasApplied) {
   EXPECT_DOUBLE_EQ(
       sensor_delay(meta({{"dlpf", "3"}, {"dlpf_applied", "yes (accel 44 Hz, gyro 42 Hz)"}}))->seconds,

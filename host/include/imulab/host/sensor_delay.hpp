@@ -10,6 +10,8 @@
 //     delay; a simulated board's log (`device_simulated: yes`) only when the simulator applied the
 //     filter (its bandwidth below the Nyquist rate, as `imulab simulate` does it);
 //   - `imulab simulate`'s own log (`dlpf`, `dlpf_applied: yes …` or `no …`).
+// A real chip's log with its rate gets the delay less half a sample step: its sample is the rate at
+// one instant, which the estimators' step applies over the step ending there (host/reference_delay.hpp).
 // Other recordings (BROAD, other CSVs) say nothing: no delay is assumed.
 #pragma once
 
@@ -25,7 +27,7 @@
 namespace imulab::host {
 
 struct SensorDelay {
-  double seconds = 0.0;  // s, the gyroscope's group delay
+  double seconds = 0.0;  // s, the latency to apply: the gyroscope's group delay (less half a step, see above)
   std::string source;    // what it was read from, e.g. "DLPF_CFG 3 (gyro 42 Hz, 4.8 ms)"
 };
 
