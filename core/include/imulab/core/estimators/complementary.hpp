@@ -54,9 +54,13 @@ class Complementary {
     if (start.status != UpdateStatus::Ok) return start.status;
     const detail::AccUse<Scalar>& acc = start.acc;
     UpdateStatus st = UpdateStatus::Ok;
-    const Quaternion<Scalar> qw = detail::integrate_body_rate(state_.q_earth_sensor, s.gyr_sensor_radps, dt);
+    // The gyro step, q ⊗ exp(ω·dt): a product of unit quaternions, unit to rounding, so it is not
+    // renormalised here but once, after the blend (the bench: 53 → 44 ns); the previous q is the
+    // fallback when a step cannot be normalised.
+    const Quaternion<Scalar>& q = state_.q_earth_sensor;
+    const Quaternion<Scalar> qw = multiply(q, detail::exp_step(Vec3<Scalar>(s.gyr_sensor_radps * dt)));
     if (!acc.usable) {
-      state_.q_earth_sensor = qw;
+      state_.q_earth_sensor = detail::renormalised_or(qw, q);
       count(diag_, UpdateStatus::AccRejected);
       return UpdateStatus::AccRejected;
     }
@@ -73,7 +77,7 @@ class Complementary {
     diag_.innovation = Vec3<Scalar>(a.y(), -a.x(), Scalar(0));  // sin(tilt error) × axis, earth frame
     const Scalar alpha = dt / (params_.tau_s + dt);
     const Quaternion<Scalar> blend{Scalar(1) - alpha + alpha * qc.w, alpha * qc.x, alpha * qc.y, Scalar(0)};
-    state_.q_earth_sensor = detail::renormalised_or(multiply(blend, qw), qw);
+    state_.q_earth_sensor = detail::renormalised_or(multiply(blend, qw), q);
     count(diag_, st);
     return st;
   }
