@@ -163,7 +163,11 @@ std::optional<ReferenceDelay> reference_delay(const Recording& rec, const Refere
     if (m > 0) f.cost = sum2 / double(m) - (sum / double(m)).squaredNorm();  // less the fitted bias
     return f;
   };
-  if (rate_n >= 100 && std::sqrt(rate2 / double(rate_n)) >= options.min_rate_radps) {
+  // Without rotation neither delay shows (nor the lever arm): the gravity the accelerometer sees
+  // changes only while it turns, and a translation alone is too weak a signal to time against
+  // positions differentiated twice.
+  const bool turning = rate_n >= 100 && std::sqrt(rate2 / double(rate_n)) >= options.min_rate_radps;
+  if (turning) {
     if (const auto r = search(gyr_cost, options.max_delay_s, coarse, fine)) {
       out.gyr_delay_s = r->first;
       out.gyr_residual_radps = std::sqrt(std::max(0.0, r->second.cost));
@@ -172,7 +176,7 @@ std::optional<ReferenceDelay> reference_delay(const Recording& rec, const Refere
   }
 
   // Accelerometer: the specific force from the reference positions and orientation.
-  if (rec.truth_pos_m.size() == n) {
+  if (turning && rec.truth_pos_m.size() == n) {
     const std::size_t ha =
         std::max<std::size_t>(1, static_cast<std::size_t>(std::lround(0.5 * options.acc_span_s / dt)));
     // The accelerometer and the gyroscope under the triangle of half-width ha samples (the kernel a

@@ -66,6 +66,7 @@ TEST(ReferenceDelay, TellsNothingWithoutAReferenceOrWithoutMotion) {
   const auto d = reference_delay(still);
   ASSERT_TRUE(d);
   EXPECT_FALSE(d->gyr_delay_s);
+  EXPECT_FALSE(d->acc_delay_s);  // still: gravity's direction does not change, nothing to time
   EXPECT_FALSE(d->latency_s());
   Recording no_pos = r;
   no_pos.truth_pos_m.clear();

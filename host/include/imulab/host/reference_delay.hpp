@@ -8,7 +8,8 @@
 //     the accelerometer under the same triangle and read τ later; fitted at each τ with a constant
 //     bias, a gravity error along Rᵀ·e_z and the lever arm r from the IMU to the tracked point
 //     (ω̇ × r + ω × (ω × r)), which a rigid body's markers always have.
-// Both are searched on a grid and refined by a parabola through the best three points.
+// Both are searched on a grid and refined by a parabola through the best three points, and only
+// while the reference turns (rms rate ≥ min_rate_radps): standing still shows no timing at all.
 //
 // What it is for: every estimator's output lags the motion by the sensor's delay (the inclination
 // error is about |ω_horizontal|·delay), and the per-sample step q ← q ⊗ exp(ω_k·dt_k) takes ω_k over
@@ -29,7 +30,7 @@ struct ReferenceDelayOptions {
   double grid_step_s = 1e-4;    // s, the search grid before the parabola
   double rate_span_s = 0.01;    // s, 2H of the reference rate (at least 2 sample steps)
   double acc_span_s = 0.04;     // s, 2H' of the second difference of the positions
-  double min_rate_radps = 0.1;  // rad/s, rms reference rate below which the gyro delay is not told
+  double min_rate_radps = 0.1;  // rad/s, rms reference rate below which neither delay is told
 };
 
 struct ReferenceDelay {
@@ -38,7 +39,7 @@ struct ReferenceDelay {
   std::optional<double> gyr_delay_s;
   double gyr_residual_radps = 0.0;  // rms difference at the best shift
   std::size_t gyr_samples = 0;
-  std::optional<double> acc_delay_s;  // nullopt also when the reference has no positions
+  std::optional<double> acc_delay_s;  // nullopt also without reference positions or rotation
   double acc_residual_mps2 = 0.0;
   std::size_t acc_samples = 0;
   Vec3d lever_arm_m = Vec3d::Zero();  // from the IMU to the tracked point, sensor frame (acc fit)
