@@ -102,9 +102,10 @@ std::optional<double> ReferenceDelay::latency_s() const {
 }
 
 std::optional<ReferenceDelay> reference_delay(const Recording& rec, const ReferenceDelayOptions& options) {
-  const std::size_t n = rec.size();
-  if (!rec.has_truth() || rec.truth_q_earth_sensor.size() != n) return std::nullopt;
-  if (std::count_if(rec.truth_q_earth_sensor.begin(), rec.truth_q_earth_sensor.end(), valid) < 100)
+  if (!rec.has_truth() || rec.truth_q_earth_sensor.size() != rec.size()) return std::nullopt;
+  const std::size_t n = std::min(rec.size(), options.max_samples);  // the first ones of a long log
+  if (std::count_if(rec.truth_q_earth_sensor.begin(),
+                    rec.truth_q_earth_sensor.begin() + static_cast<std::ptrdiff_t>(n), valid) < 100)
     return std::nullopt;
 
   std::vector<double> t(n);
@@ -176,7 +177,7 @@ std::optional<ReferenceDelay> reference_delay(const Recording& rec, const Refere
   }
 
   // Accelerometer: the specific force from the reference positions and orientation.
-  if (turning && rec.truth_pos_m.size() == n) {
+  if (turning && rec.truth_pos_m.size() == rec.size()) {
     const std::size_t ha =
         std::max<std::size_t>(1, static_cast<std::size_t>(std::lround(0.5 * options.acc_span_s / dt)));
     // The accelerometer and the gyroscope under the triangle of half-width ha samples (the kernel a

@@ -31,6 +31,9 @@ struct ReferenceDelayOptions {
   double rate_span_s = 0.01;    // s, 2H of the reference rate (at least 2 sample steps)
   double acc_span_s = 0.04;     // s, 2H' of the second difference of the positions
   double min_rate_radps = 0.1;  // rad/s, rms reference rate below which neither delay is told
+  // Of a longer log only the first this many samples are used: each costs 180 bytes and about 9 µs
+  // here (0.45 s for a BROAD trial of 52 000 samples, so at most 4–5 s).
+  std::size_t max_samples = 500000;
 };
 
 struct ReferenceDelay {
