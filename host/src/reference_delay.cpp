@@ -125,11 +125,16 @@ std::optional<ReferenceDelay> reference_delay(const Recording& rec, const Refere
   // Gyroscope: the mean rate over [t_{i−h}, t_{i+h}] from the reference and from the gyroscope.
   const std::size_t h =
       std::max<std::size_t>(1, static_cast<std::size_t>(std::lround(0.5 * options.rate_span_s / dt)));
-  std::vector<Vec3d> prefix(n, Vec3d::Zero());  // ∫ gyro dt from t_0 to t_i, trapezoid rule
+  // ∫ gyro dt from t_0 to t_i by the trapezoid rule, and how many steps up to i were not finite (a
+  // NaN sample spoils the windows it is in, not the rest of the log).
+  std::vector<Vec3d> prefix(n, Vec3d::Zero());
+  std::vector<std::size_t> bad(n, 0);
   for (std::size_t i = 1; i < n; ++i) {
     const Vec3d step =
         0.5 * (rec.samples[i - 1].gyr_sensor_radps + rec.samples[i].gyr_sensor_radps) * (t[i] - t[i - 1]);
-    prefix[i] = prefix[i - 1] + (step.allFinite() ? step : Vec3d(Vec3d::Constant(std::nan(""))));
+    const bool ok = step.allFinite();
+    prefix[i] = prefix[i - 1] + (ok ? step : Vec3d(Vec3d::Zero()));
+    bad[i] = bad[i - 1] + (ok ? 0 : 1);
   }
   const Vec3d nan3 = Vec3d::Constant(std::nan(""));
   std::vector<Vec3d> gyr_mean(n, nan3), ref_rate(n, nan3);
@@ -137,7 +142,7 @@ std::optional<ReferenceDelay> reference_delay(const Recording& rec, const Refere
   std::size_t rate_n = 0;
   for (std::size_t i = h; i + h < n; ++i) {
     const double span = t[i + h] - t[i - h];
-    if (!(span > 0.0)) continue;
+    if (!(span > 0.0) || bad[i + h] != bad[i - h]) continue;
     gyr_mean[i] = (prefix[i + h] - prefix[i - h]) / span;
     const Quatd& a = rec.truth_q_earth_sensor[i - h];
     const Quatd& b = rec.truth_q_earth_sensor[i + h];

@@ -68,6 +68,12 @@ TEST(ReferenceDelay, TellsNothingWithoutAReferenceOrWithoutMotion) {
   EXPECT_FALSE(d->gyr_delay_s);
   EXPECT_FALSE(d->acc_delay_s);  // still: gravity's direction does not change, nothing to time
   EXPECT_FALSE(d->latency_s());
+  Recording holes = r;  // NaN samples spoil only their own windows
+  for (std::size_t i = 1000; i < holes.size(); i += 997) holes.samples[i].gyr_sensor_radps.x() = std::nan("");
+  const auto h = reference_delay(holes);
+  ASSERT_TRUE(h && h->gyr_delay_s);
+  EXPECT_NEAR(*h->gyr_delay_s, 0.5 / 200.0, 0.1e-3);
+  EXPECT_GT(h->gyr_samples, r.size() * 9 / 10);
   Recording no_pos = r;
   no_pos.truth_pos_m.clear();
   const auto g = reference_delay(no_pos);
