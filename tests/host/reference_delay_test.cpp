@@ -56,7 +56,7 @@ TEST(ReferenceDelay, FindsTheDlpfGroupDelayOfBothSensors) {
   EXPECT_NEAR(*d->acc_delay_s, acc_filter, 0.25e-3);
 }
 
-TEST(ReferenceDelay, TellsNothingWithoutAReferenceOrWithoutMotion) {
+TEST(ReferenceDelay, TellsNothingWithoutAReferenceOrRotationAndSkipsNaNSamples) {
   Recording r = simulated(200.0, 0, 7);
   Recording none = r;
   none.truth_q_earth_sensor.clear();
