@@ -718,22 +718,29 @@ TemperatureFitResult fit_temperature(std::span<const std::span<const ImuSampled>
   std::vector<TemperatureBin> sum(nb);
   std::vector<double> tsum(nb, 0.0);
   std::vector<std::size_t> covered(nb, 0);
+  // Per bin, the span every recording has samples in: the highest of their lowest temperatures to
+  // the lowest of their highest (the validity range ends at the data, not at a bin edge).
+  std::vector<double> shared_lo(nb, -INFINITY), shared_hi(nb, INFINITY);
   TemperatureFitResult r;
   for (std::size_t ri = 0; ri < recs.size(); ++ri) {
     const auto s = recs[ri];
     std::vector<TemperatureBin> acc(nb);
-    std::vector<double> ts(nb, 0.0);
+    std::vector<double> ts(nb, 0.0), lo(nb, INFINITY), hi(nb, -INFINITY);
     for (const auto& iv : rest[ri])
       for (std::size_t i = iv.begin; i < iv.end; ++i) {
-        const auto k = std::size_t((s[i].temperature_c - tmin) / p.bin_c);
+        const double t = s[i].temperature_c;
+        const auto k = std::size_t((t - tmin) / p.bin_c);
         acc[k].samples++;
         acc[k].gyr_mean_radps += s[i].gyr_sensor_radps;
         acc[k].acc_mean_mps2 += s[i].acc_sensor_mps2;
-        ts[k] += s[i].temperature_c;
-        ++r.samples;
+        ts[k] += t;
+        lo[k] = std::min(lo[k], t);
+        hi[k] = std::max(hi[k], t);
       }
     for (std::size_t k = 0; k < nb; ++k) {
       if (acc[k].samples == 0) continue;
+      shared_lo[k] = std::max(shared_lo[k], lo[k]);
+      shared_hi[k] = std::min(shared_hi[k], hi[k]);
       const double n = double(acc[k].samples);
       sum[k].samples += acc[k].samples;
       sum[k].gyr_mean_radps += acc[k].gyr_mean_radps / n;
@@ -752,8 +759,9 @@ TemperatureFitResult fit_temperature(std::span<const std::span<const ImuSampled>
     b.gyr_mean_radps /= m;
     b.acc_mean_mps2 /= m;
     r.bins.push_back(b);
-    r.min_c = std::min(r.min_c, tmin + double(k) * p.bin_c);
-    r.max_c = std::max(r.max_c, std::min(tmax, tmin + double(k + 1) * p.bin_c));
+    r.samples += sum[k].samples;  // the still samples that enter the fit
+    r.min_c = std::min(r.min_c, shared_lo[k]);
+    r.max_c = std::max(r.max_c, shared_hi[k]);
   }
   if (recs.size() == 1) {
     r.min_c = tmin;

@@ -143,6 +143,29 @@ TEST(CoolingScenario, FourCoolingsOfOneChipGiveItsSlopesWithinFivePercent) {
   }
 }
 
+// Fitted together, two recordings are valid where both have still samples: a cooling and its middle
+// half give the middle half's own range (its first and last still temperatures, not the edges of
+// the 0.5 °C bins), and only the samples of the bins both cover count.
+TEST(CoolingScenario, SeveralCoolingsAreValidWhereAllOfThemHaveData) {
+  const sim::Scenario sc = sim::builtin_scenario("cooling", {});
+  const sim::SensorModel model = sim::named_model("thesis-unit");
+  sim::SimConfig cfg;
+  cfg.rate_hz = 50.0;
+  std::vector<ImuSampled> whole;
+  sim::Simulator sim(sc, model, cfg);
+  while (auto x = sim.next()) whole.push_back(x->measured);
+  const std::span<const ImuSampled> a(whole);
+  const auto b = a.subspan(whole.size() / 4, whole.size() / 2);
+  const auto fit_a = fit_temperature(a), fit_b = fit_temperature(b);
+  const std::array<std::span<const ImuSampled>, 2> both{a, b};
+  const auto fit = fit_temperature(std::span<const std::span<const ImuSampled>>(both));
+  ASSERT_GT(fit_a.max_c - fit_a.min_c, fit_b.max_c - fit_b.min_c + 5.0);  // b is a part of a
+  EXPECT_DOUBLE_EQ(fit.min_c, fit_b.min_c);
+  EXPECT_DOUBLE_EQ(fit.max_c, fit_b.max_c);
+  EXPECT_GT(fit.samples, fit_b.samples);
+  EXPECT_LT(fit.samples, fit_a.samples / 2 + 2 * fit_b.samples);  // a's samples outside b's bins do not count
+}
+
 // A still mpu6050 for 2 hours at 50 Hz (360 000 samples; the white-noise part of the curve does not
 // depend on the rate, and τ up to 720 s reaches the floor), five chips. Noise densities within 10 % of
 // the datasheet's 0.005 °/s/√Hz and 400 µg/√Hz; bias instability within 30 % of the model's, read as

@@ -230,8 +230,8 @@ struct TemperatureFitParams {
 
 struct TemperatureFitResult {
   std::array<AxisTemperatureModel, 3> gyr{}, acc{};
-  double min_c = 0.0, max_c = 0.0;  // °C, validity range (the data's)
-  std::size_t samples = 0;
+  double min_c = 0.0, max_c = 0.0;  // °C, validity range: where every recording has still samples
+  std::size_t samples = 0;          // the still samples in the bins that were fitted
   std::size_t recordings = 1;
   std::vector<TemperatureBin> bins;
   double reference_c = 25.0;
