@@ -69,7 +69,7 @@ std::string delay_text(const std::optional<host::ReferenceDelay>& d) {
                                         d->lever_arm_m.y() * 1e3, d->lever_arm_m.z() * 1e3)
                       : std::string("accelerometer not measurable (no reference positions, or no rotation)"));
   if (const auto l = d->latency_s())
-    out += fmt::format("\n                 estimators' latency {:.2f} ms (--param latency={:.4f})", *l * 1e3,
+    out += fmt::format("\n                 estimators' latency {:.2f} ms (--param latency={:.5f})", *l * 1e3,
                        std::max(0.0, *l));
   return out;
 }

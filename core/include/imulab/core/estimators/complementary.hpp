@@ -55,7 +55,7 @@ class Complementary {
     const detail::AccUse<Scalar>& acc = start.acc;
     UpdateStatus st = UpdateStatus::Ok;
     // The gyro step, q ⊗ exp(ω·dt): a product of unit quaternions, unit to rounding, so it is not
-    // renormalised here but once, after the blend (the bench: 53 → 44 ns); the previous q is the
+    // renormalised here but once, after the blend (the bench: 53 → 48 ns); the previous q is the
     // fallback when a step cannot be normalised.
     const Quaternion<Scalar>& q = state_.q_earth_sensor;
     const Quaternion<Scalar> qw = multiply(q, detail::exp_step(Vec3<Scalar>(s.gyr_sensor_radps * dt)));
