@@ -8,6 +8,7 @@
 #include <Eigen/Dense>
 
 #include "imulab/core/quaternion.hpp"
+#include "imulab/core/rotation.hpp"
 #include "imulab/host/recording.hpp"
 
 namespace imulab::host {
@@ -17,12 +18,6 @@ constexpr double kGravity = 9.80665;
 
 bool valid(const Quatd& q) {
   return std::isfinite(q.w) && std::isfinite(q.x) && std::isfinite(q.y) && std::isfinite(q.z);
-}
-
-Eigen::Matrix3d skew(const Vec3d& v) {
-  Eigen::Matrix3d s;
-  s << 0.0, -v.z(), v.y(), v.z(), 0.0, -v.x(), -v.y(), v.x(), 0.0;
-  return s;
 }
 
 // A signal sampled at the recording's times, read at t_i + τ by linear interpolation. The reader

@@ -43,6 +43,16 @@ constexpr Scalar wrap_pi(Scalar a) {
   return a;
 }
 
+// [v]×, the matrix of the cross product: skew(v)·u = v × u.
+template <typename Scalar>
+Mat3<Scalar> skew(const Vec3<Scalar>& v) {
+  Mat3<Scalar> m;
+  m << Scalar(0), -v.z(), v.y(),  //
+      v.z(), Scalar(0), -v.x(),   //
+      -v.y(), v.x(), Scalar(0);
+  return m;
+}
+
 // R_earth_sensor = R(q), so that v_E = R·v_S. The homogeneous form with s = 2/|q|² is an exact
 // rotation for any non-zero q (slightly non-unit input is not skewed); zero or non-finite q gives NaN.
 // This is the thesis' appendix DCM with its element (2,1) corrected to 2(q1q2 + q3q0) (thesis-notes.md).

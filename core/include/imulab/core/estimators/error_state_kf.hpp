@@ -237,7 +237,7 @@ class ErrorStateKf {
     if (!st_.vel_mps.allFinite()) st_.vel_mps.setZero();
     if (!st_.bias_radps.allFinite()) st_.bias_radps.setZero();
     if (!st_.gyr_scale.allFinite()) st_.gyr_scale.setOnes();
-    st_.gyr_scale = st_.gyr_scale.cwiseMax(Scalar(0.9)).cwiseMin(Scalar(1.1));
+    st_.gyr_scale = held_scale(st_.gyr_scale);
   }
   void reset() {
     st_ = State{};
@@ -259,12 +259,10 @@ class ErrorStateKf {
   const Diagnostics<Scalar>& diagnostics() const { return diag_; }
 
  private:
-  static Mat3<Scalar> skew(const Vec3<Scalar>& v) {
-    Mat3<Scalar> m;
-    m << Scalar(0), -v.z(), v.y(),  //
-        v.z(), Scalar(0), -v.x(),   //
-        -v.y(), v.x(), Scalar(0);
-    return m;
+  // The gyro scale held within ±10 %: a guard against a runaway estimate, far outside any sensor's
+  // tolerance (the correction and set_state both apply it).
+  static Vec3<Scalar> held_scale(const Vec3<Scalar>& k) {
+    return k.cwiseMax(Scalar(0.9)).cwiseMin(Scalar(1.1));
   }
 
   bool detect_rest(const ImuSample<Scalar>& s, Scalar dt, bool acc_usable) {
@@ -440,8 +438,7 @@ class ErrorStateKf {
         detail::renormalised_or(multiply(detail::exp_step(dth), st_.q_earth_sensor), st_.q_earth_sensor);
     st_.vel_mps += dv;
     st_.bias_radps += db;
-    // Held within ±10 %: a guard against a runaway estimate, far outside any sensor's tolerance.
-    st_.gyr_scale = (st_.gyr_scale + dk).cwiseMax(Scalar(0.9)).cwiseMin(Scalar(1.1));
+    st_.gyr_scale = held_scale(Vec3<Scalar>(st_.gyr_scale + dk));
   }
 
   // Caps the variance of the heading error (δθ_z, earth frame) by scaling its row and column.

@@ -199,13 +199,6 @@ class QuaternionEkf {
   const Diagnostics<Scalar>& diagnostics() const { return diag_; }
 
  private:
-  static Mat3<Scalar> skew(const Vec3<Scalar>& v) {
-    Mat3<Scalar> s;
-    s << Scalar(0), -v.z(), v.y(),  //
-        v.z(), Scalar(0), -v.x(),   //
-        -v.y(), v.x(), Scalar(0);
-    return s;
-  }
   void predict(const Vec3<Scalar>& gyr_radps, Scalar dt) {
     const Quaternion<Scalar> d = exp_map(Vec3<Scalar>(gyr_radps * dt));
     const QuatResult<Scalar> qn = normalise(multiply(st_.q, d));
