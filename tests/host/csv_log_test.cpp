@@ -32,7 +32,9 @@ using imulab::host::CsvColumnMapping;
 using imulab::host::CsvField;
 using imulab::host::CsvLogWriter;
 using imulab::host::CsvReadOptions;
+using imulab::host::CsvRecordingWriter;
 using imulab::host::InputError;
+using imulab::host::Metadata;
 using imulab::host::parse_column_mapping;
 using imulab::host::read_csv;
 using imulab::host::read_csv_text;
@@ -412,6 +414,68 @@ TEST(CsvLog, RoundTripIsBitExact) {
       text.find(
           "true_qw,true_qx,true_qy,true_qz,true_pos_x_m,true_pos_y_m,true_pos_z_m,movement,wall_s,raw word"),
       std::string::npos);
+}
+
+// Rows [lo, hi) of `r`, every column kept; metadata only on the first.
+Recording rows_of(const Recording& r, std::size_t lo, std::size_t hi) {
+  Recording c;
+  if (lo == 0) c.meta = r.meta;
+  c.has_sequence = r.has_sequence;
+  c.has_device_time = r.has_device_time;
+  c.has_temperature = r.has_temperature;
+  const auto part = [&](const auto& v) {
+    return std::vector(v.begin() + std::ptrdiff_t(lo), v.begin() + std::ptrdiff_t(hi));
+  };
+  c.samples = part(r.samples);
+  if (!r.mag_sensor_uT.empty()) c.mag_sensor_uT = part(r.mag_sensor_uT);
+  if (!r.truth_q_earth_sensor.empty()) c.truth_q_earth_sensor = part(r.truth_q_earth_sensor);
+  if (!r.truth_pos_m.empty()) c.truth_pos_m = part(r.truth_pos_m);
+  if (!r.movement.empty()) c.movement = part(r.movement);
+  for (const auto& e : r.extra) c.extra.push_back({e.name, part(e.values)});
+  return c;
+}
+
+TEST(CsvLog, ChunkedWritingEqualsTheWholeAndTakesTheFinalMetadata) {
+  TempDir dir;
+  const Recording r = random_recording(3000, 7);
+  write_csv(dir.file("whole.csv"), r);
+  {
+    // A first chunk without rows (an empty block of a reader) tells the metadata, not the columns.
+    Recording empty = rows_of(r, 0, 0);
+    empty.truth_q_earth_sensor.clear();
+    CsvRecordingWriter w(dir.file("chunks.csv"));
+    w.append(empty);
+    w.append(rows_of(r, 0, 1000));
+    w.append(rows_of(r, 1000, 1000));
+    w.append(rows_of(r, 1000, 3000));
+    EXPECT_FALSE(std::filesystem::exists(dir.file("chunks.csv")));  // only at commit
+    w.commit(&r.meta);
+    EXPECT_EQ(w.rows(), 3000U);
+  }
+  EXPECT_EQ(slurp(dir.file("chunks.csv")), slurp(dir.file("whole.csv")));
+
+  // Counters known only at the end go into the header; the rows follow it unchanged.
+  Metadata final_meta = r.meta;
+  final_meta.set("rows_counted", "3000");
+  {
+    CsvRecordingWriter w(dir.file("counted.csv"));
+    w.append(rows_of(r, 0, 2000));
+    w.append(rows_of(r, 2000, 3000));
+    w.commit(&final_meta);
+  }
+  const Recording back = read_csv(dir.file("counted.csv"));
+  EXPECT_EQ(back.meta.get("rows_counted"), "3000");
+  expect_same_recording(r, back);
+
+  // A chunk with other columns is a caller's error; nothing appears at the target.
+  {
+    CsvRecordingWriter w(dir.file("mixed.csv"));
+    w.append(rows_of(r, 0, 10));
+    Recording other = rows_of(r, 10, 20);
+    other.movement.clear();
+    EXPECT_THROW(w.append(other), std::logic_error);
+  }
+  EXPECT_FALSE(std::filesystem::exists(dir.file("mixed.csv")));
 }
 
 TEST(CsvLog, MinimalRecordingRoundTripsWithoutOptionalColumns) {

@@ -1,5 +1,6 @@
-// Raw-log writers (csv_log.hpp): a whole recording at once (write_csv) and the streaming, crash-safe
-// writer of live recording (CsvLogWriter). Numbers in shortest round-trip form.
+// Raw-log writers (csv_log.hpp): a recording chunk by chunk (CsvRecordingWriter; write_csv is its
+// one-chunk case) and the streaming, crash-safe writer of live recording (CsvLogWriter). Numbers in shortest
+// round-trip form.
 #include <fcntl.h>
 #include <unistd.h>
 
@@ -72,13 +73,7 @@ std::string metadata_block(const Metadata& meta) {
   return out;
 }
 
-struct RowLayout {
-  bool sequence = false, device_time = false, temperature = false;
-  bool mag = false, truth_q = false, truth_pos = false, movement = false;
-  std::vector<std::string> extra;
-};
-
-std::string header_row(const RowLayout& l) {
+std::string header_row(const CsvRowColumns& l) {
   std::string out;
   auto col = [&](CsvField f) {
     if (!out.empty()) out += ',';
@@ -154,20 +149,17 @@ void append_sample(std::string& b, const ImuSampled& s, bool seq, bool dev, bool
   }
 }
 
-}  // namespace
-
-void write_csv(const std::string& path, const Recording& r) {
+CsvRowColumns columns_of(const Recording& r, const std::string& path) {
   const std::size_t n = r.samples.size();
   auto check_size = [&](std::size_t size, std::string_view what) {
     if (size != 0 && size != n)
-      throw std::invalid_argument(
-          fmt::format("write_csv {}: {} has {} entries for {} samples", path, what, size, n));
+      throw std::invalid_argument(fmt::format("{}: {} has {} entries for {} samples", path, what, size, n));
   };
   check_size(r.mag_sensor_uT.size(), "mag_sensor_uT");
   check_size(r.truth_q_earth_sensor.size(), "truth_q_earth_sensor");
   check_size(r.truth_pos_m.size(), "truth_pos_m");
   check_size(r.movement.size(), "movement");
-  RowLayout l;
+  CsvRowColumns l;
   l.sequence = r.has_sequence;
   l.device_time = r.has_device_time;
   l.temperature = r.has_temperature;
@@ -177,61 +169,131 @@ void write_csv(const std::string& path, const Recording& r) {
   l.movement = !r.movement.empty();
   for (const auto& e : r.extra) {
     if (e.values.size() != n)
-      throw std::invalid_argument(fmt::format("write_csv {}: extra column '{}' has {} values for {} samples",
-                                              path, e.name, e.values.size(), n));
+      throw std::invalid_argument(fmt::format("{}: extra column '{}' has {} values for {} samples", path,
+                                              e.name, e.values.size(), n));
     l.extra.push_back(e.name);
   }
-  for (std::size_t i = 0; i < n; ++i) check_sample(r.samples[i], l.temperature, i);
-  std::string buf = metadata_block(r.meta) + header_row(l);
+  return l;
+}
 
-  OutputFile out(path);
-  {
-    constexpr std::size_t kChunk = 1U << 20U;
-    buf.reserve(kChunk + 4096);
-    for (std::size_t i = 0; i < n; ++i) {
-      append_sample(buf, r.samples[i], l.sequence, l.device_time, l.temperature);
-      if (l.mag) {
-        for (int k = 0; k < 3; ++k) {
-          buf += ',';
-          append_number(buf, r.mag_sensor_uT[i][k]);
-        }
-      }
-      if (l.truth_q) {
-        const Quatd& q = r.truth_q_earth_sensor[i];
-        for (double v : {q.w, q.x, q.y, q.z}) {
-          buf += ',';
-          append_number(buf, v);
-        }
-      }
-      if (l.truth_pos) {
-        for (int k = 0; k < 3; ++k) {
-          buf += ',';
-          append_number(buf, r.truth_pos_m[i][k]);
-        }
-      }
-      if (l.movement) {
-        buf += ',';
-        append_integer(buf, r.movement[i] != 0 ? 1 : 0);
-      }
-      for (const auto& e : r.extra) {
-        buf += ',';
-        append_number(buf, e.values[i]);
-      }
-      buf += '\n';
-      if (buf.size() >= kChunk) {
-        out.write(buf);
-        buf.clear();
+// Copies `bytes` bytes of the file `from` starting at `offset` to `to`.
+void copy_tail(const std::string& from, std::size_t offset, OutputFile& to) {
+  const int fd = ::open(from.c_str(), O_RDONLY | O_CLOEXEC | O_NOFOLLOW);
+  if (fd < 0) throw_io("cannot reopen", from, errno);
+  std::string block(1U << 20U, '\0');
+  try {
+    for (auto at = static_cast<off_t>(offset);;) {
+      const ssize_t got = ::pread(fd, block.data(), block.size(), at);
+      if (got < 0 && errno == EINTR) continue;
+      if (got < 0) throw_io("cannot read", from, errno);
+      if (got == 0) break;
+      to.write(std::string_view(block.data(), static_cast<std::size_t>(got)));
+      at += got;
+    }
+  } catch (...) {
+    ::close(fd);
+    throw;
+  }
+  close_fd(fd, from);
+}
+
+}  // namespace
+
+void write_csv(const std::string& path, const Recording& r) {
+  CsvRecordingWriter w(path);
+  w.append(r);
+  w.commit();
+}
+
+CsvRecordingWriter::CsvRecordingWriter(std::string path) : path_(std::move(path)) {}
+CsvRecordingWriter::~CsvRecordingWriter() = default;
+
+void CsvRecordingWriter::open(const Metadata& meta, const CsvRowColumns& columns) {
+  buffer_ = metadata_block(meta) + header_row(columns);
+  header_bytes_ = buffer_.size();
+  meta_ = meta;
+  columns_ = columns;
+  out_ = std::make_unique<OutputFile>(path_);
+}
+
+void CsvRecordingWriter::append(const Recording& r) {
+  const CsvRowColumns l = columns_of(r, path_);
+  if (r.samples.empty()) {
+    // Without rows a chunk cannot show its truth, magnetometer or movement columns: the first
+    // chunk with rows decides, and this one's metadata is kept for the header.
+    if (!columns_ && !first_empty_) {
+      first_empty_ = l;
+      meta_ = r.meta;
+    }
+    return;
+  }
+  if (!columns_) {
+    open(first_empty_ ? meta_ : r.meta, l);
+  } else if (l != *columns_) {
+    throw std::logic_error(fmt::format("{}: a chunk with the columns {} after a first with {}", path_,
+                                       header_row(l), header_row(*columns_)));
+  }
+  const std::size_t n = r.samples.size();
+  for (std::size_t i = 0; i < n; ++i) check_sample(r.samples[i], l.temperature, rows_ + i);
+  constexpr std::size_t kFlushBytes = 1U << 20U;
+  buffer_.reserve(kFlushBytes + 4096);
+  for (std::size_t i = 0; i < n; ++i) {
+    append_sample(buffer_, r.samples[i], l.sequence, l.device_time, l.temperature);
+    if (l.mag) {
+      for (int k = 0; k < 3; ++k) {
+        buffer_ += ',';
+        append_number(buffer_, r.mag_sensor_uT[i][k]);
       }
     }
-    out.write(buf);
+    if (l.truth_q) {
+      const Quatd& q = r.truth_q_earth_sensor[i];
+      for (double v : {q.w, q.x, q.y, q.z}) {
+        buffer_ += ',';
+        append_number(buffer_, v);
+      }
+    }
+    if (l.truth_pos) {
+      for (int k = 0; k < 3; ++k) {
+        buffer_ += ',';
+        append_number(buffer_, r.truth_pos_m[i][k]);
+      }
+    }
+    if (l.movement) {
+      buffer_ += ',';
+      append_integer(buffer_, r.movement[i] != 0 ? 1 : 0);
+    }
+    for (const auto& e : r.extra) {
+      buffer_ += ',';
+      append_number(buffer_, e.values[i]);
+    }
+    buffer_ += '\n';
+    if (buffer_.size() >= kFlushBytes) {
+      out_->write(buffer_);
+      buffer_.clear();
+    }
   }
-  out.commit();
+  rows_ += n;
+}
+
+void CsvRecordingWriter::commit(const Metadata* final_meta) {
+  if (!columns_) open(meta_, first_empty_.value_or(CsvRowColumns{}));  // no rows: a header-only file
+  out_->write(buffer_);
+  buffer_.clear();
+  if (final_meta == nullptr || final_meta->entries() == meta_.entries()) {
+    out_->commit();
+    return;
+  }
+  // The header grew or changed: a second file with the final header, the rows copied behind it.
+  OutputFile again(path_);
+  again.write(metadata_block(*final_meta) + header_row(*columns_));
+  copy_tail(out_->temp_path(), header_bytes_, again);
+  again.commit();
 }
 
 CsvLogWriter::CsvLogWriter(const std::string& path, const Metadata& meta, Layout layout,
                            std::chrono::milliseconds flush_interval)
     : path_(path), layout_(std::move(layout)), flush_interval_(flush_interval) {
-  RowLayout l;
+  CsvRowColumns l;
   l.sequence = layout_.sequence;
   l.device_time = layout_.device_time;
   l.temperature = layout_.temperature;

@@ -6,6 +6,7 @@
 
 #include <chrono>
 #include <cstdio>
+#include <memory>
 #include <optional>
 #include <span>
 #include <string>
@@ -65,8 +66,52 @@ Recording read_csv_text(std::string_view text, std::string_view name, const CsvR
 // The dialect read_csv reads the file as: the one named in the options, else the one detected.
 const Dialect& csv_dialect_of(const std::string& path, const CsvReadOptions& options = {});
 
-// Writes a whole recording as an imulab raw log, numbers in shortest round-trip form.
+// Writes a whole recording as an imulab raw log, numbers in shortest round-trip form: a
+// CsvRecordingWriter given the recording as its one chunk.
 void write_csv(const std::string& path, const Recording& recording);
+
+class OutputFile;
+
+// The optional columns of a raw-log row, in the order they are written after time_s.
+struct CsvRowColumns {
+  bool sequence = false, device_time = false, temperature = false;
+  bool mag = false, truth_q = false, truth_pos = false, movement = false;
+  std::vector<std::string> extra;  // names, unit included
+  bool operator==(const CsvRowColumns&) const = default;
+};
+
+// A recording written as an imulab raw log chunk by chunk, in memory that does not grow with its
+// length. The columns are those of the first chunk; every later chunk must have the same. The file
+// appears at commit(), whole (OutputFile: never through a link); a throw before it leaves the target
+// as it was. A sample with a non-finite time, acceleration, rate or temperature is refused with its
+// row number.
+class CsvRecordingWriter {
+ public:
+  explicit CsvRecordingWriter(std::string path);
+  ~CsvRecordingWriter();
+  CsvRecordingWriter(const CsvRecordingWriter&) = delete;
+  CsvRecordingWriter& operator=(const CsvRecordingWriter&) = delete;
+
+  // The first chunk with rows decides the columns and (with the chunks before it) the header.
+  void append(const Recording& chunk);
+  // Renames the file onto the path. `final_meta`, when given and unlike the first chunk's metadata
+  // (a reader's counters known only at the end), replaces it in the header: the rows are then
+  // copied once behind the new header.
+  void commit(const Metadata* final_meta = nullptr);
+  std::size_t rows() const { return rows_; }
+
+ private:
+  void open(const Metadata& meta, const CsvRowColumns& columns);
+
+  std::string path_;
+  std::unique_ptr<OutputFile> out_;
+  std::optional<CsvRowColumns> columns_;      // set by the first chunk with rows
+  std::optional<CsvRowColumns> first_empty_;  // the columns of a first chunk without rows
+  Metadata meta_;                             // as written in the header
+  std::size_t header_bytes_ = 0;
+  std::size_t rows_ = 0;
+  std::string buffer_;
+};
 
 // Streaming raw-log writer for live recording. Rows go to the OS at least every `flush_interval`
 // of wall time, so a crash of the process loses at most that much; the file is valid CSV after
