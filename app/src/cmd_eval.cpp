@@ -13,6 +13,7 @@
 #include <stdexcept>
 #include <string>
 #include <thread>
+#include <utility>
 #include <vector>
 
 #include <fmt/format.h>
@@ -175,6 +176,7 @@ void run_eval(const EvalArgs& args) {
 
   const auto files = dataset_files(args.dataset);
   std::vector<Trial> trials;
+  std::vector<std::pair<std::string, std::string>> skipped;  // trial, why its reference cannot score
   {
     host::Progress progress("reading " + args.dataset, files.size());
     for (const auto& f : files) {
@@ -182,12 +184,20 @@ void run_eval(const EvalArgs& args) {
       Trial t{std::filesystem::path(f).stem().string(),
               std::make_shared<const host::Recording>(
                   host::read_broad_hdf5(f, {.magnetometer = false, .position = false, .extra = false}))};
-      if (!t.rec->has_truth()) throw std::invalid_argument(f + ": no reference orientation (opt_quat)");
-      trials.push_back(std::move(t));
-      progress.update(trials.size());
+      if (auto why = host::reference_problem(*t.rec)) {
+        fmt::print(stderr, "imulab eval: {}: skipped: {}\n", f, *why);
+        skipped.emplace_back(t.name, std::move(*why));
+      } else {
+        trials.push_back(std::move(t));
+      }
+      progress.update(trials.size() + skipped.size());
     }
     progress.finish();
   }
+  if (trials.empty())
+    throw std::invalid_argument(fmt::format(
+        "--dataset {}: none of its {} files has a reference that can score an estimate (see above)",
+        args.dataset, files.size()));
 
   // The grid: the cartesian product of the tuning axes on top of the --param values.
   std::vector<std::vector<host::ParamValue>> sets{base};
@@ -219,6 +229,8 @@ void run_eval(const EvalArgs& args) {
     auto& jt = j["trials"] = nlohmann::json::object();
     for (std::size_t t = 0; t < trials.size(); ++t) jt[trials[t].name] = errors_json(results[best][t]);
     j["mean"] = errors_json(means[best]);
+    auto& js = j["skipped"] = nlohmann::json::object();
+    for (const auto& [name, why] : skipped) js[name] = why;
     if (!axes.empty()) {
       j["tune"]["metric"] = args.metric;
       auto& grid = j["tune"]["grid"] = nlohmann::json::array();
@@ -248,6 +260,7 @@ void run_eval(const EvalArgs& args) {
   }
   const auto& m = means[best];
   fmt::print("  {:<48} {:12.4f} {:12.4f} {:12.4f}\n", "mean", m.inclination_deg, m.heading_deg, m.total_deg);
+  for (const auto& [name, why] : skipped) fmt::print("  {:<48} skipped: {}\n", name, why);
 }
 
 }  // namespace

@@ -5,11 +5,13 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <numbers>
 #include <sstream>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <fmt/format.h>
@@ -139,6 +141,43 @@ TEST(EvalCli, TuneFindsTheBestOfTheGrid) {
       imulab("eval --dataset " + quote(dir.path().string()) + " --estimator mahony --tune kp=0.5,2");
   EXPECT_EQ(text.status, 0) << text.out;
   EXPECT_NE(text.out.find("<- best"), std::string::npos) << text.out;
+}
+
+// A trial whose reference is no unit quaternion (all zero, or scaled) cannot score an estimate: it
+// is named and left out, and the mean is the valid trials'. Without the check the zero reference
+// made every error NaN and the mean NaN (null in JSON), exit 0.
+TEST(EvalCli, ATrialWhoseReferenceIsNoUnitQuaternionIsSkippedAndNamed) {
+  TempDir dir;
+  const std::string csv = dir.file("tilt.csv");
+  ASSERT_EQ(imulab("simulate --model ideal --scenario static-tilt --roll 20 --duration 5 --out " + quote(csv))
+                .status,
+            0);
+  ASSERT_EQ(imulab("convert " + quote(csv) + " " + quote(dir.file("a_good.hdf5"))).status, 0);
+  for (const auto& [name, scale] : {std::pair{"b_zero", 0.0}, std::pair{"c_double", 2.0}}) {
+    host::Recording rec = host::read_csv(csv);
+    ASSERT_TRUE(rec.has_truth());
+    for (auto& q : rec.truth_q_earth_sensor) q = {scale * q.w, scale * q.x, scale * q.y, scale * q.z};
+    const std::string bad_csv = dir.file(std::string(name) + ".csv");
+    host::write_csv(bad_csv, rec);
+    ASSERT_EQ(imulab("convert " + quote(bad_csv) + " " + quote(dir.file(std::string(name) + ".hdf5"))).status,
+              0);
+  }
+  const test::Run r =
+      imulab("eval --json --dataset " + quote(dir.path().string()) + " --estimator madgwick", false);
+  ASSERT_EQ(r.status, 0) << r.out;
+  const auto j = nlohmann::json::parse(r.out);
+  ASSERT_EQ(j["trials"].size(), 1U);
+  ASSERT_TRUE(j["mean"]["inclination_deg"].is_number()) << j.dump();
+  EXPECT_EQ(j["mean"]["inclination_deg"], j["trials"]["a_good"]["inclination_deg"]);
+  ASSERT_EQ(j["skipped"].size(), 2U) << j.dump();
+  EXPECT_NE(j["skipped"]["b_zero"].get<std::string>().find("norm 0"), std::string::npos) << j.dump();
+  EXPECT_NE(j["skipped"]["c_double"].get<std::string>().find("norm 2"), std::string::npos) << j.dump();
+  // Nothing left to evaluate is an error, with each file's reason on stderr.
+  std::filesystem::remove(dir.file("a_good.hdf5"));
+  const test::Run none = imulab("eval --dataset " + quote(dir.path().string()));
+  EXPECT_NE(none.status, 0);
+  EXPECT_NE(none.out.find("b_zero.hdf5: skipped: reference sample 0 has norm 0"), std::string::npos)
+      << none.out;
 }
 
 TEST(FilterCli, WritesTheOrientationCsv) {

@@ -6,6 +6,8 @@
 #include <numbers>
 #include <stdexcept>
 
+#include <fmt/format.h>
+
 #include "imulab/core/orientation_error.hpp"
 #include "imulab/core/quaternion.hpp"
 
@@ -30,6 +32,22 @@ std::vector<Quatd> run_estimator(AnyEstimator& estimator, const Recording& rec) 
   std::vector<Quatd> q(rec.samples.size());
   estimator.run(rec.samples, dt, q);
   return q;
+}
+
+std::optional<std::string> reference_problem(const Recording& rec) {
+  if (!rec.has_truth()) return "no reference orientation";
+  const auto& q = rec.truth_q_earth_sensor;
+  std::size_t scored = 0;
+  for (std::size_t i = 0; i < q.size(); ++i) {
+    const double norm = std::sqrt(q[i].w * q[i].w + q[i].x * q[i].x + q[i].y * q[i].y + q[i].z * q[i].z);
+    if (!std::isfinite(norm)) continue;  // a dropout of the reference
+    if (std::fabs(norm - 1.0) > kReferenceNormTolerance)
+      return fmt::format("reference sample {} has norm {:.6g}, not a unit quaternion (1 ± {:g})", i, norm,
+                         kReferenceNormTolerance);
+    scored += rec.movement.empty() || rec.movement[i] != 0 ? 1 : 0;
+  }
+  if (scored == 0) return "no reference sample in the evaluated (movement) samples";
+  return std::nullopt;
 }
 
 TrialErrors evaluate(AnyEstimator& estimator, const Recording& rec) {

@@ -4,7 +4,9 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <optional>
 #include <span>
+#include <string>
 #include <vector>
 
 #include "imulab/core/orientation_error.hpp"
@@ -36,6 +38,15 @@ TrialErrors broad_errors(std::span<const Quatd> q_est, std::span<const Quatd> q_
 // keeps its final state and diagnostics. The verbs run the pipeline (imulab/pipeline/stages.hpp);
 // this is its plain reference, which the tests compare it with.
 std::vector<Quatd> run_estimator(AnyEstimator& estimator, const Recording& rec);
+
+// How far a reference quaternion's norm may be from 1 (float32 storage rounds it by ~1e-7).
+inline constexpr double kReferenceNormTolerance = 1e-3;
+
+// Why `rec`'s reference cannot score an estimate, or nullopt when it can: it has none; a finite
+// reference sample has a norm outside 1 ± kReferenceNormTolerance (not a unit quaternion: an all-zero
+// reference, columns in another order or unit); no finite reference sample is left in the evaluated
+// (movement) samples. The reason names the first offending sample and its norm.
+std::optional<std::string> reference_problem(const Recording& rec);
 
 // run_estimator + broad_errors against rec.truth_q_earth_sensor and rec.movement. Throws
 // std::invalid_argument naming the recording when it has no reference orientation.
