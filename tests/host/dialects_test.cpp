@@ -198,6 +198,28 @@ TEST(Dialects, MotionCalRawLines) {
   EXPECT_EQ(r.meta.get("text_lines_skipped").value_or(""), "1 (the first at line 2)");
 }
 
+// Raw words are 16-bit registers: a value outside [−32768, 32767] (line noise, two numbers run
+// together) makes the line no sample, skipped and counted, in every raw-word dialect; a unit that
+// is not a count (°/s, g) has no such limit.
+TEST(Dialects, ARawWordOutsideSixteenBitsIsNoSample) {
+  CsvReadOptions o;
+  o.rate_hz = 100.0;
+  const std::string i2cdev =
+      "a/g:\t16384\t-8192\t0\t131\t0\t-262\n"
+      "a/g:\t16384\t-8192\t0\t131131\t0\t-262\n"  // two gyro words glued
+      "a/g:\t0\t0\t-32769\t0\t0\t0\n"             // one below the register's range
+      "a/g:\t-32768\t32767\t16384\t0\t0\t0\n";    // the range's ends are words
+  const Recording r = read(i2cdev, o);
+  ASSERT_EQ(r.size(), 2U);
+  EXPECT_NEAR(r.samples[1].acc_sensor_mps2.x(), -2.0 * kG, 1e-12);
+  EXPECT_EQ(r.meta.get("text_lines_skipped").value_or(""), "2 (the first at line 2)");
+  const auto motioncal = TextLineParser(text_format(dialect_named("motioncal")));
+  EXPECT_TRUE(motioncal.parse("Raw:8192,-4096,0,16,-32,0,100,-50,4000"));
+  EXPECT_FALSE(motioncal.parse("Raw:8192,-4096,0,16,-32,0,100,-50,400000"));  // the magnetometer too
+  const auto playground = TextLineParser(text_format(dialect_named("playground")));
+  EXPECT_FALSE(playground.parse("AcX = 1e21 | AcY = 0 | AcZ = 0 | Tmp = 24.5 | GyX = 0 | GyY = 0 | GyZ = 0"));
+}
+
 // The Playground sketch prints the temperature already in °C (Tmp/340.00+36.53).
 TEST(Dialects, ArduinoPlaygroundLines) {
   const std::string text =

@@ -200,6 +200,22 @@ TextField label_field(const TextFormat& f, std::string_view label) {
   return f.any_label ? field_of_label(label) : TextField::Skip;
 }
 
+// A number counted in 1/N of a unit (an MPU6050 word in LSB, MotionCal's "g/8192") is a 16-bit
+// register: one outside [−32768, 32767] is line noise or digits of two values run together, and the
+// line is not a sample.
+bool words_in_range(const TextFormat& f, const std::array<std::optional<double>, kTextFields>& v) {
+  const auto fits = [&](TextField first, std::size_t n, const Unit& u) {
+    if (u.divisor == 1.0) return true;
+    for (std::size_t k = 0; k < n; ++k) {
+      const auto& x = v[at(first) + k];
+      if (x && !(*x >= -32768.0 && *x <= 32767.0)) return false;
+    }
+    return true;
+  };
+  return fits(TextField::AccX, 3, f.acc) && fits(TextField::GyrX, 3, f.gyr) &&
+         fits(TextField::MagX, 3, f.mag) && fits(TextField::Temp, 1, f.temp);
+}
+
 std::optional<TextSample> parse_with(const TextFormat& f, std::string_view line) {
   if (!f.prefix.empty()) {
     while (!line.empty() && (line.front() == ' ' || line.front() == '\t')) line.remove_prefix(1);
@@ -251,6 +267,7 @@ std::optional<TextSample> parse_with(const TextFormat& f, std::string_view line)
     if (!v[at(fl)]) return std::nullopt;
   for (TextField fl : f.required)
     if (!v[at(fl)]) return std::nullopt;
+  if (!words_in_range(f, v)) return std::nullopt;
   TextSample out;
   ImuSampled& s = out.sample;
   s.time_s = std::numeric_limits<double>::quiet_NaN();
