@@ -227,6 +227,7 @@ void add_info_command(CLI::App& app) {
       }
       stats->add(chunk);
       if (chunk.has_truth()) keep_probe(probe, chunk);
+      return true;
     });
     const host::Dialect* dialect =
         format == host::LogFormat::Csv ? &host::csv_dialect_of(args->file, args->input.csv()) : nullptr;

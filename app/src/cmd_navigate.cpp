@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <functional>
 #include <memory>
 #include <optional>
 #include <stdexcept>
@@ -69,6 +70,18 @@ std::unique_ptr<host::AnyEstimator> navigation_estimator(const NavigateArgs& a) 
                  a.estimator.c_str(), kNavigationMotionVel_mps);
   }
   return host::make_estimator(a.estimator, params);
+}
+
+// What navigate may keep of a log to parse it once (bytes, as approx_bytes counts them).
+constexpr std::size_t kPassCacheBytes = 32U << 20U;
+
+// The memory a chunk's samples and columns take.
+std::size_t approx_bytes(const host::Recording& r) {
+  std::size_t b = r.samples.size() * sizeof(ImuSampled) + r.mag_sensor_uT.size() * sizeof(host::Vec3d) +
+                  r.truth_q_earth_sensor.size() * sizeof(Quatd) + r.truth_pos_m.size() * sizeof(host::Vec3d) +
+                  r.movement.size();
+  for (const auto& e : r.extra) b += e.values.size() * sizeof(double);
+  return b;
 }
 
 void print_error_growth(const NavigateArgs& a) {
@@ -160,21 +173,73 @@ void run(const NavigateArgs& a) {
   if (!a.truth_orientation && !a.drop) est = navigation_estimator(a);
   if (a.out.empty() && !a.drop) throw std::invalid_argument("--out NAV.csv is required");
   host::check_output_path(a.out, {a.in, a.input.calibration});
-  host::Progress progress("reading " + a.in);
-  const auto rec = a.input.load(a.in);  // --calibration applied if given
-  progress.finish();
   if (a.drop) {
+    host::Progress progress("reading " + a.in);
+    const auto rec = a.input.load(a.in);  // a drop is short: the analysis looks at the whole
+    progress.finish();
     print_drop(a, rec);
     if (a.out.empty()) return;
     if (!est && !a.truth_orientation) est = navigation_estimator(a);
   }
-  if (a.truth_orientation && !rec.has_truth())
-    throw std::invalid_argument(fmt::format("{}: --truth-orientation, but the recording has no truth", a.in));
-  const host::nav::NavResult r = a.truth_orientation ? host::nav::navigate(rec, rec.truth_q_earth_sensor, p)
-                                                     : host::nav::navigate(rec, *est, p);
-  host::nav::write_nav_csv(a.out, r.states);
-  const auto& rep = r.report;
-  std::fprintf(stderr, "imulab navigate: %zu samples, g = %.6f m/s², %s", r.states.size(), rep.gravity_mps2,
+  // The log streamed in chunks, calibrated, read again for each pass the navigation needs. The
+  // chunks of a whole pass are kept while they fit in kPassCacheBytes: a log that fits is parsed once.
+  host::ApplyReport applied;
+  std::optional<host::Vec3d> truth_start, truth_end;  // m, the reference position's first and last
+  std::vector<host::Recording> cache;
+  bool cached = false, tried = false;
+  const auto read = [&](const std::function<bool(host::Recording&)>& fn) {
+    truth_start.reset();
+    a.input.read_chunks(
+        a.in,
+        [&](host::Recording& chunk) {
+          if (!chunk.truth_pos_m.empty()) {
+            if (!truth_start) truth_start = chunk.truth_pos_m.front();
+            truth_end = chunk.truth_pos_m.back();
+          }
+          return fn(chunk);
+        },
+        &applied);
+  };
+  const host::nav::RecordingPasses passes = [&](const std::function<bool(const host::Recording&)>& fn) {
+    if (!tried) {  // the first pass tries to keep the whole log
+      tried = true;
+      std::size_t bytes = 0;
+      read([&](host::Recording& chunk) {
+        bytes += approx_bytes(chunk);
+        if (bytes > kPassCacheBytes) return false;
+        cache.push_back(std::move(chunk));
+        return true;
+      });
+      cached = bytes <= kPassCacheBytes;
+      if (!cached) cache = {};
+    }
+    if (!cached) {
+      read([&](host::Recording& chunk) { return fn(chunk); });
+      return;
+    }
+    for (const auto& chunk : cache)
+      if (!fn(chunk)) return;
+  };
+  const host::nav::GivenOrientation truth = [&](std::size_t, const host::Recording& chunk, std::size_t j) {
+    if (chunk.truth_q_earth_sensor.empty())
+      throw std::invalid_argument(
+          fmt::format("{}: --truth-orientation, but the recording has no truth", a.in));
+    return chunk.truth_q_earth_sensor[j];
+  };
+  host::nav::NavCsvWriter writer(a.out);
+  host::nav::NavState last;
+  host::Progress progress("navigating " + a.in);
+  const host::nav::NavReport rep =
+      host::nav::navigate(passes, est.get(), a.truth_orientation ? truth : host::nav::GivenOrientation{}, p,
+                          [&](const host::nav::NavState& s) {
+                            writer.add(s);
+                            last = s;
+                            progress.update(writer.rows());
+                          });
+  writer.commit();
+  progress.finish();
+  warn_correction(a.input.calibration, applied);
+  std::fprintf(stderr, "imulab navigate: %zu samples, g = %.6f m/s², %s", writer.rows(), rep.gravity_mps2,
                rep.aligned ? "aligned" : rep.alignment_note.c_str());
   if (rep.aligned)
     std::fprintf(stderr, " (gyro bias %.4g %.4g %.4g rad/s)", rep.gyr_bias_radps.x(), rep.gyr_bias_radps.y(),
@@ -186,8 +251,8 @@ void run(const NavigateArgs& a) {
   if (rep.gaps + rep.skipped > 0) std::fprintf(stderr, ", %zu gaps, %zu skipped", rep.gaps, rep.skipped);
   std::fprintf(stderr, "\n");
   // With a truth position, the error at the end (what the tests and docs quote).
-  if (!rec.truth_pos_m.empty() && !r.states.empty()) {
-    const host::Vec3d e = r.states.back().pos_m - (rec.truth_pos_m.back() - rec.truth_pos_m.front());
+  if (truth_start && truth_end && writer.rows() > 0) {
+    const host::Vec3d e = last.pos_m - (*truth_end - *truth_start);
     if (std::isfinite(e.norm()))
       fmt::print("final position error {:.4f} m (east {:.4f}, north {:.4f}, up {:.4f}) against the truth\n",
                  e.norm(), e.x(), e.y(), e.z());

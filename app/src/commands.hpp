@@ -27,10 +27,11 @@ struct InputOptions {
   // Loads a recording with these options and applies --calibration if given (warnings to stderr).
   host::Recording load(const std::string& path) const;
   // The same in chunks (host::LogChunkReader: memory flat in a CSV's size): `chunk` gets each in
-  // order, calibrated when asked; the first carries the file's metadata. Returns the reader's
-  // metadata with its counters over the whole file.
-  host::Metadata read_chunks(const std::string& path,
-                             const std::function<void(host::Recording&)>& chunk) const;
+  // order, calibrated when asked, and returns false to stop; the first carries the file's metadata.
+  // Returns the reader's metadata with its counters over the chunks read. The calibration's warning
+  // (temperature range) goes to stderr, or into `applied` when given.
+  host::Metadata read_chunks(const std::string& path, const std::function<bool(host::Recording&)>& chunk,
+                             host::ApplyReport* applied = nullptr) const;
   // --calibration as the pipeline's correction stage; nullptr without it.
   std::shared_ptr<const host::SampleCorrection> correction() const;
 };

@@ -54,7 +54,8 @@ host::Recording InputOptions::load(const std::string& path) const {
 }
 
 host::Metadata InputOptions::read_chunks(const std::string& path,
-                                         const std::function<void(host::Recording&)>& chunk) const {
+                                         const std::function<bool(host::Recording&)>& chunk,
+                                         host::ApplyReport* applied) const {
   host::LogChunkReader reader(path, csv());
   const auto corr = correction();
   host::ApplyReport report;
@@ -64,12 +65,15 @@ host::Metadata InputOptions::read_chunks(const std::string& path,
       if (first) host::annotate_correction(c.meta, corr.get(), path);
       for (auto& s : c.samples) report.add(corr->apply(s), s.temperature_c);
     }
-    chunk(c);
+    if (!chunk(c)) break;
   }
   host::Metadata meta = reader.metadata();
   if (corr) {
     host::annotate_correction(meta, corr.get(), path);
-    warn_correction(calibration, report);
+    if (applied != nullptr)
+      *applied = report;
+    else
+      warn_correction(calibration, report);
   }
   return meta;
 }

@@ -10,6 +10,7 @@
 #include <fstream>
 #include <iterator>
 #include <string>
+#include <vector>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -168,13 +169,36 @@ TEST(Cli, NoVerbWritesOverItsInput) {
 
 // `info` streams a CSV: a log of 2·10⁶ rows (~150 MB) is read in blocks, so the process holds far
 // less than the file (it used to map and hold all of it: above 150 MB).
-TEST(Cli, InfoHoldsLittleOfALongCsv) {
+// Peak resident memory of `imulab ARGS...` in MB (ru_maxrss of the child), its stdout discarded;
+// fails the test unless it exits 0.
+double peak_rss_mb(const std::vector<std::string>& args) {
+  const std::string bin = imulab::test::imulab_binary();
+  std::vector<char*> argv{const_cast<char*>(bin.c_str())};
+  for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+  argv.push_back(nullptr);
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    const int null = ::open("/dev/null", O_WRONLY);
+    ::dup2(null, 1);
+    ::execv(bin.c_str(), argv.data());
+    ::_exit(127);
+  }
+  int status = 0;
+  struct rusage usage {};
+  EXPECT_GE(pid, 0);
+  EXPECT_EQ(::wait4(pid, &status, 0, &usage), pid);
+  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << args.front();
+  return double(usage.ru_maxrss) / 1024.0;  // ru_maxrss is in KiB
+}
+
+TEST(Cli, InfoConvertAndNavigateHoldLittleOfALongCsv) {
 #if defined(__SANITIZE_ADDRESS__)
   GTEST_SKIP() << "under AddressSanitizer the peak memory is its shadow and quarantine (410 MB here), not "
                   "imulab's: the release run measures it";
 #endif
   imulab::test::TempDir dir;
   const std::string log = dir.file("long.csv");
+  constexpr int kRows = 2'000'000;
   {
     std::FILE* f = std::fopen(log.c_str(), "wb");
     ASSERT_NE(f, nullptr);
@@ -182,27 +206,34 @@ TEST(Cli, InfoHoldsLittleOfALongCsv) {
         "# sample_rate_hz: 1000\ntime_s,seq,acc_x_mps2,acc_y_mps2,acc_z_mps2,gyr_x_radps,gyr_y_radps,"
         "gyr_z_radps,temp_c\n",
         f);
-    for (int i = 0; i < 2'000'000; ++i)
+    for (int i = 0; i < kRows; ++i)
       std::fprintf(f, "%.3f,%d,0.01000,-0.02000,9.80665,0.001000,-0.002000,0.100000,25.0\n", i / 1000.0, i);
     ASSERT_EQ(std::fclose(f), 0);
   }
-  const std::string bin = imulab::test::imulab_binary();
-  const pid_t pid = ::fork();
-  ASSERT_GE(pid, 0);
-  if (pid == 0) {
-    const int null = ::open("/dev/null", O_WRONLY);
-    ::dup2(null, 1);
-    ::execl(bin.c_str(), bin.c_str(), "info", log.c_str(), static_cast<char*>(nullptr));
-    ::_exit(127);
+  const double file_mb = double(std::filesystem::file_size(log)) / 1e6;
+  // The file is 148 MB; a verb that holds the recording needs more than that (an ImuSampled alone is
+  // 80 bytes a row). 60–85 MB measured for info, convert and navigate.
+  const double info_mb = peak_rss_mb({"info", log});
+  std::printf("[ figures  ] info on %.0f MB: peak RSS %.1f MB\n", file_mb, info_mb);
+  EXPECT_LT(info_mb, 120.0);
+  const std::string out = dir.file("copy.csv");
+  const double convert_mb = peak_rss_mb({"convert", log, out});
+  std::printf("[ figures  ] convert on %.0f MB: peak RSS %.1f MB\n", file_mb, convert_mb);
+  EXPECT_LT(convert_mb, 120.0);
+  const double navigate_mb = peak_rss_mb({"navigate", "--in", log, "--out", dir.file("nav.csv")});
+  std::printf("[ figures  ] navigate on %.0f MB: peak RSS %.1f MB\n", file_mb, navigate_mb);
+  EXPECT_LT(navigate_mb, 120.0);
+  // Every row arrived, the last one whole.
+  std::ifstream in(out);
+  std::string line, last;
+  std::size_t rows = 0;
+  while (std::getline(in, line)) {
+    if (line.empty() || line[0] == '#') continue;
+    ++rows;
+    last = line;
   }
-  int status = 0;
-  struct rusage usage {};
-  ASSERT_EQ(::wait4(pid, &status, 0, &usage), pid);
-  ASSERT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0);
-  const double peak_mb = double(usage.ru_maxrss) / 1024.0;  // ru_maxrss is in KiB
-  std::printf("[ figures  ] info on %.0f MB: peak RSS %.1f MB\n",
-              double(std::filesystem::file_size(log)) / 1e6, peak_mb);
-  EXPECT_LT(peak_mb, 120.0);  // the file is 148 MB; 60–85 MB measured
+  EXPECT_EQ(rows, std::size_t(kRows) + 1);  // and the header
+  EXPECT_EQ(last.rfind("1999.999,1999999,", 0), 0U) << last;
 }
 
 }  // namespace

@@ -5,7 +5,9 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <functional>
 #include <iterator>
+#include <memory>
 #include <numbers>
 #include <stdexcept>
 
@@ -14,6 +16,7 @@
 #include "imulab/analysis/evaluation.hpp"
 #include "imulab/core/rotation.hpp"
 #include "imulab/io/output_file.hpp"
+#include "imulab/io/stream_clock.hpp"
 #include "imulab/sim/scenario.hpp"
 #include "imulab/sim/simulator.hpp"
 
@@ -46,27 +49,60 @@ struct Alignment {
   Vec3d gyr_bias = Vec3d::Zero(), acc_bias = Vec3d::Zero();
 };
 
-Alignment align(const Recording& rec, const NavParams& p, double g, const Vec3d& earth_rate_enu) {
+// The recording read from its start as often as a step of the navigation needs it: each sample with
+// its index and its step (StepClock at the rate of the first chunk, as sample_steps()).
+class Reader {
+ public:
+  explicit Reader(const RecordingPasses& passes) : passes_(passes) {
+    passes_([&](const Recording& c) {
+      rate_ = recorded_rate_hz(c.meta, c.samples);
+      return false;  // the first chunk tells the rate
+    });
+  }
+  // fn(i, sample, dt, chunk, j) → false stops the pass.
+  template <typename Fn>
+  void each(Fn&& fn) {
+    StepClock clock(rate_);
+    std::size_t i = 0;
+    passes_([&](const Recording& c) {
+      for (std::size_t j = 0; j < c.samples.size(); ++j, ++i)
+        if (!fn(i, c.samples[j], clock.step(c.samples[j].time_s), c, j)) return false;
+      return true;
+    });
+  }
+  // s; 0 when the recording states no rate and its first samples do not show one.
+  double nominal_dt() const { return rate_ ? 1.0 / *rate_ : 0.0; }
+
+ private:
+  const RecordingPasses& passes_;
+  std::optional<double> rate_;
+};
+
+Alignment align(Reader& rd, const NavParams& p, double g, const Vec3d& earth_rate_enu) {
   Alignment a;
   if (!(p.align_s > 0.0)) {
     a.note = "alignment off";
     return a;
   }
-  if (rec.size() < 2) {
+  double t0 = 0.0;
+  Vec3d sf = Vec3d::Zero(), sw = Vec3d::Zero(), sf2 = Vec3d::Zero(), sw2 = Vec3d::Zero();
+  std::size_t n = 0, seen = 0;
+  rd.each([&](std::size_t i, const ImuSampled& s, double, const Recording&, std::size_t) {
+    ++seen;
+    if (i == 0) t0 = s.time_s;
+    if (s.time_s - t0 >= p.align_s) return seen < 2;  // the window is over (read on to tell "too few")
+    if (finite(s.acc_sensor_mps2) && finite(s.gyr_sensor_radps)) {
+      sf += s.acc_sensor_mps2;
+      sw += s.gyr_sensor_radps;
+      sf2 += s.acc_sensor_mps2.cwiseProduct(s.acc_sensor_mps2);
+      sw2 += s.gyr_sensor_radps.cwiseProduct(s.gyr_sensor_radps);
+      ++n;
+    }
+    return true;
+  });
+  if (seen < 2) {
     a.note = "too few samples to align";
     return a;
-  }
-  const double t0 = rec.samples.front().time_s;
-  Vec3d sf = Vec3d::Zero(), sw = Vec3d::Zero(), sf2 = Vec3d::Zero(), sw2 = Vec3d::Zero();
-  std::size_t n = 0;
-  for (const auto& s : rec.samples) {
-    if (s.time_s - t0 >= p.align_s) break;
-    if (!finite(s.acc_sensor_mps2) || !finite(s.gyr_sensor_radps)) continue;
-    sf += s.acc_sensor_mps2;
-    sw += s.gyr_sensor_radps;
-    sf2 += s.acc_sensor_mps2.cwiseProduct(s.acc_sensor_mps2);
-    sw2 += s.gyr_sensor_radps.cwiseProduct(s.gyr_sensor_radps);
-    ++n;
   }
   if (n < 10) {
     a.note = fmt::format("only {} samples in the first {} s: not aligned", n, p.align_s);
@@ -95,139 +131,254 @@ Alignment align(const Recording& rec, const NavParams& p, double g, const Vec3d&
   return a;
 }
 
-// Rest flags from the navigation-frame acceleration and the corrected rate (RestParams).
-std::vector<std::uint8_t> detect_rest(const std::vector<Vec3d>& acc_nav, const std::vector<Vec3d>& gyr,
-                                      double dt, const RestParams& p) {
-  const std::size_t n = acc_nav.size();
-  std::vector<std::uint8_t> rest(n, 0);
-  if (n == 0 || !(dt > 0.0)) return rest;
-  std::vector<double> ca(n + 1, 0.0), cg(n + 1, 0.0), cn(n + 1, 0.0);  // prefix sums
-  for (std::size_t i = 0; i < n; ++i) {
-    const bool ok = finite(acc_nav[i]) && finite(gyr[i]);
-    ca[i + 1] = ca[i] + (ok ? acc_nav[i].squaredNorm() : 0.0);
-    cg[i + 1] = cg[i] + (ok ? gyr[i].squaredNorm() : 0.0);
-    cn[i + 1] = cn[i] + (ok ? 1.0 : 0.0);
+// What an orientation pass gives for sample i: its time, the orientation after it (its rate covers
+// the step ending at t_i, causal as the chip's and the simulator's, so this is the orientation at
+// t_i, where the specific force was sensed), the corrected specific force and rate.
+struct NavInput {
+  std::size_t i = 0;
+  double time_s = 0.0;
+  Quatd q;
+  Vec3d acc, gyr;
+};
+
+// The rest flags of RestParams from a stream of navigation-frame accelerations (gravity removed) and
+// corrected rates: the window's means as differences of running sums, of which the last window's
+// worth is kept.
+class RestDetector {
+ public:
+  RestDetector(double dt, const RestParams& p)
+      : ok_(dt > 0.0),
+        half_(static_cast<std::size_t>(std::max(1.0, std::round(p.window_s / dt / 2.0)))),
+        la_(p.acc_rms_mps2 * p.acc_rms_mps2),
+        lg_(p.gyr_rms_radps * p.gyr_rms_radps),
+        min_run_(ok_ ? static_cast<std::size_t>(std::ceil(p.min_rest_s / dt)) : 0),
+        ring_(ok_ ? 2 * half_ + 2 : 1) {}
+
+  void add(const Vec3d& acc_nav, const Vec3d& gyr) {
+    ++n_;
+    if (!ok_) return;
+    const bool usable = finite(acc_nav) && finite(gyr);
+    Sums next = at(n_ - 1);
+    next.a += usable ? acc_nav.squaredNorm() : 0.0;
+    next.g += usable ? gyr.squaredNorm() : 0.0;
+    next.n += usable ? 1.0 : 0.0;
+    at(n_) = next;
+    if (n_ > half_) decide(n_ - half_ - 1, n_);  // its window has all its samples
   }
-  const auto half = static_cast<std::size_t>(std::max(1.0, std::round(p.window_s / dt / 2.0)));
-  const double la = p.acc_rms_mps2 * p.acc_rms_mps2, lg = p.gyr_rms_radps * p.gyr_rms_radps;
-  for (std::size_t i = 0; i < n; ++i) {
-    const std::size_t lo = i >= half ? i - half : 0, hi = std::min(n, i + half + 1);
-    const double m = cn[hi] - cn[lo];
-    if (m < 1.0) continue;
-    rest[i] = (ca[hi] - ca[lo]) / m < la && (cg[hi] - cg[lo]) / m < lg ? 1 : 0;
-  }
-  // Runs shorter than min_rest_s are motion (a turning point of a swing, not a stop).
-  const auto min_run = static_cast<std::size_t>(std::ceil(p.min_rest_s / dt));
-  for (std::size_t i = 0; i < n;) {
-    if (rest[i] == 0) {
-      ++i;
-      continue;
+
+  // One flag per sample added; runs shorter than min_rest_s are motion (a turning point of a swing,
+  // not a stop).
+  std::vector<std::uint8_t> finish() {
+    if (!ok_) return std::vector<std::uint8_t>(n_, 0);
+    for (std::size_t i = rest_.size(); i < n_; ++i) decide(i, n_);
+    for (std::size_t i = 0; i < n_;) {
+      if (rest_[i] == 0) {
+        ++i;
+        continue;
+      }
+      std::size_t j = i;
+      while (j < n_ && rest_[j] != 0) ++j;
+      if (j - i < min_run_)
+        std::fill(rest_.begin() + std::ptrdiff_t(i), rest_.begin() + std::ptrdiff_t(j), 0);
+      i = j;
     }
-    std::size_t j = i;
-    while (j < n && rest[j] != 0) ++j;
-    if (j - i < min_run) std::fill(rest.begin() + std::ptrdiff_t(i), rest.begin() + std::ptrdiff_t(j), 0);
-    i = j;
+    return std::move(rest_);
   }
-  return rest;
+
+ private:
+  struct Sums {
+    double a = 0.0, g = 0.0, n = 0.0;  // of |a|², |ω|² and the usable samples before index k
+  };
+  Sums& at(std::size_t k) { return ring_[k % ring_.size()]; }
+  // Sample i over the window [i − half, i + half] cut at the ends; hi is one past it.
+  void decide(std::size_t i, std::size_t hi) {
+    const std::size_t lo = i >= half_ ? i - half_ : 0;
+    const Sums& h = at(hi);
+    const Sums& l = at(lo);
+    const double m = h.n - l.n;
+    rest_.push_back(m >= 1.0 && (h.a - l.a) / m < la_ && (h.g - l.g) / m < lg_ ? 1 : 0);
+  }
+
+  bool ok_;
+  std::size_t half_;
+  double la_, lg_;
+  std::size_t min_run_;
+  std::vector<Sums> ring_;
+  std::size_t n_ = 0;
+  std::vector<std::uint8_t> rest_;
+};
+
+// A motion between two rests and the constant acceleration error that leaves its velocity at zero
+// at the next rest.
+struct Motion {
+  std::size_t first = 0, last = 0;  // sample indices
+  Vec3d correction_mps2 = Vec3d::Zero();
+};
+
+// One integration pass: gravity removal, the trapezoidal rule, zero-velocity updates at rest, the
+// motions' corrections subtracted; states to `out`. It also finds, from the velocity each rest
+// sample had before its reset, the corrections that a second pass applies.
+class Integrator {
+ public:
+  Integrator(const NavParams& p, NavReport report, const Vec3d& earth_rate_enu,
+             const std::vector<std::uint8_t>& rest, const std::vector<Motion>& corrections,
+             const StateSink& out)
+      : p_(p),
+        report_(std::move(report)),
+        g_enu_(0.0, 0.0, -report_.gravity_mps2),
+        omega_e_(earth_rate_enu),
+        rest_(rest),
+        corrections_(corrections),
+        out_(out) {}
+
+  void add(const NavInput& in) {
+    const std::size_t i = in.i;
+    const bool at_rest = rest_[i] != 0;
+    NavState st;
+    st.time_s = in.time_s;
+    st.q_earth_sensor = in.q;
+    st.rest = at_rest;
+    report_.rest_samples += rest_[i];
+    double stepped = 0.0;  // the step integrated into this sample (0: a start, skip or gap)
+    Vec3d a = rotate(in.q, in.acc) + g_enu_;           // C·f + g_E
+    if (p_.earth_rate) a -= 2.0 * omega_e_.cross(v_);  // Coriolis, with the last velocity
+    while (next_ < corrections_.size() && corrections_[next_].last < i) ++next_;
+    const Vec3d corr = next_ < corrections_.size() && corrections_[next_].first <= i
+                           ? corrections_[next_].correction_mps2
+                           : Vec3d::Zero();
+    const double t = in.time_s;
+    const bool usable = finite(a) && std::isfinite(t);
+    if (!usable) {
+      ++report_.skipped;
+    } else if (!have_prev_) {
+      have_prev_ = true;  // the start: at rest at the origin
+      a_prev_ = a;
+      t_prev_ = t;
+    } else {
+      const double dt = t - t_prev_;
+      if (!(dt > 0.0)) {
+        ++report_.skipped;
+      } else if (dt > p_.max_gap_s) {
+        ++report_.gaps;  // not integrated over: coast
+        pos_ += v_ * dt;
+        a_prev_ = a;
+        t_prev_ = t;
+      } else {
+        const Vec3d v_new = v_ + (0.5 * (a_prev_ + a) - corr) * dt;
+        pos_ += 0.5 * (v_ + v_new) * dt;
+        v_ = v_new;
+        a_prev_ = a;
+        t_prev_ = t;
+        stepped = dt;
+      }
+    }
+    const Vec3d residual = v_;  // the velocity before a zero-velocity reset
+    if (p_.zupt && at_rest) {
+      v_.setZero();
+      ++report_.zupt_updates;
+    }
+    st.pos_m = pos_;
+    st.vel_mps = v_;
+    if (out_) out_(st);
+    // A rest after a motion: the velocity it reached is that motion's integrated error.
+    if (at_rest) {
+      if (last_rest_ != kNone && i > last_rest_ + 1) {
+        const double span = span_ + stepped;
+        if (span > 0.0 && finite(residual)) motions_.push_back({last_rest_ + 1, i, residual / span});
+      }
+      last_rest_ = i;
+      span_ = 0.0;
+    } else {
+      span_ += stepped;
+    }
+  }
+
+  const NavReport& report() const { return report_; }
+  const std::vector<Motion>& motions() const { return motions_; }
+
+ private:
+  static constexpr std::size_t kNone = static_cast<std::size_t>(-1);
+  const NavParams& p_;
+  NavReport report_;
+  Vec3d g_enu_, omega_e_;
+  const std::vector<std::uint8_t>& rest_;
+  const std::vector<Motion>& corrections_;
+  const StateSink& out_;
+  std::size_t next_ = 0;  // the correction that applies next
+  Vec3d v_ = Vec3d::Zero(), pos_ = Vec3d::Zero(), a_prev_ = Vec3d::Zero();
+  bool have_prev_ = false;
+  double t_prev_ = 0.0;
+  std::size_t last_rest_ = kNone;
+  double span_ = 0.0;  // s, integrated since the last rest
+  std::vector<Motion> motions_;
+};
+
+using InputSink = std::function<void(const NavInput&)>;
+
+// One pass of the estimator from the alignment; `rest` (if given, one flag per sample) marks where to
+// level and re-estimate the gyro bias. Returns the rests levelled.
+std::size_t estimator_pass(Reader& rd, AnyEstimator& estimator, const Alignment& al, const NavParams& p,
+                           const Vec3d& omega_e, const std::vector<std::uint8_t>* rest,
+                           const InputSink& out) {
+  if (al.ok)
+    estimator.reset(al.q0);
+  else
+    estimator.reset();
+  const auto min_level =
+      static_cast<std::size_t>(std::ceil(p.rest_level_min_s / std::max(rd.nominal_dt(), 1e-9)));
+  Vec3d gyr_bias = al.gyr_bias, sum_f = Vec3d::Zero(), sum_w = Vec3d::Zero();
+  std::size_t run = 0, levellings = 0;
+  rd.each([&](std::size_t i, const ImuSampled& sample, double dt, const Recording&, std::size_t) {
+    ImuSampled s = sample;
+    s.acc_sensor_mps2 -= al.acc_bias;
+    const Vec3d raw_w = s.gyr_sensor_radps;
+    s.gyr_sensor_radps -= gyr_bias;
+    // The earth rate seen in the sensor frame, with the orientation at the step's start (ENU is not
+    // inertial).
+    const Quatd before = estimator.orientation();
+    const Vec3d earth_s = p.earth_rate ? rotate_inverse(before, omega_e) : Vec3d::Zero();
+    s.gyr_sensor_radps -= earth_s;
+    estimator.update(s, dt);
+    out({i, s.time_s, estimator.orientation(), s.acc_sensor_mps2, s.gyr_sensor_radps});
+    if (rest == nullptr || i >= rest->size()) return true;
+    const bool at_rest = (*rest)[i] != 0;
+    if (at_rest && finite(s.acc_sensor_mps2) && finite(raw_w)) {
+      sum_f += s.acc_sensor_mps2;
+      sum_w += raw_w - earth_s;
+      ++run;
+    }
+    const bool run_ends = at_rest && (i + 1 == rest->size() || (*rest)[i + 1] == 0);
+    if (run_ends && run >= min_level && run > 0) {
+      const double m = static_cast<double>(run);
+      const auto tilt = tilt_from_accel(Vec3d(sum_f / m));
+      if (tilt.status == MathStatus::Ok) {
+        const double yaw = to_euler_zyx(estimator.orientation()).yaw_rad;
+        estimator.reset(to_quaternion(EulerZyx<double>{tilt.roll_rad, tilt.pitch_rad, yaw}));
+        if (p.align_gyro_bias) gyr_bias = sum_w / m;
+        ++levellings;
+      }
+    }
+    if (!at_rest || run_ends) {
+      sum_f.setZero();
+      sum_w.setZero();
+      run = 0;
+    }
+    return true;
+  });
+  return levellings;
 }
 
-// The common part: orientation per sample given, corrected samples given; gravity removal, rest
-// detection, integration.
-NavResult integrate(const Recording& rec, const std::vector<Quatd>& q, const std::vector<Vec3d>& acc,
-                    const std::vector<Vec3d>& gyr, const NavParams& p, NavReport report,
-                    const Vec3d& earth_rate_enu) {
-  const std::size_t n = rec.size();
-  const Vec3d g_enu(0.0, 0.0, -report.gravity_mps2);
-  std::vector<Vec3d> acc_nav(n);
-  for (std::size_t i = 0; i < n; ++i) acc_nav[i] = rotate(q[i], acc[i]) + g_enu;  // C·f + g_E
-  const std::vector<std::uint8_t> rest = detect_rest(acc_nav, gyr, nominal_dt(rec), p.rest);
-
-  NavResult r;
-  r.states.resize(n);
-  // One integration pass. corr[i] (m/s²) is subtracted from the acceleration over the step ending at
-  // sample i; residual[i] receives the velocity sample i had before its zero-velocity reset, and
-  // stepped[i] the length of the step integrated into it (0: none, a start, skip or gap).
-  std::vector<Vec3d> corr(n, Vec3d::Zero()), residual(n, Vec3d::Zero());
-  std::vector<double> stepped(n, 0.0);
-  auto pass = [&](NavReport rep) {
-    Vec3d v = Vec3d::Zero(), pos = Vec3d::Zero(), a_prev = Vec3d::Zero();
-    bool have_prev = false;
-    double t_prev = 0.0;
-    for (std::size_t i = 0; i < n; ++i) {
-      NavState& st = r.states[i];
-      const double t = rec.samples[i].time_s;
-      st.time_s = t;
-      st.q_earth_sensor = q[i];
-      st.rest = rest[i] != 0;
-      rep.rest_samples += rest[i];
-      stepped[i] = 0.0;
-      Vec3d a = acc_nav[i];
-      if (p.earth_rate) a -= 2.0 * earth_rate_enu.cross(v);  // Coriolis, with the last velocity
-      const bool usable = finite(a) && std::isfinite(t);
-      if (!usable) {
-        ++rep.skipped;
-      } else if (!have_prev) {
-        have_prev = true;  // the start: at rest at the origin
-        a_prev = a;
-        t_prev = t;
-      } else {
-        const double dt = t - t_prev;
-        if (!(dt > 0.0)) {
-          ++rep.skipped;
-        } else if (dt > p.max_gap_s) {
-          ++rep.gaps;  // not integrated over: coast
-          pos += v * dt;
-          a_prev = a;
-          t_prev = t;
-        } else {
-          const Vec3d v_new = v + (0.5 * (a_prev + a) - corr[i]) * dt;
-          pos += 0.5 * (v + v_new) * dt;
-          v = v_new;
-          a_prev = a;
-          t_prev = t;
-          stepped[i] = dt;
-        }
-      }
-      residual[i] = v;
-      if (p.zupt && rest[i] != 0) {
-        v.setZero();
-        ++rep.zupt_updates;
-      }
-      st.pos_m = pos;
-      st.vel_mps = v;
-    }
-    return rep;
-  };
-  NavReport first = pass(report);
-  if (!(p.zupt && p.zupt_drift)) {
-    r.report = std::move(first);
-    return r;
-  }
-  // Every motion between two rests starts and ends at zero velocity, so the velocity left at the
-  // first rest sample after it is that motion's integrated error. Removed as a constant acceleration
-  // error over the motion (a velocity error growing linearly, zero at both rests): exact for a constant
-  // accelerometer or levelling error, it halves the position error of a linearly drifting tilt
-  // (g·b·T³/6 → g·b·T³/12) and of the accelerometer's velocity random walk (σ over the motion
-  // N·√(T³/3) → N·√(T³/12), the Brownian bridge). The rests are known from the whole recording:
-  // offline, as the levelling.
-  std::size_t drifts = 0;
-  constexpr std::size_t kNone = static_cast<std::size_t>(-1);
-  for (std::size_t i = 0, last_rest = kNone; i < n; ++i) {
-    if (rest[i] == 0) continue;
-    if (last_rest != kNone && i > last_rest + 1) {
-      double span = 0.0;
-      for (std::size_t j = last_rest + 1; j <= i; ++j) span += stepped[j];
-      if (span > 0.0 && finite(residual[i])) {
-        const Vec3d c = residual[i] / span;
-        for (std::size_t j = last_rest + 1; j <= i; ++j) corr[j] = c;
-        ++drifts;
-      }
-    }
-    last_rest = i;
-  }
-  report.drift_corrections = drifts;
-  r.report = pass(report);
-  return r;
+// The given orientation of each sample (the gyro then serves only the rest detection).
+void given_pass(Reader& rd, const GivenOrientation& q_of, const Alignment& al, const NavParams& p,
+                const Vec3d& omega_e, const InputSink& out) {
+  rd.each([&](std::size_t i, const ImuSampled& s, double, const Recording& chunk, std::size_t j) {
+    const Quatd q = q_of(i, chunk, j);
+    const Vec3d acc = s.acc_sensor_mps2 - al.acc_bias;
+    Vec3d gyr = s.gyr_sensor_radps - al.gyr_bias;
+    if (p.earth_rate && finite(gyr)) gyr -= rotate_inverse(q, omega_e);
+    out({i, s.time_s, q, acc, gyr});
+    return true;
+  });
 }
 
 void check_params(const NavParams& p) {
@@ -271,111 +422,89 @@ double gravity_for(const NavParams& p) {
   return p.latitude_deg ? normal_gravity_mps2(*p.latitude_deg, p.height_m) : kStandardGravity_mps2;
 }
 
-NavResult navigate(const Recording& rec, AnyEstimator& estimator, const NavParams& p) {
+NavReport navigate(const RecordingPasses& passes, AnyEstimator* estimator, const GivenOrientation& given,
+                   const NavParams& p, const StateSink& out) {
   check_params(p);
+  if (estimator == nullptr && !given)
+    throw std::invalid_argument("navigate: neither an estimator nor orientations");
+  Reader rd(passes);
   NavReport report;
   report.gravity_mps2 = gravity_for(p);
   const Vec3d omega_e = p.earth_rate ? earth_rate_enu_radps(*p.latitude_deg) : Vec3d::Zero();
-  const Alignment al = align(rec, p, report.gravity_mps2, omega_e);
+  const Alignment al = align(rd, p, report.gravity_mps2, omega_e);
   report.aligned = al.ok;
   report.alignment_note = al.note;
   report.gyr_bias_radps = al.gyr_bias;
   report.acc_bias_mps2 = al.acc_bias;
+  const Vec3d g_enu(0.0, 0.0, -report.gravity_mps2);
 
-  const std::size_t n = rec.size();
-  std::vector<Quatd> q(n);
-  std::vector<Vec3d> acc(n), gyr(n);
-  const std::vector<double> dt = sample_steps(rec);
-  const auto min_level =
-      static_cast<std::size_t>(std::ceil(p.rest_level_min_s / std::max(nominal_dt(rec), 1e-9)));
-  // One pass of the estimator; `rest` (if given) marks where to level and re-estimate the gyro bias.
-  auto pass = [&](const std::vector<std::uint8_t>* rest) {
-    if (al.ok)
-      estimator.reset(al.q0);
+  // The orientation pass, as often as needed: the estimator's is deterministic, so a pass repeated
+  // with the same rest flags gives the same orientations bit for bit, and nothing is kept per sample
+  // but the rest flags (1 byte).
+  std::vector<std::uint8_t> level_at;  // where the estimator levels; empty: nowhere
+  auto orient = [&](const InputSink& fn) {
+    if (estimator != nullptr)
+      report.levellings =
+          estimator_pass(rd, *estimator, al, p, omega_e, level_at.empty() ? nullptr : &level_at, fn);
     else
-      estimator.reset();
-    Vec3d gyr_bias = al.gyr_bias, sum_f = Vec3d::Zero(), sum_w = Vec3d::Zero();
-    std::size_t run = 0;
-    for (std::size_t i = 0; i < n; ++i) {
-      ImuSampled s = rec.samples[i];
-      s.acc_sensor_mps2 -= al.acc_bias;
-      const Vec3d raw_w = s.gyr_sensor_radps;
-      s.gyr_sensor_radps -= gyr_bias;
-      // The earth rate seen in the sensor frame, with the orientation at the step's start (ENU is not
-      // inertial).
-      const Quatd before = estimator.orientation();
-      const Vec3d earth_s = p.earth_rate ? rotate_inverse(before, omega_e) : Vec3d::Zero();
-      s.gyr_sensor_radps -= earth_s;
-      estimator.update(s, dt[i]);
-      // After sample i: its rate covers the step ending at t_i (causal, as the chip's and the
-      // simulator's), so this is the orientation at t_i, where the specific force was sensed.
-      q[i] = estimator.orientation();
-      acc[i] = s.acc_sensor_mps2;
-      gyr[i] = s.gyr_sensor_radps;
-      if (rest == nullptr) continue;
-      const bool at_rest = (*rest)[i] != 0;
-      if (at_rest && finite(s.acc_sensor_mps2) && finite(raw_w)) {
-        sum_f += s.acc_sensor_mps2;
-        sum_w += raw_w - earth_s;
-        ++run;
-      }
-      const bool run_ends = at_rest && (i + 1 == n || (*rest)[i + 1] == 0);
-      if (run_ends && run >= min_level && run > 0) {
-        const double m = static_cast<double>(run);
-        const auto tilt = tilt_from_accel(Vec3d(sum_f / m));
-        if (tilt.status == MathStatus::Ok) {
-          const double yaw = to_euler_zyx(estimator.orientation()).yaw_rad;
-          estimator.reset(to_quaternion(EulerZyx<double>{tilt.roll_rad, tilt.pitch_rad, yaw}));
-          if (p.align_gyro_bias) gyr_bias = sum_w / m;
-          ++report.levellings;
-        }
-      }
-      if (!at_rest || run_ends) {
-        sum_f.setZero();
-        sum_w.setZero();
-        run = 0;
-      }
-    }
+      given_pass(rd, given, al, p, omega_e, fn);
   };
-  pass(nullptr);
-  if (p.zupt && p.rest_level) {
+  auto detect_rest = [&] {
+    RestDetector d(rd.nominal_dt(), p.rest);
+    orient([&](const NavInput& in) { d.add(rotate(in.q, in.acc) + g_enu, in.gyr); });
+    return d.finish();
+  };
+  if (estimator != nullptr && p.zupt && p.rest_level) {
     // Rest flags from the pass before, then a pass that levels at every rest; twice, because an
     // unlevelled first pass can tilt enough (a turn through an uncalibrated chip's cross-axis error)
     // to hide later rests from the detector.
-    const Vec3d g_enu(0.0, 0.0, -report.gravity_mps2);
-    std::vector<Vec3d> acc_nav(n);
-    for (int iteration = 0; iteration < 2; ++iteration) {
-      for (std::size_t i = 0; i < n; ++i) acc_nav[i] = rotate(q[i], acc[i]) + g_enu;
-      const std::vector<std::uint8_t> rest = detect_rest(acc_nav, gyr, nominal_dt(rec), p.rest);
-      report.levellings = 0;
-      pass(&rest);
-    }
+    for (int iteration = 0; iteration < 2; ++iteration) level_at = detect_rest();
   }
-  return integrate(rec, q, acc, gyr, p, std::move(report), omega_e);
+  const std::vector<std::uint8_t> rest = detect_rest();
+  const bool drift = p.zupt && p.zupt_drift;
+  const std::vector<Motion> none;
+  const StateSink quiet;
+  Integrator first(p, report, omega_e, rest, none, drift ? quiet : out);
+  orient([&](const NavInput& in) { first.add(in); });
+  if (!drift) return first.report();
+  // Every motion between two rests starts and ends at zero velocity, so the velocity left at the
+  // first rest sample after it is that motion's integrated error. Removed as a constant acceleration
+  // error over the motion (a velocity error growing linearly, zero at both rests): exact for a constant
+  // accelerometer or levelling error, it halves the position error of a linearly drifting tilt
+  // (g·b·T³/6 → g·b·T³/12) and of the accelerometer's velocity random walk (σ over the motion
+  // N·√(T³/3) → N·√(T³/12), the Brownian bridge). The rests are known from the whole recording:
+  // offline, as the levelling.
+  report.drift_corrections = first.motions().size();
+  Integrator second(p, report, omega_e, rest, first.motions(), out);
+  orient([&](const NavInput& in) { second.add(in); });
+  return second.report();
+}
+
+namespace {
+// A recording in memory as its one chunk.
+RecordingPasses one_chunk(const Recording& rec) {
+  return [&rec](const std::function<bool(const Recording&)>& fn) { fn(rec); };
+}
+}  // namespace
+
+NavResult navigate(const Recording& rec, AnyEstimator& estimator, const NavParams& p) {
+  NavResult r;
+  r.states.reserve(rec.size());
+  r.report = navigate(one_chunk(rec), &estimator, {}, p, [&](const NavState& s) { r.states.push_back(s); });
+  return r;
 }
 
 NavResult navigate(const Recording& rec, std::span<const Quatd> q_earth_sensor, const NavParams& p) {
-  check_params(p);
   if (q_earth_sensor.size() != rec.size())
     throw std::invalid_argument(
         fmt::format("{}: {} orientations for {} samples", rec.source, q_earth_sensor.size(), rec.size()));
-  NavReport report;
-  report.gravity_mps2 = gravity_for(p);
-  const Vec3d omega_e = p.earth_rate ? earth_rate_enu_radps(*p.latitude_deg) : Vec3d::Zero();
-  const Alignment al = align(rec, p, report.gravity_mps2, omega_e);
-  report.aligned = al.ok;
-  report.alignment_note = al.note;
-  report.gyr_bias_radps = al.gyr_bias;
-  report.acc_bias_mps2 = al.acc_bias;
-  const std::size_t n = rec.size();
-  std::vector<Quatd> q(q_earth_sensor.begin(), q_earth_sensor.end());
-  std::vector<Vec3d> acc(n), gyr(n);
-  for (std::size_t i = 0; i < n; ++i) {
-    acc[i] = rec.samples[i].acc_sensor_mps2 - al.acc_bias;
-    gyr[i] = rec.samples[i].gyr_sensor_radps - al.gyr_bias;
-    if (p.earth_rate && finite(gyr[i])) gyr[i] -= rotate_inverse(q[i], omega_e);
-  }
-  return integrate(rec, q, acc, gyr, p, std::move(report), omega_e);
+  NavResult r;
+  r.states.reserve(rec.size());
+  const GivenOrientation q_of = [&](std::size_t i, const Recording&, std::size_t) {
+    return q_earth_sensor[i];
+  };
+  r.report = navigate(one_chunk(rec), nullptr, q_of, p, [&](const NavState& s) { r.states.push_back(s); });
+  return r;
 }
 
 std::vector<ErrorGrowthRow> error_growth(const ErrorGrowthParams& ep) {
@@ -514,21 +643,34 @@ double white_noise_density(std::span<const double> x, double rate_hz) {
   return std::sqrt(std::max(0.0, var) / rate_hz);
 }
 
-void write_nav_csv(const std::string& path, const std::vector<NavState>& states) {
-  OutputFile out(path);
-  std::string buf = "time_s,pos_x_m,pos_y_m,pos_z_m,vel_x_mps,vel_y_mps,vel_z_mps,qw,qx,qy,qz\n";
-  for (const auto& s : states) {
-    // {} is the shortest representation that reads back to the same double.
-    fmt::format_to(std::back_inserter(buf), "{},{},{},{},{},{},{},{},{},{},{}\n", s.time_s, s.pos_m.x(),
-                   s.pos_m.y(), s.pos_m.z(), s.vel_mps.x(), s.vel_mps.y(), s.vel_mps.z(), s.q_earth_sensor.w,
-                   s.q_earth_sensor.x, s.q_earth_sensor.y, s.q_earth_sensor.z);
-    if (buf.size() > (1U << 20)) {
-      out.write(buf);
-      buf.clear();
-    }
+NavCsvWriter::NavCsvWriter(const std::string& path)
+    : out_(std::make_unique<OutputFile>(path)),
+      buf_("time_s,pos_x_m,pos_y_m,pos_z_m,vel_x_mps,vel_y_mps,vel_z_mps,qw,qx,qy,qz\n") {}
+
+NavCsvWriter::~NavCsvWriter() = default;
+
+void NavCsvWriter::add(const NavState& s) {
+  // {} is the shortest representation that reads back to the same double.
+  fmt::format_to(std::back_inserter(buf_), "{},{},{},{},{},{},{},{},{},{},{}\n", s.time_s, s.pos_m.x(),
+                 s.pos_m.y(), s.pos_m.z(), s.vel_mps.x(), s.vel_mps.y(), s.vel_mps.z(), s.q_earth_sensor.w,
+                 s.q_earth_sensor.x, s.q_earth_sensor.y, s.q_earth_sensor.z);
+  ++rows_;
+  if (buf_.size() > (1U << 20U)) {
+    out_->write(buf_);
+    buf_.clear();
   }
-  out.write(buf);
-  out.commit();
+}
+
+void NavCsvWriter::commit() {
+  out_->write(buf_);
+  buf_.clear();
+  out_->commit();
+}
+
+void write_nav_csv(const std::string& path, const std::vector<NavState>& states) {
+  NavCsvWriter w(path);
+  for (const auto& s : states) w.add(s);
+  w.commit();
 }
 
 }  // namespace imulab::host::nav

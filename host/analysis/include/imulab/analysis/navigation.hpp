@@ -9,6 +9,8 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <functional>
+#include <memory>
 #include <optional>
 #include <span>
 #include <string>
@@ -17,6 +19,7 @@
 #include "imulab/core/imu_sample.hpp"
 #include "imulab/core/quaternion.hpp"
 #include "imulab/estimators/estimator_registry.hpp"
+#include "imulab/io/output_file.hpp"
 #include "imulab/io/recording.hpp"
 
 namespace imulab::host::nav {
@@ -106,12 +109,29 @@ struct NavResult {
   NavReport report;
 };
 
+// A recording read from its start, chunk by chunk, as often as asked: passes(fn) hands every chunk in
+// order to fn until fn returns false; the first carries the metadata. A file is read anew each time.
+using RecordingPasses = std::function<void(const std::function<bool(const Recording&)>&)>;
+// The given orientation of sample i (sample j of `chunk`), for navigation with a reference.
+using GivenOrientation = std::function<Quatd(std::size_t i, const Recording& chunk, std::size_t j)>;
+using StateSink = std::function<void(const NavState&)>;
+
 // Strapdown integration. Scheme: the specific force of sample k is rotated with the orientation after
 // sample k's rate is applied (rates are causal: ω_k carries q_k−1 to q_k, as a chip's sample describes
 // the motion before it and the simulator defines it, so the gyro integrator reproduces q_k),
 // a_k = C_k·f_k + g_E − 2Ω_E × v_k−1; then the trapezoidal rule twice:
 // v_k = v_k−1 + ½(a_k−1 + a_k)·dt, p_k = p_k−1 + ½(v_k−1 + v_k)·dt — exact for a constant or linearly
 // varying acceleration in v and for a constant one in p (½·b·t² exactly). Start: at rest at the origin.
+// Streamed: the states go to `out` in sample order. Orientation from `estimator`, or (nullptr) from
+// `given`. Memory: a chunk and one byte a sample (the rest flags). The recording is read (after its
+// first chunk for the rate, and the alignment window) twice: once for the rest flags, once to
+// integrate; twice more with the levelling (zupt and rest_level, with an estimator: its rest flags
+// come from an unlevelled pass, then from a levelled one), once more with the de-drift (zupt and
+// zupt_drift: the motions' corrections are known after a first integration). Each pass repeats the
+// estimator from its reset, which gives the same orientations bit for bit.
+NavReport navigate(const RecordingPasses& passes, AnyEstimator* estimator, const GivenOrientation& given,
+                   const NavParams& params, const StateSink& out);
+// The same over a recording in memory, the states collected.
 NavResult navigate(const Recording& rec, AnyEstimator& estimator, const NavParams& params);
 // With given orientations (e.g. the recording's truth), one per sample; the gyro is then unused except
 // for rest detection.
@@ -169,7 +189,23 @@ double white_noise_density(std::span<const double> x, double rate_hz);
 // The gravity NavParams imply.
 double gravity_for(const NavParams& params);
 
-// Writes time_s,pos_x_m,pos_y_m,pos_z_m,vel_x_mps,vel_y_mps,vel_z_mps,qw,qx,qy,qz.
+// time_s,pos_x_m,pos_y_m,pos_z_m,vel_x_mps,vel_y_mps,vel_z_mps,qw,qx,qy,qz, row by row, numbers in
+// shortest round-trip form; the file appears whole at commit() (OutputFile).
+class NavCsvWriter {
+ public:
+  explicit NavCsvWriter(const std::string& path);
+  ~NavCsvWriter();
+  NavCsvWriter(const NavCsvWriter&) = delete;
+  NavCsvWriter& operator=(const NavCsvWriter&) = delete;
+  void add(const NavState& state);
+  void commit();
+  std::size_t rows() const { return rows_; }
+
+ private:
+  std::unique_ptr<OutputFile> out_;
+  std::string buf_;
+  std::size_t rows_ = 0;
+};
 void write_nav_csv(const std::string& path, const std::vector<NavState>& states);
 
 }  // namespace imulab::host::nav
