@@ -28,6 +28,10 @@ endfunction()
 
 imulab_test_suite(core_tests ${CMAKE_CURRENT_SOURCE_DIR}/core imulab::core)
 imulab_test_suite(host_tests ${CMAKE_CURRENT_SOURCE_DIR}/host imulab::host)
+if(TARGET host_tests)  # the HDF5 reader's tests write hostile files with the HDF5 library itself
+  target_link_libraries(host_tests PRIVATE ${HDF5_C_LIBRARIES})
+  target_include_directories(host_tests SYSTEM PRIVATE ${HDF5_INCLUDE_DIRS})
+endif()
 # Long tests (the 24-hour soak): label long_tests; the release test command runs them, the sanitizer
 # run leaves them out.
 imulab_test_suite(long_tests ${CMAKE_CURRENT_SOURCE_DIR}/long imulab::core)

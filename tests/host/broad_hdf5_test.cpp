@@ -2,9 +2,13 @@
 // and the writer's round trip.
 #include "imulab/hdf5/broad_hdf5.hpp"
 
+#include <hdf5.h>
+
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <random>
+#include <utility>
 
 #include <gtest/gtest.h>
 
@@ -160,6 +164,54 @@ TEST(BroadHdf5, RefusesWhatIsNotHdf5OrNotBroad) {
   write_broad_hdf5(h5, rec);
   EXPECT_NO_THROW((void)read_broad_hdf5(h5));
   EXPECT_THROW((void)read_broad_hdf5(dir.file("missing.hdf5")), InputError);
+}
+
+// A file of a few KB that declares millions of rows (chunks never written read as the fill value)
+// is refused before the rows are allocated, with the file and the dataset named; so is one that
+// declares more than this machine's memory. Without the check the first took 2.5 GB and was read as
+// 2·10⁷ samples of zeros, the second ended in std::bad_alloc naming nothing.
+TEST(BroadHdf5, RowsDeclaredButNeverWrittenAreRefusedBeforeTheyAreAllocated) {
+  test::TempDir dir;
+  auto hostile = [&](const std::string& path, hsize_t rows) {
+    const hid_t f = H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
+    ASSERT_GE(f, 0);
+    const hsize_t dims[2] = {rows, 3}, chunk[2] = {16384, 3};
+    const hid_t space = H5Screate_simple(2, dims, nullptr);
+    const hid_t dcpl = H5Pcreate(H5P_DATASET_CREATE);
+    H5Pset_chunk(dcpl, 2, chunk);
+    H5Pset_deflate(dcpl, 4);
+    for (const char* name : {"imu_acc", "imu_gyr"}) {
+      const hid_t d = H5Dcreate2(f, name, H5T_IEEE_F64LE, space, H5P_DEFAULT, dcpl, H5P_DEFAULT);
+      ASSERT_GE(d, 0);
+      H5Dclose(d);
+    }
+    const hid_t ascalar = H5Screate(H5S_SCALAR);
+    const hid_t a = H5Acreate2(f, "sampling_rate", H5T_IEEE_F64LE, ascalar, H5P_DEFAULT, H5P_DEFAULT);
+    const double rate = 100.0;
+    H5Awrite(a, H5T_NATIVE_DOUBLE, &rate);
+    H5Aclose(a);
+    H5Sclose(ascalar);
+    H5Pclose(dcpl);
+    H5Sclose(space);
+    H5Fclose(f);
+  };
+  const std::string unwritten = dir.file("unwritten.hdf5");
+  hostile(unwritten, 20'000'000);
+  EXPECT_LT(std::filesystem::file_size(unwritten), 10'000U);
+  const std::string huge = dir.file("huge.hdf5");
+  hostile(huge, hsize_t(1) << 40U);
+  for (const auto& [path, says] :
+       {std::pair{unwritten, "never written"}, std::pair{huge, "machine's memory"}}) {
+    try {
+      (void)read_broad_hdf5(path);
+      ADD_FAILURE() << path << " was read";
+    } catch (const InputError& e) {
+      const std::string what = e.what();
+      EXPECT_NE(what.find(path), std::string::npos) << what;
+      EXPECT_NE(what.find("imu_acc"), std::string::npos) << what;
+      EXPECT_NE(what.find(says), std::string::npos) << what;
+    }
+  }
 }
 
 }  // namespace

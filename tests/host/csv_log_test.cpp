@@ -812,6 +812,22 @@ TEST(CsvLog, NewerFormatVersionIsRefused) {
   EXPECT_NE(input_error([&] { read_text(text); }).find("format_version"), std::string::npos);
 }
 
+// A header of 100 000 columns (a 0.7 MB file) is refused at the header, naming the count and the
+// first column too many; it used to be planned column by column (1.96 GB, 8–15 s) before a refusal.
+TEST(CsvLog, AHeaderOfTooManyColumnsIsRefusedAtTheHeader) {
+  std::string header = kRawHeader.substr(0, kRawHeader.size() - 1);
+  std::string row = "0,0,0,0,0,9.8,0,0,0,25";
+  for (int i = 0; i < 100'000; ++i) {
+    header += ",x" + std::to_string(i);
+    row += ",1";
+  }
+  const std::string text = header + "\n" + row + "\n";
+  const std::string e = input_error([&] { read_text(text); });
+  EXPECT_NE(e.find("100010 columns in the header row; a log has at most 4096"), std::string::npos)
+      << e.substr(0, 200);
+  EXPECT_NE(e.find("t.csv:1:4097"), std::string::npos) << e.substr(0, 200);
+}
+
 // ----------------------------------------------------------------------------------------------
 // Writers
 

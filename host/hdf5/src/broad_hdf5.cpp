@@ -1,6 +1,7 @@
 #include "imulab/hdf5/broad_hdf5.hpp"
 
 #include <hdf5.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <array>
@@ -69,6 +70,45 @@ std::vector<hsize_t> dims_of(hid_t dset) {
   return dims;
 }
 
+// zlib's deflate compresses at most about 1032:1; 1100 leaves a margin.
+constexpr double kDeflateMaxRatio = 1100.0;
+
+// A dataset's declared rows are checked before they are allocated: a file of a few KB can declare
+// billions (chunks never written read back as the fill value). Refused: rows that as doubles would
+// take more than half of this machine's memory, and rows whose stored bytes are fewer than any
+// compression the dataset's filters (deflate, shuffle, checksum) can reach.
+void check_declared_rows(const std::string& file, hid_t d, const std::string& name, std::size_t rows,
+                         std::size_t cols) {
+  if (rows == 0) return;
+  const double as_doubles = double(rows) * double(cols) * double(sizeof(double));
+  const double memory = double(::sysconf(_SC_PHYS_PAGES)) * double(::sysconf(_SC_PAGESIZE));
+  if (memory > 0.0 && as_doubles > memory / 2.0)
+    fail(file, name,
+         fmt::format("declares {} rows ({:.3g} GB as doubles), more than half of this machine's memory", rows,
+                     as_doubles / 1e9),
+         std::to_string(rows));
+  Handle type(H5Dget_type(d), H5Tclose);
+  const double declared = double(rows) * double(cols) * double(H5Tget_size(type.get()));
+  Handle dcpl(H5Dget_create_plist(d), H5Pclose);
+  double max_ratio = 1.0;
+  for (int k = 0, n = H5Pget_nfilters(dcpl.get()); k < n; ++k) {
+    unsigned flags = 0;
+    std::size_t nvalues = 0;
+    const H5Z_filter_t f =
+        H5Pget_filter2(dcpl.get(), unsigned(k), &flags, &nvalues, nullptr, 0, nullptr, nullptr);
+    if (f == H5Z_FILTER_DEFLATE)
+      max_ratio = kDeflateMaxRatio;
+    else if (f != H5Z_FILTER_SHUFFLE && f != H5Z_FILTER_FLETCHER32)
+      return;  // a filter whose bound is not known here: nothing to compare against
+  }
+  const double stored = double(H5Dget_storage_size(d));
+  if (stored * max_ratio < declared)
+    fail(file, name,
+         fmt::format("declares {} rows ({:.3g} MB) but stores {} bytes: most of it was never written", rows,
+                     declared / 1e6, stored),
+         std::to_string(rows));
+}
+
 // Reads an (N) or (N, cols) numeric dataset as doubles, row-major; checks the shape.
 std::vector<double> read_matrix(const std::string& file, hid_t loc, const std::string& name, std::size_t cols,
                                 std::size_t& rows) {
@@ -85,6 +125,7 @@ std::vector<double> read_matrix(const std::string& file, hid_t loc, const std::s
          "(" + shape + ")");
   }
   rows = dims.empty() ? 0 : std::size_t(dims[0]);
+  check_declared_rows(file, d.get(), name, rows, cols);
   std::vector<double> out(rows * cols);
   Handle type(H5Dget_type(d.get()), H5Tclose);
   const H5T_class_t cls = H5Tget_class(type.get());
@@ -102,6 +143,7 @@ std::vector<std::uint8_t> read_flags(const std::string& file, hid_t loc, const s
   const auto dims = dims_of(d.get());
   if (dims.size() != 1) fail(file, name, "expected a 1-D dataset");
   rows = std::size_t(dims[0]);
+  check_declared_rows(file, d.get(), name, rows, 1);
   Handle ftype(H5Dget_type(d.get()), H5Tclose);
   const H5T_class_t cls = H5Tget_class(ftype.get());
   std::vector<std::uint8_t> out(rows);
@@ -253,6 +295,7 @@ Recording read_broad_hdf5(const std::string& path, const BroadReadOptions& optio
     Handle d(H5Dopen2(root, "device_time_us", H5P_DEFAULT), H5Dclose);
     const auto dims = dims_of(d.get());
     if (dims.size() != 1 || dims[0] != n) fail(path, "device_time_us", "expected shape (N)");
+    check_declared_rows(path, d.get(), "device_time_us", n, 1);
     std::vector<std::uint64_t> us(n);
     if (n > 0 && H5Dread(d.get(), H5T_NATIVE_UINT64, H5S_ALL, H5S_ALL, H5P_DEFAULT, us.data()) < 0)
       fail(path, "device_time_us", "cannot read dataset");

@@ -508,6 +508,10 @@ std::optional<std::size_t> find_column(const std::vector<std::string>& names, st
   return std::nullopt;
 }
 
+// A log's columns: the header is refused above this before any column is planned (what a row
+// costs grows with the columns, and a corrupt or hostile header can have hundreds of thousands).
+constexpr std::size_t kMaxColumns = 4096;
+
 struct Header {
   const char* data_begin = nullptr;
   std::size_t line = 0;  // 1-based line of the header row
@@ -752,6 +756,10 @@ Recording parse_text(std::string_view text, const std::string& file, const CsvRe
   }
   if (h.names.empty())
     throw InputError({file, 0, 0, "", ""}, "no header row (the file is empty or only comments)");
+  if (h.names.size() > kMaxColumns)
+    throw InputError(
+        {file, h.line, kMaxColumns + 1, "", ""},
+        fmt::format("{} columns in the header row; a log has at most {}", h.names.size(), kMaxColumns));
   if (const auto fmt_name = rec.meta.get("format"); fmt_name && *fmt_name == kFormatName) {
     const auto v = rec.meta.get_number("format_version");
     if (!v || *v > kFormatVersion)
