@@ -6,7 +6,6 @@
 
 #include "commands.hpp"
 #include "imulab/hdf5/log_io.hpp"
-#include "imulab/io/csv_log.hpp"
 #include "imulab/io/output_file.hpp"
 #include "imulab/io/progress.hpp"
 
@@ -31,28 +30,17 @@ void add_convert_command(CLI::App& app) {
   cmd->callback([args] {
     host::format_for_output(args->out);  // refuse an unknown extension before reading anything
     host::check_output_path(args->out, {args->in, args->input.calibration});
-    if (host::format_for_output(args->out) == host::LogFormat::Csv) {
-      // Streamed: a CSV in chunks (an HDF5 input is one chunk), memory flat in the file's length.
-      host::Progress progress("converting " + args->in);
-      host::CsvRecordingWriter writer(args->out);
-      const auto meta = args->input.read_chunks(args->in, [&](host::Recording& chunk) {
-        writer.append(chunk);
-        progress.update(writer.rows());
-        return true;
-      });
-      writer.commit(&meta);
-      progress.finish();
-      fmt::print("{}: {} samples written\n", args->out, writer.rows());
-      return;
-    }
-    // The BROAD HDF5 layout is written whole: the recording is held, about 150 bytes a sample.
-    host::Progress reading("reading " + args->in);
-    const auto rec = args->input.load(args->in);
-    reading.finish();
-    host::Progress writing("writing " + args->out);
-    host::save_recording(args->out, rec);
-    writing.finish();
-    fmt::print("{}: {} samples written\n", args->out, rec.size());
+    // Streamed: a CSV in chunks (an HDF5 input is one chunk), memory flat in the file's length.
+    host::Progress progress("converting " + args->in);
+    host::LogChunkWriter writer(args->out);
+    const auto meta = args->input.read_chunks(args->in, [&](host::Recording& chunk) {
+      writer.append(chunk);
+      progress.update(writer.rows());
+      return true;
+    });
+    writer.commit(&meta);
+    progress.finish();
+    fmt::print("{}: {} samples written\n", args->out, writer.rows());
   });
 }
 

@@ -1,6 +1,6 @@
 // imulab eval --dataset DIR --estimator NAME [--param KEY=VALUE ...] [--json] [--tune KEY=V1,V2,...]
 // — an estimator over every BROAD-layout file of a folder, the benchmark's RMSE per trial and mean
-// (../shared/data/broad/README.md), and the benchmark's grid search: one parameter set for all trials,
+// (Laidig et al., Data 6(7) 2021), and the benchmark's grid search: one parameter set for all trials,
 // the one minimising the mean of the chosen metric.
 #include <algorithm>
 #include <atomic>

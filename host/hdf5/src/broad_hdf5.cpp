@@ -8,9 +8,12 @@
 #include <cmath>
 #include <cstring>
 #include <fstream>
+#include <memory>
+#include <optional>
 #include <span>
 #include <stdexcept>
 #include <utility>
+#include <vector>
 
 #include <fmt/format.h>
 
@@ -362,30 +365,6 @@ struct Writer {
     if (status < 0) throw std::runtime_error(fmt::format("{}: cannot write {}", path, what));
   }
 
-  // Creates an (n) or (n, cols) dataset, chunked and gzip-compressed when it has rows.
-  Handle create(hid_t where, const std::string& name, hid_t type, std::size_t n, std::size_t cols) const {
-    std::array<hsize_t, 2> dims{hsize_t(n), hsize_t(cols)};
-    const int rank = cols == 1 ? 1 : 2;
-    Handle space(H5Screate_simple(rank, dims.data(), nullptr), H5Sclose);
-    Handle dcpl(H5Pcreate(H5P_DATASET_CREATE), H5Pclose);
-    if (n > 0) {
-      std::array<hsize_t, 2> chunk{hsize_t(std::min<std::size_t>(n, 16384)), hsize_t(cols)};
-      H5Pset_chunk(dcpl.get(), rank, chunk.data());
-      H5Pset_shuffle(dcpl.get());
-      H5Pset_deflate(dcpl.get(), 4);
-    }
-    Handle d(H5Dcreate2(where, name.c_str(), type, space.get(), H5P_DEFAULT, dcpl.get(), H5P_DEFAULT),
-             H5Dclose);
-    if (!d.valid()) throw std::runtime_error(fmt::format("{}: cannot create dataset {}", path, name));
-    return d;
-  }
-
-  void doubles(hid_t where, const std::string& name, std::span<const double> v, std::size_t cols) const {
-    Handle d = create(where, name, H5T_IEEE_F64LE, v.size() / cols, cols);
-    if (!v.empty())
-      check(H5Dwrite(d.get(), H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, v.data()), name);
-  }
-
   void string_attr(const std::string& name, const std::string& value) const {
     Handle type(H5Tcopy(H5T_C_S1), H5Tclose);
     H5Tset_size(type.get(), H5T_VARIABLE);
@@ -403,114 +382,274 @@ struct Writer {
   }
 };
 
-}  // namespace
-
-namespace {
-// The recording into the HDF5 file `file_name` (closed on return); messages name `path`.
-void write_hdf5(const std::string& path, const std::string& file_name, const Recording& rec) {
-  silence_hdf5();
-  const std::size_t n = rec.size();
-  double rate = rec.nominal_rate_hz().value_or(0.0);
-  if (!(rate > 0.0) && n > 1 && rec.samples.back().time_s > rec.samples.front().time_s)
-    rate = double(n - 1) / (rec.samples.back().time_s - rec.samples.front().time_s);
-  if (!(rate > 0.0)) rate = 1.0;  // one sample and no stated rate: any rate describes it; time_s keeps it
-
-  Handle file(H5Fcreate(file_name.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT), H5Fclose);
-  if (!file.valid()) throw std::runtime_error(fmt::format("{}: cannot create HDF5 file", path));
-  const Writer w{path, file.get()};
-
-  w.double_attr("sampling_rate", rate);
-  w.string_attr("info", rec.meta.get("info").value_or("Recorded with imulab; converted from " + rec.source));
-  for (const auto& [key, value] : rec.meta.entries()) {
-    if (key == "info" || key == "sample_rate_hz" || key == "source_format") continue;
-    w.string_attr(kMetaPrefix + key, value);
+// An (N) or (N, cols) dataset that grows as rows are appended: chunked (16384 rows), shuffled and
+// gzip-compressed.
+class GrowingDataset {
+ public:
+  GrowingDataset(const Writer& w, hid_t where, std::string name, hid_t file_type, hid_t memory_type,
+                 std::size_t cols)
+      : w_(w), name_(std::move(name)), memory_type_(memory_type), cols_(cols) {
+    const int rank = cols == 1 ? 1 : 2;
+    const std::array<hsize_t, 2> dims{0, hsize_t(cols)}, max{H5S_UNLIMITED, hsize_t(cols)},
+        chunk{16384, hsize_t(cols)};
+    Handle space(H5Screate_simple(rank, dims.data(), max.data()), H5Sclose);
+    Handle dcpl(H5Pcreate(H5P_DATASET_CREATE), H5Pclose);
+    H5Pset_chunk(dcpl.get(), rank, chunk.data());
+    H5Pset_shuffle(dcpl.get());
+    H5Pset_deflate(dcpl.get(), 4);
+    d_ =
+        Handle(H5Dcreate2(where, name_.c_str(), file_type, space.get(), H5P_DEFAULT, dcpl.get(), H5P_DEFAULT),
+               H5Dclose);
+    if (!d_.valid()) throw std::runtime_error(fmt::format("{}: cannot create dataset {}", w_.path, name_));
   }
 
-  std::vector<double> buf(3 * n);
-  auto put3 = [&](const char* name, auto get) {
+  // `values` holds rows × cols values of the memory type, row-major.
+  void append(const void* values, std::size_t rows) {
+    if (rows == 0) return;
+    const int rank = cols_ == 1 ? 1 : 2;
+    const std::array<hsize_t, 2> size{rows_ + rows, hsize_t(cols_)}, start{rows_, 0},
+        count{hsize_t(rows), hsize_t(cols_)};
+    w_.check(H5Dset_extent(d_.get(), size.data()), name_);
+    Handle file_space(H5Dget_space(d_.get()), H5Sclose);
+    w_.check(
+        H5Sselect_hyperslab(file_space.get(), H5S_SELECT_SET, start.data(), nullptr, count.data(), nullptr),
+        name_);
+    Handle memory_space(H5Screate_simple(rank, count.data(), nullptr), H5Sclose);
+    w_.check(H5Dwrite(d_.get(), memory_type_, memory_space.get(), file_space.get(), H5P_DEFAULT, values),
+             name_);
+    rows_ += rows;
+  }
+
+ private:
+  const Writer& w_;
+  std::string name_;
+  hid_t memory_type_;
+  std::size_t cols_;
+  Handle d_;
+  hsize_t rows_ = 0;
+};
+
+// The enum h5py uses for numpy bool, so BROAD's own Python tools read the movement flags as bool.
+Handle bool_enum() {
+  Handle type(H5Tenum_create(H5T_NATIVE_INT8), H5Tclose);
+  const std::int8_t f = 0;
+  const std::int8_t t = 1;
+  H5Tenum_insert(type.get(), "FALSE", &f);
+  H5Tenum_insert(type.get(), "TRUE", &t);
+  return type;
+}
+
+}  // namespace
+
+struct BroadHdf5Writer::Impl {
+  std::string path;
+  OutputFile out;  // beside, then renamed: never through a link, never half a file
+  Handle file;
+  Writer w;
+  Handle movement_type = bool_enum();
+  Handle extra_group;
+  std::optional<GrowingDataset> acc, gyr, mag, pos, quat, movement, time, seq, device_time, temp;
+  std::vector<GrowingDataset> extra;
+  std::vector<std::string> extra_names;
+  bool has_mag = false, has_pos = false, has_quat = false, has_movement = false;
+  bool has_seq = false, has_device_time = false, has_temp = false;
+  std::optional<double> stated_rate;  // Hz, the metadata's; the times are checked against it
+  std::size_t rows = 0;
+  double first_time = 0.0, last_time = 0.0;
+  Metadata meta;
+  std::string source;
+  std::vector<double> buf;
+
+  explicit Impl(std::string p)
+      : path(std::move(p)),
+        out(path),
+        file(H5Fcreate(out.temp_path().c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT), H5Fclose),
+        w{path, file.get()} {
+    if (!file.valid()) throw std::runtime_error(fmt::format("{}: cannot create HDF5 file", path));
+  }
+
+  void start(const Recording& r) {
+    const hid_t root = file.get();
+    meta = r.meta;
+    source = r.source;
+    if (const auto rate = r.nominal_rate_hz(); rate && *rate > 0.0) stated_rate = rate;
+    acc.emplace(w, root, "imu_acc", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 3);
+    gyr.emplace(w, root, "imu_gyr", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 3);
+    has_mag = !r.mag_sensor_uT.empty();
+    has_pos = !r.truth_pos_m.empty();
+    has_quat = !r.truth_q_earth_sensor.empty();
+    has_movement = !r.movement.empty();
+    if (has_mag) mag.emplace(w, root, "imu_mag", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 3);
+    if (has_pos) pos.emplace(w, root, "opt_pos", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 3);
+    if (has_quat) quat.emplace(w, root, "opt_quat", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 4);
+    if (has_movement) movement.emplace(w, root, "movement", movement_type.get(), movement_type.get(), 1);
+    // What the BROAD layout has no place for, so that reading the file gives the recording back.
+    if (!stated_rate) time.emplace(w, root, "time_s", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 1);
+    has_seq = r.has_sequence;
+    has_device_time = r.has_device_time;
+    has_temp = r.has_temperature;
+    if (has_seq) seq.emplace(w, root, "seq", H5T_STD_U32LE, H5T_NATIVE_UINT32, 1);
+    if (has_device_time) device_time.emplace(w, root, "device_time_us", H5T_STD_U64LE, H5T_NATIVE_UINT64, 1);
+    if (has_temp) temp.emplace(w, root, "temp_c", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 1);
+    if (!r.extra.empty()) {
+      Handle gcpl(H5Pcreate(H5P_GROUP_CREATE), H5Pclose);
+      H5Pset_link_creation_order(gcpl.get(), H5P_CRT_ORDER_TRACKED | H5P_CRT_ORDER_INDEXED);
+      extra_group = Handle(H5Gcreate2(root, kExtraGroup, H5P_DEFAULT, gcpl.get(), H5P_DEFAULT), H5Gclose);
+      extra.reserve(r.extra.size());
+      for (const auto& e : r.extra) {
+        std::string name = e.name;
+        std::replace(name.begin(), name.end(), '/', '_');
+        if (name.empty() || name == ".") name = "_";
+        extra.emplace_back(w, extra_group.get(), name, H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 1);
+        extra_names.push_back(e.name);
+      }
+    }
+  }
+
+  template <typename Get>
+  void put3(GrowingDataset& d, std::size_t n, Get get) {
+    buf.resize(3 * n);
     for (std::size_t i = 0; i < n; ++i) {
       const Vec3d v = get(i);
       for (std::size_t k = 0; k < 3; ++k) buf[3 * i + k] = v[Eigen::Index(k)];
     }
-    w.doubles(file.get(), name, buf, 3);
-  };
-  put3("imu_acc", [&](std::size_t i) { return rec.samples[i].acc_sensor_mps2; });
-  put3("imu_gyr", [&](std::size_t i) { return rec.samples[i].gyr_sensor_radps; });
-  if (rec.mag_sensor_uT.size() == n && n > 0)
-    put3("imu_mag", [&](std::size_t i) { return rec.mag_sensor_uT[i]; });
-  if (rec.truth_pos_m.size() == n && n > 0)
-    put3("opt_pos", [&](std::size_t i) { return rec.truth_pos_m[i]; });
-  if (rec.truth_q_earth_sensor.size() == n && n > 0) {
-    std::vector<double> q(4 * n);
-    for (std::size_t i = 0; i < n; ++i) {
-      const auto& t = rec.truth_q_earth_sensor[i];
-      q[4 * i] = t.w;
-      q[4 * i + 1] = t.x;
-      q[4 * i + 2] = t.y;
-      q[4 * i + 3] = t.z;
-    }
-    w.doubles(file.get(), "opt_quat", q, 4);
-  }
-  if (rec.movement.size() == n && n > 0) {
-    // The enum h5py uses for numpy bool, so BROAD's own Python tools read it as bool.
-    Handle type(H5Tenum_create(H5T_NATIVE_INT8), H5Tclose);
-    const std::int8_t f = 0;
-    const std::int8_t t = 1;
-    H5Tenum_insert(type.get(), "FALSE", &f);
-    H5Tenum_insert(type.get(), "TRUE", &t);
-    Handle d = w.create(file.get(), "movement", type.get(), n, 1);
-    w.check(H5Dwrite(d.get(), type.get(), H5S_ALL, H5S_ALL, H5P_DEFAULT, rec.movement.data()), "movement");
+    d.append(buf.data(), n);
   }
 
-  // What the BROAD layout has no place for, so that reading the file gives the recording back.
-  std::vector<double> col(n);
-  bool uniform = true;
-  for (std::size_t i = 0; i < n && uniform; ++i) uniform = rec.samples[i].time_s == double(i) / rate;
-  if (!uniform) {
-    for (std::size_t i = 0; i < n; ++i) col[i] = rec.samples[i].time_s;
-    w.doubles(file.get(), "time_s", col, 1);
+  // Times that are i / rate exactly (the stated rate) need no dataset; the first that is not makes
+  // one, which then gets the times before it as they were.
+  void put_times(const Recording& r) {
+    const std::size_t n = r.size();
+    if (!time) {
+      std::size_t i = 0;
+      while (i < n && r.samples[i].time_s == double(rows + i) / *stated_rate) ++i;
+      if (i == n) return;
+      time.emplace(w, file.get(), "time_s", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 1);
+      buf.resize(rows);
+      for (std::size_t k = 0; k < rows; ++k) buf[k] = double(k) / *stated_rate;
+      time->append(buf.data(), rows);
+    }
+    buf.resize(n);
+    for (std::size_t i = 0; i < n; ++i) buf[i] = r.samples[i].time_s;
+    time->append(buf.data(), n);
   }
-  if (rec.has_sequence) {
-    std::vector<std::uint32_t> seq(n);
-    for (std::size_t i = 0; i < n; ++i) seq[i] = rec.samples[i].sequence;
-    Handle d = w.create(file.get(), "seq", H5T_STD_U32LE, n, 1);
-    if (n > 0)
-      w.check(H5Dwrite(d.get(), H5T_NATIVE_UINT32, H5S_ALL, H5S_ALL, H5P_DEFAULT, seq.data()), "seq");
-  }
-  if (rec.has_device_time) {
-    std::vector<std::uint64_t> us(n);
-    for (std::size_t i = 0; i < n; ++i) us[i] = rec.samples[i].device_time_us;
-    Handle d = w.create(file.get(), "device_time_us", H5T_STD_U64LE, n, 1);
-    if (n > 0)
-      w.check(H5Dwrite(d.get(), H5T_NATIVE_UINT64, H5S_ALL, H5S_ALL, H5P_DEFAULT, us.data()),
-              "device_time_us");
-  }
-  if (rec.has_temperature) {
-    for (std::size_t i = 0; i < n; ++i) col[i] = rec.samples[i].temperature_c;
-    w.doubles(file.get(), "temp_c", col, 1);
-  }
-  if (!rec.extra.empty()) {
-    Handle gcpl(H5Pcreate(H5P_GROUP_CREATE), H5Pclose);
-    H5Pset_link_creation_order(gcpl.get(), H5P_CRT_ORDER_TRACKED | H5P_CRT_ORDER_INDEXED);
-    Handle group(H5Gcreate2(file.get(), kExtraGroup, H5P_DEFAULT, gcpl.get(), H5P_DEFAULT), H5Gclose);
-    for (const auto& e : rec.extra) {
-      if (e.values.size() != n)
+
+  void append(const Recording& r) {
+    const std::size_t n = r.size();
+    auto same = [&](bool had, std::size_t size, const char* what) {
+      if (had ? size != n : size != 0)
+        throw std::logic_error(fmt::format("{}: a chunk whose {} differs from the first's", path, what));
+    };
+    same(has_mag, r.mag_sensor_uT.size(), "magnetometer");
+    same(has_pos, r.truth_pos_m.size(), "reference position");
+    same(has_quat, r.truth_q_earth_sensor.size(), "reference orientation");
+    same(has_movement, r.movement.size(), "movement flags");
+    if (r.has_sequence != has_seq || r.has_device_time != has_device_time || r.has_temperature != has_temp ||
+        r.extra.size() != extra.size())
+      throw std::logic_error(fmt::format("{}: a chunk with other columns than the first", path));
+    for (std::size_t e = 0; e < extra.size(); ++e)
+      if (r.extra[e].name != extra_names[e] || r.extra[e].values.size() != n)
         throw std::runtime_error(fmt::format("{}: extra column '{}' has {} values for {} samples", path,
-                                             e.name, e.values.size(), n));
-      std::string name = e.name;
-      std::replace(name.begin(), name.end(), '/', '_');
-      if (name.empty() || name == ".") name = "_";
-      w.doubles(group.get(), name, e.values, 1);
+                                             r.extra[e].name, r.extra[e].values.size(), n));
+    if (n == 0) return;
+    put3(*acc, n, [&](std::size_t i) { return r.samples[i].acc_sensor_mps2; });
+    put3(*gyr, n, [&](std::size_t i) { return r.samples[i].gyr_sensor_radps; });
+    if (has_mag) put3(*mag, n, [&](std::size_t i) { return r.mag_sensor_uT[i]; });
+    if (has_pos) put3(*pos, n, [&](std::size_t i) { return r.truth_pos_m[i]; });
+    if (has_quat) {
+      buf.resize(4 * n);
+      for (std::size_t i = 0; i < n; ++i) {
+        const auto& t = r.truth_q_earth_sensor[i];
+        buf[4 * i] = t.w;
+        buf[4 * i + 1] = t.x;
+        buf[4 * i + 2] = t.y;
+        buf[4 * i + 3] = t.z;
+      }
+      quat->append(buf.data(), n);
+    }
+    if (has_movement) movement->append(r.movement.data(), n);
+    put_times(r);
+    if (has_seq) {
+      std::vector<std::uint32_t> v(n);
+      for (std::size_t i = 0; i < n; ++i) v[i] = r.samples[i].sequence;
+      seq->append(v.data(), n);
+    }
+    if (has_device_time) {
+      std::vector<std::uint64_t> v(n);
+      for (std::size_t i = 0; i < n; ++i) v[i] = r.samples[i].device_time_us;
+      device_time->append(v.data(), n);
+    }
+    if (has_temp) {
+      buf.resize(n);
+      for (std::size_t i = 0; i < n; ++i) buf[i] = r.samples[i].temperature_c;
+      temp->append(buf.data(), n);
+    }
+    for (std::size_t e = 0; e < extra.size(); ++e) extra[e].append(r.extra[e].values.data(), n);
+    if (rows == 0) first_time = r.samples.front().time_s;
+    last_time = r.samples.back().time_s;
+    rows += n;
+  }
+
+  void commit(const Metadata& final_meta) {
+    double rate = stated_rate.value_or(0.0);
+    if (!(rate > 0.0) && rows > 1 && last_time > first_time)
+      rate = double(rows - 1) / (last_time - first_time);
+    if (!(rate > 0.0)) rate = 1.0;  // one sample and no stated rate: any rate describes it; time_s keeps it
+    w.double_attr("sampling_rate", rate);
+    w.string_attr("info", final_meta.get("info").value_or("Recorded with imulab; converted from " + source));
+    for (const auto& [key, value] : final_meta.entries()) {
+      if (key == "info" || key == "sample_rate_hz" || key == "source_format") continue;
+      w.string_attr(kMetaPrefix + key, value);
+    }
+    acc.reset(), gyr.reset(), mag.reset(), pos.reset(), quat.reset(), movement.reset();
+    time.reset(), seq.reset(), device_time.reset(), temp.reset();
+    extra.clear();
+    extra_group = Handle();
+    if (H5Fflush(file.get(), H5F_SCOPE_GLOBAL) < 0)
+      throw std::runtime_error(path + ": cannot flush HDF5 file");
+    file = Handle();  // closed before the rename
+    out.commit();
+  }
+};
+
+BroadHdf5Writer::BroadHdf5Writer(std::string path) : path_(std::move(path)) {}
+BroadHdf5Writer::~BroadHdf5Writer() = default;
+
+void BroadHdf5Writer::append(const Recording& chunk) {
+  if (!impl_) {
+    if (chunk.samples.empty()) {  // without rows a chunk cannot show its columns: the first with rows decides
+      if (!first_empty_) first_empty_ = std::make_unique<Recording>(chunk);
+      return;
+    }
+    silence_hdf5();
+    impl_ = std::make_unique<Impl>(path_);
+    if (first_empty_) {
+      Recording first = chunk;
+      first.meta = first_empty_->meta;
+      first.source = first_empty_->source;
+      impl_->start(first);
+    } else {
+      impl_->start(chunk);
     }
   }
-  if (H5Fflush(file.get(), H5F_SCOPE_GLOBAL) < 0) throw std::runtime_error(path + ": cannot flush HDF5 file");
+  impl_->append(chunk);
 }
-}  // namespace
+
+void BroadHdf5Writer::commit(const Metadata* final_meta) {
+  if (!impl_) {  // no rows: the columns of the first chunk, if any
+    silence_hdf5();
+    impl_ = std::make_unique<Impl>(path_);
+    impl_->start(first_empty_ ? *first_empty_ : Recording{});
+  }
+  impl_->commit(final_meta != nullptr ? *final_meta : impl_->meta);
+}
+
+std::size_t BroadHdf5Writer::rows() const { return impl_ ? impl_->rows : 0; }
 
 void write_broad_hdf5(const std::string& path, const Recording& rec) {
-  OutputFile out(path);  // beside, then renamed: never through a link, never half a file
-  write_hdf5(path, out.temp_path(), rec);
-  out.commit();
+  BroadHdf5Writer w(path);
+  w.append(rec);
+  w.commit();
 }
 
 }  // namespace imulab::host

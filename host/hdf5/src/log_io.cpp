@@ -37,12 +37,35 @@ Recording load_recording(const std::string& path, const CsvReadOptions& csv_opti
 }
 
 void save_recording(const std::string& path, const Recording& recording) {
-  if (format_for_output(path) == LogFormat::BroadHdf5) {
-    write_broad_hdf5(path, recording);
-  } else {
-    write_csv(path, recording);
-  }
+  LogChunkWriter w(path);
+  w.append(recording);
+  w.commit();
 }
+
+LogChunkWriter::LogChunkWriter(const std::string& path) {
+  if (format_for_output(path) == LogFormat::BroadHdf5)
+    hdf5_ = std::make_unique<BroadHdf5Writer>(path);
+  else
+    csv_ = std::make_unique<CsvRecordingWriter>(path);
+}
+
+LogChunkWriter::~LogChunkWriter() = default;
+
+void LogChunkWriter::append(const Recording& chunk) {
+  if (csv_)
+    csv_->append(chunk);
+  else
+    hdf5_->append(chunk);
+}
+
+void LogChunkWriter::commit(const Metadata* final_meta) {
+  if (csv_)
+    csv_->commit(final_meta);
+  else
+    hdf5_->commit(final_meta);
+}
+
+std::size_t LogChunkWriter::rows() const { return csv_ ? csv_->rows() : hdf5_->rows(); }
 
 LogChunkReader::LogChunkReader(const std::string& path, const CsvReadOptions& csv_options,
                                std::size_t csv_block_bytes) {

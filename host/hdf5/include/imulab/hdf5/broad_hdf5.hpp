@@ -1,8 +1,10 @@
-// The BROAD benchmark's HDF5 layout (Laidig et al., Data 6(7) 2021; ../shared/data/broad/README.md):
+// The BROAD benchmark's HDF5 layout (Laidig et al., Data 6(7) 2021):
 // imu_acc, imu_gyr, imu_mag (N×3 float64), movement (N, bool), opt_pos (N×3), opt_quat (N×4, w x y z,
 // sensor-to-ENU), root attributes `sampling_rate` (Hz) and `info`.
 #pragma once
 
+#include <cstddef>
+#include <memory>
 #include <string>
 
 #include "imulab/io/recording.hpp"
@@ -29,7 +31,31 @@ Recording read_broad_hdf5(const std::string& path, const BroadReadOptions& optio
 
 // Writes a recording in the BROAD layout (gzip-compressed, chunked), so BROAD tools read it. What the
 // layout has no place for (time, sequence, device time, temperature, extra columns, metadata) is
-// kept in additional datasets and attributes, so read_broad_hdf5 gives the recording back.
+// kept in additional datasets and attributes, so read_broad_hdf5 gives the recording back. A
+// BroadHdf5Writer given the recording as its one chunk.
 void write_broad_hdf5(const std::string& path, const Recording& recording);
+
+// The same chunk by chunk, in memory that does not grow with the recording: the datasets grow as
+// chunks are appended. The columns are those of the first chunk with rows; a later chunk with other
+// columns is a std::logic_error. `time_s` is written only when the times are not i / rate of the
+// metadata's rate (or when it states none). The file appears at commit(), whole (OutputFile); the
+// attributes come from `final_meta` when given (a reader's counters over the whole file), else
+// from the first chunk.
+class BroadHdf5Writer {
+ public:
+  explicit BroadHdf5Writer(std::string path);
+  ~BroadHdf5Writer();
+  BroadHdf5Writer(const BroadHdf5Writer&) = delete;
+  BroadHdf5Writer& operator=(const BroadHdf5Writer&) = delete;
+  void append(const Recording& chunk);
+  void commit(const Metadata* final_meta = nullptr);
+  std::size_t rows() const;
+
+ private:
+  struct Impl;
+  std::string path_;
+  std::unique_ptr<Impl> impl_;
+  std::unique_ptr<Recording> first_empty_;  // a first chunk without rows: its metadata
+};
 
 }  // namespace imulab::host

@@ -22,6 +22,26 @@ LogFormat format_for_output(const std::string& path);
 Recording load_recording(const std::string& path, const CsvReadOptions& csv_options = {});
 void save_recording(const std::string& path, const Recording& recording);
 
+class BroadHdf5Writer;
+
+// A recording written chunk by chunk in the format its path's extension names (format_for_output):
+// a CsvRecordingWriter or a BroadHdf5Writer. save_recording is its one-chunk case.
+class LogChunkWriter {
+ public:
+  explicit LogChunkWriter(const std::string& path);
+  ~LogChunkWriter();
+  LogChunkWriter(const LogChunkWriter&) = delete;
+  LogChunkWriter& operator=(const LogChunkWriter&) = delete;
+  void append(const Recording& chunk);
+  // The file appears whole; `final_meta` (when given) replaces the first chunk's metadata.
+  void commit(const Metadata* final_meta = nullptr);
+  std::size_t rows() const;
+
+ private:
+  std::unique_ptr<CsvRecordingWriter> csv_;
+  std::unique_ptr<BroadHdf5Writer> hdf5_;
+};
+
 // A log file read in chunks of whole samples, whatever its format: a CSV by CsvChunkReader (memory
 // flat in the file's size), a BROAD HDF5 file as one chunk (its datasets are read whole). Throws
 // InputError as load_recording does.
