@@ -76,6 +76,21 @@ TEST(CalibrationFile, ErrorsNameTheFileAndTheField) {
       std::string::npos);
 }
 
+// A bias no MPU6050 range could have measured (beyond ±2000 °/s, ±16 g) is refused, naming the
+// component; one at the edge of the widest range is a calibration. (1e308 rad/s used to be applied.)
+TEST(CalibrationFile, ABiasBeyondTheWidestFullScaleIsRefused) {
+  const std::string head = R"({"format": "imulab-calibration", "version": 1, )";
+  const std::string gyro = error_of(head + R"("gyroscope": {"bias_radps": [0, 1e308, 0]}})");
+  EXPECT_NE(gyro.find("gyroscope.bias_radps[1]"), std::string::npos) << gyro;
+  EXPECT_NE(gyro.find("full scale"), std::string::npos) << gyro;
+  const std::string acc = error_of(head + R"("accelerometer": {"bias_mps2": [0, 0, -157]}})");
+  EXPECT_NE(acc.find("accelerometer.bias_mps2[2]"), std::string::npos) << acc;
+  EXPECT_NO_THROW(
+      (void)parse_calibration_json(head + R"("gyroscope": {"bias_radps": [34.9, -34.9, 0]}})", "cal.json"));
+  EXPECT_NO_THROW(
+      (void)parse_calibration_json(head + R"("accelerometer": {"bias_mps2": [156.9, 0, 0]}})", "cal.json"));
+}
+
 TEST(CalibrationFile, ApplyCalibratesEverySampleWarnsOutsideTheRangeAndRefusesTwice) {
   Recording rec;
   rec.has_temperature = true;

@@ -8,11 +8,14 @@
 #include <fstream>
 #include <initializer_list>
 #include <sstream>
+#include <string_view>
 
 #include <fmt/format.h>
 #include <Eigen/LU>
 #include <nlohmann/json.hpp>
 
+#include "imulab/core/conventions.hpp"
+#include "imulab/core/mpu6050.hpp"
 #include "imulab/io/output_file.hpp"
 
 namespace imulab::host {
@@ -134,6 +137,16 @@ void read_triad(const json& j, const std::string& file, const std::string& path,
   c.bias_tc_above_knee = r.vec3_or(tck.c_str(), Vec3d::Zero());
   c.knee_c = r.vec3_or("knee_c", Vec3d::Constant(1000.0));
   c.reference_c = r.number_or("reference_c", 25.0);
+  // A bias beyond the chip's widest full scale (±16 g, ±2000 °/s) could never have been measured.
+  const double max_bias =
+      std::string_view(unit) == "mps2"
+          ? mpu6050::full_scale_g(mpu6050::AccelRange::G16) * mpu6050::kStandardGravity_mps2
+          : deg_to_rad(mpu6050::full_scale_dps(mpu6050::GyroRange::Dps2000));
+  for (Eigen::Index i = 0; i < 3; ++i) {
+    if (!(std::fabs(c.bias[i]) <= max_bias))
+      fail(file, fmt::format("{}[{}]", r.at(bias.c_str()), i), fmt::format("{}", c.bias[i]),
+           fmt::format("beyond the widest full scale (±{:.4g} {})", max_bias, unit));
+  }
   // A correction that flips or collapses an axis is never a calibration of a working sensor.
   const double det = c.correction.determinant();
   if (!(det > 1e-3) || det > 1e3)
