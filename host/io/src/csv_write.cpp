@@ -312,7 +312,21 @@ void CsvLogWriter::set_live_meta(std::string_view key, std::string_view value) {
 
 void CsvLogWriter::flush() {
   if (fd_ < 0) return;
-  write_all(fd_, path_, buffer_);
+  try {
+    write_all(fd_, path_, buffer_);
+  } catch (...) {
+    // A full disk takes part of the buffer: the file is cut back to its last flush, which ended on a
+    // whole row, and closed, so that neither a retry nor close() writes a row twice or half. (If even
+    // the cut fails, the write's error is still the one to report.)
+    [[maybe_unused]] const int cut = ::ftruncate(fd_, static_cast<off_t>(flushed_bytes_));
+    ::close(fd_);
+    fd_ = -1;
+    buffer_.clear();
+    rows_ = flushed_rows_;
+    throw;
+  }
+  flushed_bytes_ += buffer_.size();
+  flushed_rows_ = rows_;
   for (LiveMeta& m : live_) {  // after the rows: the counters never describe rows the file lacks
     if (!m.dirty) continue;
     std::string v = m.value;

@@ -5,9 +5,9 @@
 #include <unistd.h>
 
 #include <cerrno>
-#include <cstring>
 #include <filesystem>
 #include <stdexcept>
+#include <system_error>
 #include <vector>
 
 #include <fmt/format.h>
@@ -15,8 +15,9 @@
 namespace imulab::host {
 namespace {
 
+// A std::system_error, so that a caller can tell a full disk (ENOSPC) from other failures.
 [[noreturn]] void fail(const std::string& what, const std::string& path, int err) {
-  throw std::runtime_error(fmt::format("{}: {}: {}", path, what, std::strerror(err)));
+  throw std::system_error(err, std::generic_category(), fmt::format("{}: {}", path, what));
 }
 
 const char* kind_of(mode_t mode) {

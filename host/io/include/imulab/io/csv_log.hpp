@@ -5,6 +5,7 @@
 #pragma once
 
 #include <chrono>
+#include <cstdint>
 #include <cstdio>
 #include <optional>
 #include <span>
@@ -103,7 +104,10 @@ class CsvLogWriter {
   // New value of a Layout::live_meta key, written at the next flush. Throws std::invalid_argument for
   // an unknown key, a value longer than its width, or a line break.
   void set_live_meta(std::string_view key, std::string_view value);
-  void flush();  // hands buffered rows to the OS now
+  // Hands buffered rows to the OS now. When a write fails (std::system_error; a full disk:
+  // std::errc::no_space_on_device) the file is cut back to the end of the last flush, a whole
+  // row, and closed: rows() is then what the file holds, and further appends throw.
+  void flush();
   void close();  // flush and close; further appends throw
   std::size_t rows() const { return rows_; }
 
@@ -115,6 +119,8 @@ class CsvLogWriter {
   std::string buffer_;
   int fd_ = -1;
   std::size_t rows_ = 0;
+  std::uint64_t flushed_bytes_ = 0;  // bytes, the file's size after the last flush
+  std::size_t flushed_rows_ = 0;     // rows in the file after the last flush
   struct LiveMeta {
     std::string key;
     std::size_t width = 0;

@@ -50,8 +50,8 @@ class OutputFile {
   bool committed_ = false;
 };
 
-// Writes all of `data` to `fd`, again after EINTR; throws std::runtime_error naming `path` and the
-// reason (ENOSPC: the disk is full).
+// Writes all of `data` to `fd`, again after EINTR; throws std::system_error naming `path`, its code
+// the reason (std::errc::no_space_on_device: the disk is full).
 void write_all(int fd, const std::string& path, std::string_view data);
 
 // Writes `text` to `path` through an OutputFile.
