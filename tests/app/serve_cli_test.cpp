@@ -1,17 +1,26 @@
-// `imulab serve` refuses what another site's page could make a browser send: the real server on
-// loopback, spoken to over a plain socket so that every header is exactly as written here.
+// `imulab serve` refuses what another site's page could make a browser send, and runs on through a
+// full disk and a load it cannot keep up with: the real server on loopback, spoken to over a plain
+// socket so that every header is exactly as written here.
 #include <arpa/inet.h>
 #include <netinet/in.h>
 #include <sys/socket.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
 #include <string>
+#include <thread>
+#include <vector>
 
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
 #include "child_process.hpp"
+#include "imulab/pipeline/pipeline.hpp"
 #include "run_imulab.hpp"
 #include "shared_data.hpp"
 #include "test_paths.hpp"
@@ -20,12 +29,15 @@ namespace {
 
 using imulab::test::Child;
 using imulab::test::TempDir;
+using json = nlohmann::json;
+using namespace std::chrono_literals;
+using Clock = std::chrono::steady_clock;
 
 // One request on a fresh connection; the answer's start (its status line, headers and the first of
 // its body), empty if none.
 std::string converse(int port, const std::string& text) {
   const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
-  if (fd < 0) return 0;
+  if (fd < 0) return {};
   sockaddr_in a{};
   a.sin_family = AF_INET;
   a.sin_port = htons(static_cast<std::uint16_t>(port));
@@ -54,15 +66,50 @@ std::string post(int port, const std::string& path, const std::string& headers, 
          "Content-Length: " + std::to_string(body.size()) + "\r\nConnection: close\r\n\r\n" + body;
 }
 
+// The body of the answer to GET `path` ("" if none).
+std::string get_body(int port, const std::string& path) {
+  const std::string a =
+      converse(port, "GET " + path + " HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: close\r\n\r\n");
+  const auto at = a.find("\r\n\r\n");
+  return at == std::string::npos ? std::string() : a.substr(at + 4);
+}
+
+json status_of(int port) { return json::parse(get_body(port, "/api/status"), nullptr, false); }
+
+// `imulab serve` on the simulated board at `rate_hz`, its (empty) page and calibrations in `dir`.
+std::vector<std::string> serve_argv(const std::string& dir, const std::string& recordings,
+                                    const std::string& rate_hz) {
+  return {imulab::test::imulab_binary(),
+          "serve",
+          "--listen",
+          "127.0.0.1:0",
+          "--rate",
+          rate_hz,
+          "--recordings",
+          recordings,
+          "--calibrations",
+          dir,
+          "--web",
+          dir,
+          "--quit-after",
+          "60"};
+}
+
+// The port a starting server (or a wrapper that execs one) says it listens on; 0 if it did not say.
+int listening_port(Child& server) {
+  const std::string prefix = "imulab serve: http://127.0.0.1:";
+  const auto line = server.line_starting(prefix, std::chrono::seconds(20));
+  return line ? std::stoi(line->substr(prefix.size())) : 0;
+}
+
+const std::string kJson = "Content-Type: application/json\r\n";
+
 class Serve : public ::testing::Test {
  protected:
   void SetUp() override {
-    server_ = std::make_unique<Child>(std::vector<std::string>{
-        imulab::test::imulab_binary(), "serve", "--listen", "127.0.0.1:0", "--rate", "100", "--recordings",
-        dir_.file(""), "--calibrations", dir_.file(""), "--web", dir_.file(""), "--quit-after", "60"});
-    const auto line = server_->line_starting("imulab serve: http://127.0.0.1:", std::chrono::seconds(20));
-    ASSERT_TRUE(line) << "the server did not start";
-    port_ = std::stoi(line->substr(std::string("imulab serve: http://127.0.0.1:").size()));
+    server_ = std::make_unique<Child>(serve_argv(dir_.file(""), dir_.file(""), "100"));
+    port_ = listening_port(*server_);
+    ASSERT_NE(port_, 0) << "the server did not start";
   }
   TempDir dir_;
   std::unique_ptr<Child> server_;
@@ -106,12 +153,141 @@ TEST_F(Serve, AChunkedBodyIsRefusedBeforeItIsRead) {
 // Bodies that broke the server's own error path: a number no double holds was a 500, invalid UTF-8
 // a 500 with an empty body.
 TEST_F(Serve, OddJsonGetsA400WithItsReason) {
-  const std::string json = "Content-Type: application/json\r\n";
-  EXPECT_EQ(request(port_, post(port_, "/api/calibration/gyro-bias", json, R"({"seconds":1e400})")), 400);
+  EXPECT_EQ(request(port_, post(port_, "/api/calibration/gyro-bias", kJson, R"({"seconds":1e400})")), 400);
   const std::string answer =
-      converse(port_, post(port_, "/api/recording/start", json, "{\"name\":\"\xff\xfe\"}"));
+      converse(port_, post(port_, "/api/recording/start", kJson, "{\"name\":\"\xff\xfe\"}"));
   EXPECT_EQ(answer.rfind("HTTP/1.1 400", 0), 0U) << answer;
   EXPECT_NE(answer.find("\"error\""), std::string::npos) << answer;
+}
+
+// A full disk while recording aborted the server (the writer's exception crossed the pipeline
+// thread): the source, the stream and every client died with it. The recording stops and says why,
+// its file keeps whole rows only, and the rest runs on. A real full file system: a 1 MiB tmpfs in a
+// mount namespace of the server's own (as root, or mapped to root in a user namespace).
+TEST(ServeDiskFull, TheRecordingStopsOnWholeRowsAndTheServerRunsOn) {
+  if (::access("/usr/bin/unshare", X_OK) != 0)
+    GTEST_SKIP() << "no /usr/bin/unshare to mount a small tmpfs with";
+  TempDir dir;
+  const std::string full = dir.file("full");
+  std::filesystem::create_directories(full);
+  std::vector<std::string> argv = {"/usr/bin/unshare", "--mount"};
+  if (::geteuid() != 0) argv.insert(argv.begin() + 1, {"--user", "--map-root-user"});
+  for (const std::string a :
+       {"/bin/sh", "-c", R"(mount -t tmpfs -o size=1m tmpfs "$0" && echo mounted && exec "$@")"})
+    argv.push_back(a);
+  argv.push_back(full);
+  for (const auto& a : serve_argv(dir.file(""), full, "1000")) argv.push_back(a);
+  Child server(argv);
+  const auto mounted = server.line(std::chrono::seconds(20));
+  if (!mounted || *mounted != "mounted")
+    GTEST_SKIP() << "cannot mount a 1 MiB tmpfs here (neither as root nor in a user namespace)";
+  const int port = listening_port(server);
+  ASSERT_NE(port, 0) << "the server did not start";
+
+  ASSERT_EQ(request(port, post(port, "/api/recording/start", kJson, R"({"name":"full"})")), 200);
+  // About 210 bytes a row at 1000 rows/s: the 1 MiB is full after some 5 s.
+  json st;
+  for (const auto until = Clock::now() + 20s; Clock::now() < until; std::this_thread::sleep_for(200ms)) {
+    st = status_of(port);
+    ASSERT_TRUE(st.is_object()) << "the server stopped answering";
+    if (!st["recording"]["active"].get<bool>()) break;
+  }
+  EXPECT_EQ(st["recording"]["status"], "stopped: disk full") << st["recording"].dump();
+  EXPECT_EQ(st["recording"]["file"], "full.csv");
+  const auto rows = st["recording"]["rows"].get<std::size_t>();
+
+  // The rest runs on: the source delivers, stream frames go out, the API answers.
+  std::this_thread::sleep_for(500ms);
+  const json later = status_of(port);
+  ASSERT_TRUE(later.is_object()) << "the server stopped answering";
+  EXPECT_TRUE(later["source"]["running"].get<bool>());
+  EXPECT_GT(later["samples"].get<std::uint64_t>(), st["samples"].get<std::uint64_t>());
+  EXPECT_GT(later["stream"]["frames"].get<std::uint64_t>(), st["stream"]["frames"].get<std::uint64_t>());
+
+  // The file: whole rows, as many as the status says, and all of the disk but the last flush (the
+  // writer flushes every 100 ms: some 21 kB here).
+  const std::string csv = get_body(port, "/api/recordings/full.csv");
+  ASSERT_FALSE(csv.empty());
+  EXPECT_EQ(csv.back(), '\n');
+  EXPECT_GT(csv.size(), (1U << 20U) - (100U << 10U));
+  std::istringstream in(csv);
+  std::string line, header;
+  std::size_t data_rows = 0;
+  while (std::getline(in, line)) {
+    if (line.starts_with('#')) continue;
+    if (header.empty()) {
+      header = line;
+      continue;
+    }
+    ++data_rows;
+    EXPECT_EQ(std::count(line.begin(), line.end(), ','), std::count(header.begin(), header.end(), ','))
+        << "row " << data_rows << ": " << line;
+  }
+  EXPECT_EQ(data_rows, rows);
+  EXPECT_GT(rows, 1000U);
+  std::printf("disk full: %zu bytes kept, %zu whole rows\n", csv.size(), data_rows);
+  server.signal(SIGTERM);
+  EXPECT_EQ(server.wait(), 0);
+}
+
+// Eight eskf updating at every sample on a 4 kHz board at 100× real time: every due sample was read
+// into one batch before any was processed, and the server grew by gigabytes and stalled its API.
+// Now what the processing cannot take is dropped and counted, and memory stays bounded.
+TEST(ServeLoad, MemoryStaysBoundedAndTheApiAnswersWhenTheProcessingFallsBehind) {
+#if defined(__SANITIZE_ADDRESS__)
+  GTEST_SKIP() << "under AddressSanitizer the memory is its shadow and quarantine, not imulab's: the "
+                  "release run measures it";
+#endif
+  TempDir dir;
+  Child server(serve_argv(dir.file(""), dir.file(""), "200"));
+  const int port = listening_port(server);
+  ASSERT_NE(port, 0) << "the server did not start";
+  std::string eskfs;
+  for (int i = 0; i < 8; ++i)
+    eskfs += std::string(i ? "," : "") + R"({"name":"eskf","params":{"update_s":0}})";
+  ASSERT_EQ(request(port, post(port, "/api/estimators", kJson, R"({"estimators":[)" + eskfs + "]}")), 200);
+  const auto start = Clock::now();
+  ASSERT_EQ(request(port, post(port, "/api/source", kJson, R"({"kind":"sim","rate_hz":4000,"speed":100})")),
+            200);
+
+  const auto rss_bytes = [&] {
+    std::ifstream f("/proc/" + std::to_string(server.pid()) + "/status");
+    std::string key;
+    std::size_t kb = 0;
+    while (f >> key)
+      if (key == "VmRSS:" && f >> kb) break;
+    return kb * 1024;
+  };
+  // The pipeline's samples, plus the rest of the server: its code, the estimators, the HTTP threads'
+  // stacks and buffers, the allocator's slack (24 MB at this load, 19 MB idle).
+  constexpr std::size_t kAllowance = 64U << 20U;
+  std::size_t max_rss = 0;
+  double max_answer_s = 0.0;
+  json st;
+  while (Clock::now() - start < 10s) {
+    const auto t0 = Clock::now();
+    st = status_of(port);
+    max_answer_s = std::max(max_answer_s, std::chrono::duration<double>(Clock::now() - t0).count());
+    ASSERT_TRUE(st.is_object()) << "no status answer";
+    max_rss = std::max(max_rss, rss_bytes());
+    std::this_thread::sleep_for(100ms);
+  }
+  const double elapsed_s = std::chrono::duration<double>(Clock::now() - start).count();
+  std::printf("load: max RSS %.1f MB (bound %.1f + %.1f MB), slowest status answer %.0f ms\n",
+              double(max_rss) / 1e6, double(imulab::host::kMaxPipelineSampleBytes) / 1e6,
+              double(kAllowance) / 1e6, max_answer_s * 1e3);
+  EXPECT_LT(max_rss, imulab::host::kMaxPipelineSampleBytes + kAllowance);
+  EXPECT_LT(max_answer_s, 1.0);
+  // The board numbers its samples: those dropped are exactly the ones the sequence misses, and no more
+  // were made than its clock asks for.
+  const auto processed = st["samples"].get<std::uint64_t>();
+  const auto dropped = st.value("dropped_backlog", std::uint64_t{0});  // absent before it was counted
+  EXPECT_GT(processed, 0U);
+  EXPECT_GT(dropped, 0U);
+  EXPECT_EQ(st["lost_samples"].get<std::uint64_t>(), dropped);
+  EXPECT_LE(double(processed + dropped), 4000.0 * 100.0 * elapsed_s);
+  server.signal(SIGTERM);
+  EXPECT_EQ(server.wait(), 0);
 }
 
 // `--listen` with a port that is not a number said only "error: stoi".

@@ -235,6 +235,18 @@ TEST(StreamHub, StalledClientIsDroppedWithoutBlockingOthers) {
   EXPECT_EQ(hub.dropped_total(), 992U);
 }
 
+// A stalled client held its 120 frames whatever their size: the bytes are bounded too, newest kept.
+TEST(StreamHub, AStalledClientHoldsAtMostItsBytes) {
+  StreamHub hub;
+  auto stalled = hub.subscribe(120, 0.0);
+  const std::size_t big = StreamClient::kMaxQueuedBytes / 3 + 1;  // two fit, three do not
+  for (char c : {'a', 'b', 'c', 'd'}) hub.publish(std::make_shared<const std::string>(big, c));
+  EXPECT_EQ(stalled->dropped(), 2U);
+  EXPECT_EQ(stalled->pop(0ms)->front(), 'c');
+  EXPECT_EQ(stalled->pop(0ms)->front(), 'd');
+  EXPECT_EQ(stalled->pop(0ms), nullptr);
+}
+
 TEST(StreamHub, DecimatesToTheClientsRate) {
   StreamHub hub;
   auto slow = hub.subscribe(1000, 10.0);  // at most 10 messages per second

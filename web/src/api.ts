@@ -19,7 +19,9 @@ export interface Status {
   time_gaps: number;
   crc_errors: number;
   dropped_bytes: number;
-  recording: { active: boolean; file: string; rows: number };
+  dropped_backlog: number;  // samples dropped because the processing fell behind the source
+  // status: "recording", why the last one stopped on its own ("stopped: disk full"), or ""
+  recording: { active: boolean; file: string; rows: number; status: string };
   stream: { clients: number; dropped: number; frames: number };
   calibration: string;
   load: number;
@@ -41,8 +43,8 @@ export interface Frame {
   status: {
     source: string; source_kind: string; running: boolean; error: string; samples: number; rate_hz: number;
     sequence_gaps: number; lost_samples: number; time_gaps: number; crc_errors: number; dropped_bytes: number;
-    recording: boolean; recorded_rows: number; stream_clients: number; stream_dropped: number; load: number;
-    calibration: string;
+    dropped_backlog: number; recording: boolean; recorded_rows: number; recording_status: string;
+    stream_clients: number; stream_dropped: number; load: number; calibration: string;
   };
 }
 

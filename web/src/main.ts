@@ -285,13 +285,17 @@ function updateLink(f: Frame) {
     el.textContent = `no source${s.error ? ': ' + s.error : ''}`;
     el.className = 'link bad';
   } else {
-    el.textContent = `${s.source_kind} · ${s.rate_hz.toFixed(0)} Hz · ${s.samples} samples · gaps ${s.sequence_gaps} (lost ${s.lost_samples}) · ` +
+    el.textContent = `${s.source_kind} · ${s.rate_hz.toFixed(0)} Hz · ${s.samples} samples · gaps ${s.sequence_gaps} (lost ${s.lost_samples}` +
+      (s.dropped_backlog ? `, ${s.dropped_backlog} dropped: processing behind` : '') + `) · ` +
       `CRC errors ${s.crc_errors} · dropped bytes ${s.dropped_bytes} · clients ${s.stream_clients}` +
       (s.recording ? ` · ● REC ${s.recorded_rows}` : '');
     el.className = s.sequence_gaps || s.crc_errors ? 'link warn' : 'link ok';
   }
   $('source-desc').textContent = s.source;
-  $('rec-state').textContent = s.recording ? `recording: ${s.recorded_rows} rows` : '';
+  // A recording that stopped on its own (a full disk) says so until the next one starts.
+  $('rec-state').textContent = s.recording ? `recording: ${s.recorded_rows} rows`
+    : s.recording_status ? `${s.recording_status} (${s.recorded_rows} rows kept)` : '';
+  $('rec-state').className = !s.recording && s.recording_status ? 'message error' : 'muted';
   ($('rec-start') as HTMLButtonElement).disabled = s.recording;
   ($('rec-stop') as HTMLButtonElement).disabled = !s.recording;
   $('cal-state').textContent = s.calibration ? `applied: ${s.calibration}` : 'no calibration applied';

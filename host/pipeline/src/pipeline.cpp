@@ -2,8 +2,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstddef>
 #include <iterator>
 #include <stdexcept>
+#include <system_error>
 #include <utility>
 
 #include <fmt/format.h>
@@ -14,6 +16,10 @@
 namespace imulab::host {
 
 using Clock = std::chrono::steady_clock;
+
+namespace {
+constexpr std::size_t kProcessSlice = 512;  // samples processed under one hold of the estimators' lock
+}  // namespace
 
 // ---------------------------------------------------------------------------------------------
 // StreamClient / StreamHub
@@ -28,11 +34,14 @@ void StreamClient::push(const std::shared_ptr<const std::string>& message, Clock
       return;
     }
     last_push_ = now;
-    if (queue_.size() >= capacity_) {
+    while (!queue_.empty() &&
+           (queue_.size() >= capacity_ || queued_bytes_ + message->size() > kMaxQueuedBytes)) {
+      queued_bytes_ -= queue_.front()->size();
       queue_.pop_front();
       ++dropped_;
     }
     queue_.push_back(message);
+    queued_bytes_ += message->size();
   }
   cv_.notify_one();
 }
@@ -43,6 +52,7 @@ std::shared_ptr<const std::string> StreamClient::pop(std::chrono::milliseconds t
   if (closed_ || queue_.empty()) return nullptr;
   auto m = std::move(queue_.front());
   queue_.pop_front();
+  queued_bytes_ -= m->size();
   ++delivered_;
   return m;
 }
@@ -52,6 +62,7 @@ void StreamClient::close() {
     std::lock_guard lock(mutex_);
     closed_ = true;
     queue_.clear();
+    queued_bytes_ = 0;
   }
   cv_.notify_all();
 }
@@ -254,6 +265,8 @@ void Pipeline::start_recording(const std::string& path) {
   }
   std::lock_guard lock(est_mutex_);
   if (recorder_) throw std::invalid_argument("a recording is already running: " + recording_path_);
+  recording_stopped_.clear();
+  stopped_rows_ = 0;
   // The recorder keeps the raw samples (a calibration can be applied to them later); the metadata
   // names the correction the dashboard showed them with.
   meta.set("calibration_applied", correction_ ? correction_->describe() : "none");
@@ -273,6 +286,8 @@ std::string Pipeline::stop_recording() {
     rec = std::move(recorder_);
     std::erase(sinks_, std::static_pointer_cast<SampleSink>(rec));
     path = std::exchange(recording_path_, {});
+    recording_stopped_.clear();
+    stopped_rows_ = 0;
   }
   if (rec) rec->finish();
   return rec ? path : std::string();
@@ -307,7 +322,8 @@ PipelineStatus Pipeline::status() const {
     std::lock_guard lock(est_mutex_);
     s.recording = recorder_ != nullptr;
     s.recording_path = recording_path_;
-    s.recorded_rows = recorder_ ? recorder_->rows() : 0;
+    s.recorded_rows = recorder_ ? recorder_->rows() : stopped_rows_;
+    s.recording_status = recorder_ ? "recording" : recording_stopped_;
     s.calibration = correction_ ? correction_->describe() : "";
     s.sensor_delay = sensor_delay_text_;
   }
@@ -356,6 +372,7 @@ void Pipeline::loop() {
       try {
         // The source pointer stays valid: only this thread replaces source_.
         st = src->read(batch, std::chrono::milliseconds(10));
+        source_dropped_ = src->counters().dropped_backlog;  // with the batch: counted with its samples
       } catch (const std::exception& e) {
         std::lock_guard lock(source_mutex_);
         last_error_ = e.what();
@@ -367,7 +384,9 @@ void Pipeline::loop() {
         stages_.restart(src->nominal_rate_hz(), src->has_sequence());
         restart_stages_ = false;
       }
-      if (!batch.empty()) process(batch);
+      // In slices, so that the API (status, parameter changes) waits for one slice, not a whole read.
+      for (std::size_t i = 0; i < batch.size(); i += kProcessSlice)
+        process(std::span<const SourceSample>(batch).subspan(i, std::min(kProcessSlice, batch.size() - i)));
       busy_s_ += std::chrono::duration<double>(Clock::now() - t0).count();
       if (st == ReadStatus::End) {
         std::lock_guard lock(source_mutex_);
@@ -393,7 +412,7 @@ void Pipeline::loop() {
   }
 }
 
-void Pipeline::process(std::vector<SourceSample>& batch) {
+void Pipeline::process(std::span<const SourceSample> batch) {
   const auto now = Clock::now();
   std::lock_guard lock(est_mutex_);
   // Keep the stream frame's per-estimator columns in step with the running set.
@@ -410,9 +429,29 @@ void Pipeline::process(std::vector<SourceSample>& batch) {
   processed_.clear();
   stages_.process(batch, std::span(estimators.data(), slots_.size()), processed_);
   update_stats(now);  // before the sinks: a sink that has seen a sample finds it in the status too
-  for (const auto& sink : sinks_) sink->on_samples(processed_);
+  for (auto it = sinks_.begin(); it != sinks_.end();) {
+    try {
+      (*it)->on_samples(processed_);
+      ++it;
+    } catch (const std::exception& e) {  // the sink's edge: it goes, the pipeline runs on
+      if (*it == recorder_) recording_failed_locked(e);
+      it = sinks_.erase(it);
+    }
+  }
   if (frame_samples_.empty() && !processed_.empty()) frame_first_arrival_ = now;
   frame_samples_.insert(frame_samples_.end(), processed_.begin(), processed_.end());
+  if (frame_samples_.size() > kMaxFrameSamples)
+    frame_samples_.erase(frame_samples_.begin(),
+                         frame_samples_.end() - static_cast<std::ptrdiff_t>(kMaxFrameSamples));
+}
+
+void Pipeline::recording_failed_locked(const std::exception& e) {
+  const auto* sys = dynamic_cast<const std::system_error*>(&e);
+  recording_stopped_ = sys && sys->code() == std::errc::no_space_on_device
+                           ? "stopped: disk full"
+                           : fmt::format("stopped: {}", e.what());
+  stopped_rows_ = recorder_->rows();  // the writer has cut the file back to these
+  recorder_.reset();
 }
 
 void Pipeline::update_stats(Clock::time_point now) {
@@ -423,6 +462,7 @@ void Pipeline::update_stats(Clock::time_point now) {
   stats_.lost_samples = c.lost_samples;
   stats_.time_gaps = c.time_gaps;
   stats_.sequence_restarts = c.sequence_restarts;
+  stats_.dropped_backlog = source_dropped_;
   rate_window_.emplace_back(now, stats_.samples);
   while (rate_window_.size() > 2 && now - rate_window_.front().first > std::chrono::seconds(1))
     rate_window_.pop_front();
@@ -557,12 +597,14 @@ void Pipeline::publish_frame() {
   fmt::format_to(std::back_inserter(m),
                  ",\"status\":{{\"source\":{},\"source_kind\":{},\"running\":{},\"error\":{},\"samples\":{},"
                  "\"rate_hz\":{:.1f},\"sequence_gaps\":{},\"lost_samples\":{},\"time_gaps\":{},"
-                 "\"crc_errors\":{},\"dropped_bytes\":{},\"recording\":{},\"recorded_rows\":{},"
-                 "\"stream_clients\":{},\"stream_dropped\":{},\"load\":{:.4f},\"calibration\":{}}}}}",
+                 "\"crc_errors\":{},\"dropped_bytes\":{},\"dropped_backlog\":{},\"recording\":{},"
+                 "\"recorded_rows\":{},\"recording_status\":{},\"stream_clients\":{},\"stream_dropped\":{},"
+                 "\"load\":{:.4f},\"calibration\":{}}}}}",
                  json_string(st.source_description), json_string(st.source_kind), st.running,
                  json_string(st.last_error), st.samples, st.rate_hz, st.sequence_gaps, st.lost_samples,
-                 st.time_gaps, st.wire.crc_errors, st.wire.dropped_bytes, st.recording, st.recorded_rows,
-                 st.stream_clients, st.stream_dropped, st.processing_load, json_string(st.calibration));
+                 st.time_gaps, st.wire.crc_errors, st.wire.dropped_bytes, st.dropped_backlog, st.recording,
+                 st.recorded_rows, json_string(st.recording_status), st.stream_clients, st.stream_dropped,
+                 st.processing_load, json_string(st.calibration));
   hub_.publish(std::make_shared<const std::string>(std::move(m)));
 }
 

@@ -136,6 +136,11 @@ ReadStatus SimulatedSource::read(std::vector<SourceSample>& out, std::chrono::mi
     return *t0_ +
            std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(t_s / options_.speed));
   };
+  // Samples due at `t` and not yet handed over, from the pending one on.
+  const auto behind = [&](Clock::time_point t) {
+    const double stream_s = std::chrono::duration<double>(t - *t0_).count() * options_.speed;
+    return (stream_s - pending_->measured.time_s) * options_.config.rate_hz;
+  };
   interrupted_ = false;
   const std::size_t before = out.size();
   for (;;) {
@@ -145,6 +150,20 @@ ReadStatus SimulatedSource::read(std::vector<SourceSample>& out, std::chrono::mi
     }
     const auto t = options_.paced ? Clock::now() : Clock::time_point{};
     if (!options_.paced || due_at(pending_->measured.time_s) <= t) {
+      // Too far behind: dropped (the simulator still makes every sample, so the sequence shows the
+      // gap), for at most `timeout`. A simulator that cannot make samples as fast as its clock asks
+      // is not caught up by then: the clock slips back to the backlog's bound (those samples are never
+      // made: the board is slower, nothing is lost). A read so ends on a sample after its drops.
+      if (options_.paced && behind(t) > double(kMaxBacklogSamples)) {
+        if (t - now < timeout) {
+          pending_.reset();
+          ++dropped_;
+          continue;
+        }
+        const double slip_s =
+            (behind(t) - double(kMaxBacklogSamples)) / options_.config.rate_hz / options_.speed;
+        *t0_ += std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(slip_s));
+      }
       SourceSample& s = out.emplace_back();
       s.imu = pending_->measured;
       s.truth_q_earth_sensor = pending_->true_q_earth_sensor;
@@ -153,7 +172,7 @@ ReadStatus SimulatedSource::read(std::vector<SourceSample>& out, std::chrono::mi
                             std::span<double, sim::kSimExtraColumns>(s.extra.data(), sim::kSimExtraColumns));
       s.n_extra = static_cast<std::uint8_t>(sim::kSimExtraColumns);
       pending_.reset();
-      if (!options_.paced && out.size() - before >= kUnpacedBatch) return ReadStatus::Ok;
+      if (out.size() - before >= (options_.paced ? kMaxBacklogSamples : kUnpacedBatch)) return ReadStatus::Ok;
       continue;
     }
     const auto due = due_at(pending_->measured.time_s);
@@ -248,9 +267,17 @@ ReadStatus ReplaySource::read(std::vector<SourceSample>& out, std::chrono::milli
     const auto due = *anchor_wall_ + std::chrono::duration_cast<Clock::duration>(
                                          std::chrono::duration<double>((s.time_s - anchor_rec_t_) / speed_));
     if (due <= now) {
+      // Too far behind (by the nominal rate): dropped, as the simulated board drops them.
+      const double behind_s = std::chrono::duration<double>(now - due).count() * speed_;
+      if (rate_ && behind_s * *rate_ > double(kMaxBacklogSamples)) {
+        ++next_;
+        ++dropped_;
+        continue;
+      }
       SourceSample& o = out.emplace_back(source_sample(rec_, next_));
       o.imu.time_s += time_offset_;
       ++next_;
+      if (out.size() - before >= kMaxBacklogSamples) return ReadStatus::Ok;
       continue;
     }
     if (out.size() != before || interrupted_ || now - start >= timeout) return ReadStatus::Ok;

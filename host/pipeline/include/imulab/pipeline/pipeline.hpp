@@ -15,6 +15,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <deque>
+#include <exception>
 #include <functional>
 #include <limits>
 #include <memory>
@@ -36,10 +37,12 @@
 
 namespace imulab::host {
 
-// One stream client's queue of ready messages (serialised once for all clients). Bounded: when full
-// the oldest message is dropped and counted, so a stalled client costs the pipeline nothing.
+// One stream client's queue of ready messages (serialised once for all clients). Bounded, in
+// messages (its capacity) and in bytes: when full the oldest message is dropped and counted, so a
+// stalled client costs the pipeline nothing.
 class StreamClient {
  public:
+  static constexpr std::size_t kMaxQueuedBytes = std::size_t{8} << 20U;
   StreamClient(std::size_t capacity, double max_rate_hz) : capacity_(capacity), max_rate_hz_(max_rate_hz) {}
   // Waits at most `timeout` for the next message; nullptr on timeout or once closed.
   std::shared_ptr<const std::string> pop(std::chrono::milliseconds timeout);
@@ -54,6 +57,7 @@ class StreamClient {
   mutable std::mutex mutex_;
   std::condition_variable cv_;
   std::deque<std::shared_ptr<const std::string>> queue_;
+  std::size_t queued_bytes_ = 0;  // bytes, of the messages in queue_
   std::size_t capacity_;
   double max_rate_hz_;  // decimation: at most this many messages per second to this client
   std::optional<std::chrono::steady_clock::time_point> last_push_;
@@ -78,6 +82,17 @@ class StreamHub {
   std::uint64_t dropped_gone_ = 0;  // dropped by clients that have left
 };
 
+// A stream frame carries at most this many samples, the newest (fewer than a frame's share of a
+// 4 kHz board at 1 frame/s: it bites only on a fast-forwarded board).
+inline constexpr std::size_t kMaxFrameSamples = 8192;
+
+// The most memory the pipeline's samples take, bytes: a read's batch (kMaxBacklogSamples) and its
+// processed samples, and the samples of the stream frame being assembled (twice: a vector's growth).
+// The stream's queues are apart: a client holds at most its capacity of frames (StreamHub::subscribe).
+inline constexpr std::size_t kMaxPipelineSampleBytes =
+    kMaxBacklogSamples * (sizeof(SourceSample) + sizeof(ProcessedSample)) +
+    2 * (kMaxFrameSamples + kMaxBacklogSamples) * sizeof(ProcessedSample);
+
 struct EstimatorSpec {
   std::string name;
   std::vector<ParamValue> params;
@@ -101,9 +116,13 @@ struct PipelineStatus {
   std::uint64_t time_gaps = 0;          // dt above 3× the nominal step, or backwards
   std::uint64_t sequence_restarts = 0;  // the device's counter started again
   SourceCounters wire;
+  std::uint64_t dropped_backlog = 0;  // SourceCounters::dropped_backlog, counted with `samples`
   bool recording = false;
-  std::string recording_path;
+  std::string recording_path;  // also that of a recording that stopped on its own
   std::uint64_t recorded_rows = 0;
+  // "recording" while one runs; why the last one stopped on its own ("stopped: disk full", "stopped:
+  // " and the error), until the next start or stop; "" otherwise.
+  std::string recording_status;
   std::size_t stream_clients = 0;
   std::uint64_t stream_dropped = 0;
   std::uint64_t frames_published = 0;
@@ -146,10 +165,12 @@ class Pipeline {
   void set_correction(std::shared_ptr<const SampleCorrection> correction);  // nullptr: none
 
   // Recording to an imulab raw log (a RecorderSink of the raw samples with the reference: flushed every
-  // 100 ms, so a crash loses at most that).
+  // 100 ms, so a crash loses at most that). A write that fails (a full disk) stops it: the file keeps
+  // its whole rows and the status says why (PipelineStatus::recording_status); the rest runs on.
   void start_recording(const std::string& path);  // throws if one is running or the file cannot be made
   std::string stop_recording();                   // returns the path, "" if none was running
 
+  // A sink that throws is removed (the recorder: the recording stops, as above).
   void add_sink(std::shared_ptr<SampleSink> sink);
   void remove_sink(const std::shared_ptr<SampleSink>& sink);
 
@@ -166,9 +187,10 @@ class Pipeline {
   void apply_sensor_delay_locked(Slot& slot) const;
   void check_sensor_delay(const Source* src);  // pipeline thread, under source_mutex_
   void loop();
-  void process(std::vector<SourceSample>& batch);
+  void process(std::span<const SourceSample> batch);
   // The status counters and the rate from the stages, under stats_mutex_.
   void update_stats(std::chrono::steady_clock::time_point now);
+  void recording_failed_locked(const std::exception& e);  // under est_mutex_: the recorder threw
   void publish_frame();
   void reset_counters_locked();
 
@@ -190,6 +212,8 @@ class Pipeline {
   std::vector<std::shared_ptr<SampleSink>> sinks_;
   std::shared_ptr<RecorderSink> recorder_;  // also in sinks_ while it records
   std::string recording_path_;
+  std::string recording_stopped_;         // why the last recording stopped on its own
+  std::uint64_t stopped_rows_ = 0;        // the rows it kept
   std::optional<double> sensor_delay_s_;  // the attached source's, applied to auto_latency slots
   std::string sensor_delay_text_;
   std::chrono::steady_clock::time_point delay_checked_;  // pipeline thread: last look at the metadata
@@ -197,12 +221,13 @@ class Pipeline {
   // Pipeline-thread state, read by status() under stats_mutex_.
   mutable std::mutex stats_mutex_;
   PipelineStatus stats_;
-  Stages stages_;  // pipeline thread only
+  Stages stages_;                     // pipeline thread only
+  std::uint64_t source_dropped_ = 0;  // the source's dropped_backlog after the batch being processed
   bool restart_stages_ = true;
   std::vector<ProcessedSample> processed_;
   std::deque<std::pair<std::chrono::steady_clock::time_point, std::uint64_t>> rate_window_;
 
-  // The frame being assembled for the stream (pipeline thread only).
+  // The frame being assembled for the stream (pipeline thread only): at most kMaxFrameSamples.
   std::vector<ProcessedSample> frame_samples_;
   std::vector<std::pair<int, std::string>> frame_slots_;
   std::chrono::steady_clock::time_point last_frame_;

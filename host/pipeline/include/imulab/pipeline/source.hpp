@@ -50,7 +50,16 @@ struct SourceCounters {
   std::uint64_t frames = 0;         // frames decoded (= samples delivered for a framed source)
   std::uint64_t crc_errors = 0;     // frames dropped for a bad CRC
   std::uint64_t dropped_bytes = 0;  // bytes skipped while resynchronising
+  // Samples a paced source dropped, due but more than kMaxBacklogSamples behind: the pipeline could
+  // not keep up (they show as sequence gaps too, lost samples).
+  std::uint64_t dropped_backlog = 0;
 };
+
+// The queue between a paced source and the processing: a paced read() hands over at most this many
+// samples, and a paced source is never further behind its clock than this: when the processing falls
+// behind (a fast-forwarded board, heavy estimators), the oldest due samples are dropped and counted,
+// so that memory stays bounded and what the page shows stays current.
+inline constexpr std::size_t kMaxBacklogSamples = 4096;
 
 enum class ReadStatus {
   Ok,   // zero or more samples appended; call again
@@ -67,8 +76,9 @@ class Source {
   // Run description for a recording's `#` lines (sensor, rate, ranges, source...).
   virtual Metadata metadata() const = 0;
   virtual std::optional<double> nominal_rate_hz() const = 0;
-  // Waits at most `timeout` for samples and appends those that have arrived to `out`. Throws
-  // (std::runtime_error with a message) when the source fails; the pipeline reports the message.
+  // Waits at most `timeout` for samples and appends those that have arrived to `out`, at most
+  // kMaxBacklogSamples (or a few thousand for an unpaced source). Throws (std::runtime_error with a
+  // message) when the source fails; the pipeline reports the message.
   virtual ReadStatus read(std::vector<SourceSample>& out, std::chrono::milliseconds timeout) = 0;
   // Makes a blocked read() return soon (the pipeline is stopping or switching sources).
   virtual void interrupt() {}
@@ -103,6 +113,7 @@ class SimulatedSource final : public Source {
   std::optional<double> nominal_rate_hz() const override { return options_.config.rate_hz; }
   ReadStatus read(std::vector<SourceSample>& out, std::chrono::milliseconds timeout) override;
   void interrupt() override;
+  SourceCounters counters() const override { return {.dropped_backlog = dropped_.load()}; }
   std::vector<std::string> extra_columns() const override;  // the simulator's truth and raw words
   std::size_t ticks_done() const { return sim_->ticks_done(); }
   std::size_t total_ticks() const { return sim_->total_ticks(); }
@@ -114,6 +125,7 @@ class SimulatedSource final : public Source {
   std::optional<std::chrono::steady_clock::time_point> t0_;
   std::optional<sim::SimSample> pending_;
   std::atomic<bool> interrupted_{false};
+  std::atomic<std::uint64_t> dropped_{0};  // SourceCounters::dropped_backlog
 };
 
 // Sample i of a recording as a source delivers it (truth, position, movement, extra columns).
@@ -189,6 +201,7 @@ class ReplaySource final : public Source {
   std::optional<double> nominal_rate_hz() const override;
   ReadStatus read(std::vector<SourceSample>& out, std::chrono::milliseconds timeout) override;
   void interrupt() override;
+  SourceCounters counters() const override { return {.dropped_backlog = dropped_.load()}; }
 
   void set_speed(double speed);  // > 0 and ≤ 1000; throws std::invalid_argument otherwise
   void set_paused(bool paused);
@@ -210,6 +223,7 @@ class ReplaySource final : public Source {
   std::optional<std::chrono::steady_clock::time_point> anchor_wall_;
   double anchor_rec_t_ = 0.0;
   std::atomic<bool> interrupted_{false};
+  std::atomic<std::uint64_t> dropped_{0};  // SourceCounters::dropped_backlog
 };
 
 }  // namespace imulab::host
