@@ -61,6 +61,7 @@ struct ServeArgs {
   double speed = 1.0;
   bool loop = false;
   std::string serial_port;
+  std::vector<std::string> allowed_ports;  // --allow-port: more paths the page may open
   int baud = 115200;
   std::string link_mode = "auto";  // auto, binary, text (the sketch's lines, default column map)
   std::string calibration;         // calibration file applied to every sample
@@ -703,6 +704,18 @@ class Dashboard {
                  }));
   }
 
+  // A serial port the page may open: one libserialport lists, --port, or an --allow-port path
+  // (compared as files: a link names its target).
+  bool port_allowed(const std::string& port) const {
+    std::vector<std::string> allowed = args_.allowed_ports;
+    if (!args_.serial_port.empty()) allowed.push_back(args_.serial_port);
+    for (const auto& p : host::list_ports()) allowed.push_back(p.path);
+    std::error_code ec;
+    for (const auto& a : allowed)
+      if (a == port || fs::equivalent(a, port, ec)) return true;
+    return false;
+  }
+
   void routes() {
     // Before any route and before a body is read:
     // - the Host header (a page on another site reaching 127.0.0.1 by DNS rebinding names another host);
@@ -836,8 +849,10 @@ class Dashboard {
             const std::string port = string_field(j, "port");
             // A device node only: a real port (/dev/ttyACM0, /dev/rfcomm0) or a pseudo-terminal.
             if (!port.starts_with("/dev/") || port.find("..") != std::string::npos)
-              throw HttpError(400,
-                              fmt::format("field 'port' = '{}': expected a device path under /dev/", port));
+              if (std::find(args_.allowed_ports.begin(), args_.allowed_ports.end(), port) ==
+                  args_.allowed_ports.end())
+                throw HttpError(400,
+                                fmt::format("field 'port' = '{}': expected a device path under /dev/", port));
             std::error_code ec;
             if (!fs::is_character_file(port, ec))
               throw HttpError(404, fmt::format("field 'port' = '{}': no such serial device", port));
@@ -854,6 +869,14 @@ class Dashboard {
                 throw HttpError(400, std::string("field 'mode': ") + e.what());
               }
             }
+            // Only a serial port (what `imulab ports` lists) or a path named on the command line: any
+            // other character device (another user's terminal, a pty of another program) is not the
+            // page's to open, set raw and write to.
+            if (!port_allowed(port))
+              throw HttpError(
+                  403, fmt::format("field 'port' = '{}': not a serial port `imulab ports` lists, nor one "
+                                   "named with --port or --allow-port",
+                                   port));
             try {
               pipeline_.set_source(serial_source(port, static_cast<unsigned>(baud), mode));
             } catch (const std::runtime_error& e) {
@@ -923,6 +946,9 @@ class Dashboard {
                    const fs::path p = fs::path(args_.recordings) / name;
                    if (fs::exists(p))
                      throw HttpError(409, fmt::format("a recording '{}' exists already", name));
+                   if (const auto running = pipeline_.status(); running.recording)  // by name, not by path
+                     throw HttpError(409, fmt::format("a recording is already running: '{}'",
+                                                      fs::path(running.recording_path).filename().string()));
                    pipeline_.start_recording(p.string());
                    return status_json();
                  }));
@@ -1100,6 +1126,9 @@ void add_serve_command(CLI::App& app) {
       ->capture_default_str();
   cmd->add_flag("--loop", a->loop, "Replay from the start again at the end");
   cmd->add_option("--port", a->serial_port, "Serial port of a board (e.g. /dev/ttyUSB0)");
+  cmd->add_option("--allow-port", a->allowed_ports,
+                  "A device the page may open besides the serial ports `imulab ports` lists (e.g. a "
+                  "simulated board's pty or its --link; repeatable)");
   cmd->add_option("--baud", a->baud, "Baud rate of the serial port")
       ->check(CLI::IsMember(std::vector<int>(kBauds.begin(), kBauds.end())))
       ->capture_default_str();

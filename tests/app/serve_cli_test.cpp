@@ -160,6 +160,23 @@ TEST_F(Serve, OddJsonGetsA400WithItsReason) {
   EXPECT_NE(answer.find("\"error\""), std::string::npos) << answer;
 }
 
+// The page may open only a serial port: /dev/null (any character device, another user's terminal)
+// used to be opened, set raw and written to. And a second recording is a conflict (409) named by its
+// file, not a 400 that showed the recordings folder's absolute path.
+TEST_F(Serve, ThePageOpensOnlySerialPortsAndASecondRecordingIsAConflict) {
+  const std::string tty =
+      converse(port_, post(port_, "/api/source", kJson, R"({"kind":"serial","port":"/dev/null"})"));
+  EXPECT_EQ(tty.rfind("HTTP/1.1 403", 0), 0U) << tty;
+  EXPECT_NE(tty.find("--allow-port"), std::string::npos) << tty;
+  EXPECT_EQ(request(port_, post(port_, "/api/recording/start", kJson, R"({"name":"first"})")), 200);
+  const std::string second =
+      converse(port_, post(port_, "/api/recording/start", kJson, R"({"name":"second"})"));
+  EXPECT_EQ(second.rfind("HTTP/1.1 409", 0), 0U) << second;
+  EXPECT_NE(second.find("'first.csv'"), std::string::npos) << second;
+  EXPECT_EQ(second.find(dir_.path().string()), std::string::npos) << second;
+  EXPECT_EQ(request(port_, post(port_, "/api/recording/stop", kJson, "{}")), 200);
+}
+
 // A full disk while recording aborted the server (the writer's exception crossed the pipeline
 // thread): the source, the stream and every client died with it. The recording stops and says why,
 // its file keeps whole rows only, and the rest runs on. A real full file system: a 1 MiB tmpfs in a

@@ -183,6 +183,27 @@ double latency_of(const Pipeline& p, std::size_t slot) {
 // A source that states its DLPF setting (here the simulator's, as a board's device info does) gives
 // every estimator with a `latency` that was not given one the gyro delay of that setting (register
 // map rev. 4.2, register 26); a latency the user gave stays, before and after; a source that states
+// A source just set is shown with nothing counted until it runs: the status used to name the new
+// source beside the old one's sample count (the page then measured the new board's samples from
+// the old count).
+TEST(Pipeline, ASourceJustSetShowsNoneOfTheOldSourcesCounts) {
+  const Recording rec = sim_recording(5.0);
+  Pipeline p;
+  p.set_source(std::make_unique<ReplaySource>(rec, 1000.0));
+  p.start();
+  wait_for([&] { return p.status().samples >= 1000; });
+  p.with_source([](Source& s) { dynamic_cast<ReplaySource&>(s).set_paused(true); });
+  auto next = std::make_unique<ReplaySource>(rec, 1.0);
+  next->set_paused(true);
+  const std::string described = next->describe();
+  p.set_source(std::move(next));
+  const PipelineStatus s = p.status();  // before or after the loop takes the new source over
+  EXPECT_EQ(s.source_description, described);
+  EXPECT_EQ(s.samples, 0U);
+  EXPECT_EQ(s.sequence_gaps, 0U);
+  p.stop();
+}
+
 // none (DLPF_CFG 0's 256 Hz is above a 200 Hz board's Nyquist rate: the simulator does not apply it)
 // puts the default back.
 TEST(Pipeline, EstimatorsTakeTheDelayTheSourceStates) {

@@ -94,7 +94,10 @@ const state = (page) => page.evaluate(() => {
 });
 
 async function pageTests(browser) {
-  const srv = await startServer(['--rate', '200']);
+  // The simulated board's pty is reached through a link the server is told of: the page may open
+  // only the serial ports the machine lists and the paths the command line names.
+  const boardLink = path.join(mkdtempSync(path.join(os.tmpdir(), 'imulab-board-')), 'board');
+  const srv = await startServer(['--rate', '200', '--allow-port', boardLink]);
   const page = await browser.newPage({ viewport: { width: 1400, height: 1000 }, acceptDownloads: true });
   const errors = [];
   page.on('pageerror', (e) => errors.push(String(e)));
@@ -230,7 +233,7 @@ async function pageTests(browser) {
     await shot(page, 'dashboard-calibration-applied');
 
     console.log('serial source: the simulated board on a pseudo-terminal, connected from the page');
-    const board = spawn(bin, ['simulate', '--pty', '--rate', '200', '--baud', '115200', '--scenario', 'random-motion'], { stdio: ['ignore', 'pipe', 'pipe'] });
+    const board = spawn(bin, ['simulate', '--pty', '--link', boardLink, '--rate', '200', '--baud', '115200', '--scenario', 'random-motion'], { stdio: ['ignore', 'pipe', 'pipe'] });
     try {
       const ptyPath = await new Promise((resolve, reject) => {
         let out = '';
@@ -241,14 +244,17 @@ async function pageTests(browser) {
           if (m) { clearTimeout(timer); resolve(m[1]); }
         });
       });
-      await page.fill('#port-path', ptyPath);
+      // A pty the command line did not name is refused (another program's or user's terminal).
+      const foreign = await post(srv.base, '/api/source', { kind: 'serial', port: ptyPath });
+      check(foreign.status === 403 && String(foreign.json?.error).includes('--allow-port'), `a pty the command line did not name → ${foreign.status} ${foreign.json?.error}`);
+      await page.fill('#port-path', boardLink);
       await page.selectOption('#baud', '115200');
       await page.click('#port-connect');
       await page.waitForFunction(() => window.__imulab.last.status.source_kind === 'serial' && window.__imulab.last.status.samples > 0, null, { timeout: 10000 });
       const s0 = (await state(page)).last.status.samples;
       await sleep(2000);
       const sp = (await state(page)).last.status;
-      check(sp.source_kind === 'serial' && sp.source.includes(ptyPath), `connected to ${sp.source}`);
+      check(sp.source_kind === 'serial' && sp.source.includes(boardLink), `connected to ${sp.source}`);
       check(sp.samples > s0 + 300, `samples arrive over the pty (${s0} → ${sp.samples} in 2 s at 200 Hz)`);
       check(Math.abs(sp.rate_hz - 200) < 15, `the link runs at the board's rate (${sp.rate_hz} Hz, expected 200 ± 15)`);
       await shot(page, 'dashboard-serial');

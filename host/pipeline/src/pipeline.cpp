@@ -19,6 +19,14 @@ using Clock = std::chrono::steady_clock;
 
 namespace {
 constexpr std::size_t kProcessSlice = 512;  // samples processed under one hold of the estimators' lock
+
+// The status of a source that has not started: the server's own figures kept, the source's zero.
+PipelineStatus without_counts(const PipelineStatus& s) {
+  PipelineStatus fresh;
+  fresh.processing_load = s.processing_load;
+  fresh.frames_published = s.frames_published;
+  return fresh;
+}
 }  // namespace
 
 // ---------------------------------------------------------------------------------------------
@@ -311,6 +319,9 @@ PipelineStatus Pipeline::status() const {
   }
   {
     std::lock_guard lock(source_mutex_);
+    // A source set but not yet taken over by the loop is shown with nothing counted: the counters
+    // still hold the old source's samples until the loop resets them.
+    if (source_changed_) s = without_counts(s);
     const Source* src = source_changed_ ? pending_source_.get() : source_.get();
     s.source_kind = src ? src->kind() : "";
     s.source_description = src ? src->describe() : "";
@@ -333,11 +344,7 @@ PipelineStatus Pipeline::status() const {
 }
 
 void Pipeline::reset_counters_locked() {
-  const double load = stats_.processing_load;
-  const std::uint64_t frames = stats_.frames_published;
-  stats_ = PipelineStatus{};
-  stats_.processing_load = load;
-  stats_.frames_published = frames;
+  stats_ = without_counts(stats_);
   rate_window_.clear();
 }
 
