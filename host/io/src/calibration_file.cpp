@@ -144,7 +144,7 @@ void read_triad(const json& j, const std::string& file, const std::string& path,
           : deg_to_rad(mpu6050::full_scale_dps(mpu6050::GyroRange::Dps2000));
   for (Eigen::Index i = 0; i < 3; ++i) {
     if (!(std::fabs(c.bias[i]) <= max_bias))
-      fail(file, fmt::format("{}[{}]", r.at(bias.c_str()), i), fmt::format("{}", c.bias[i]),
+      fail(file, fmt::format("{}[{}]", r.at(bias), i), fmt::format("{}", c.bias[i]),
            fmt::format("beyond the widest full scale (±{:.4g} {})", max_bias, unit));
   }
   // A correction that flips or collapses an axis is never a calibration of a working sensor.
