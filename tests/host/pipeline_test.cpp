@@ -314,5 +314,23 @@ TEST(ReplaySource, ValidatesSpeedAndPauses) {
   EXPECT_THROW(ReplaySource(Recording{}, 1.0), std::invalid_argument);
 }
 
+// A replay whose reader falls far behind (a slow machine, heavy estimators) loses no sample: it plays
+// on from where it is. It used to drop every sample more than kMaxBacklogSamples behind its clock
+// (under AddressSanitizer, 219 of 1400 in the pipeline test of several estimators).
+TEST(ReplaySource, AReaderFarBehindGetsEverySampleInOrder) {
+  const Recording rec = sim_recording(20.0);  // 4000 samples at 200 Hz: 20 ms at 1000×
+  ReplaySource r(rec, 1000.0);
+  std::vector<SourceSample> out, batch;
+  for (ReadStatus st = ReadStatus::Ok; st == ReadStatus::Ok;) {
+    batch.clear();
+    st = r.read(batch, 10ms);
+    out.insert(out.end(), batch.begin(), batch.end());
+    std::this_thread::sleep_for(50ms);  // 50 ms at 1000× and 200 Hz: 10 000 samples behind
+  }
+  ASSERT_EQ(out.size(), rec.size());
+  for (std::size_t i = 0; i < out.size(); ++i) ASSERT_EQ(out[i].imu.sequence, rec.samples[i].sequence) << i;
+  EXPECT_EQ(r.counters().dropped_backlog, 0U);
+}
+
 }  // namespace
 }  // namespace imulab::host

@@ -267,12 +267,14 @@ ReadStatus ReplaySource::read(std::vector<SourceSample>& out, std::chrono::milli
     const auto due = *anchor_wall_ + std::chrono::duration_cast<Clock::duration>(
                                          std::chrono::duration<double>((s.time_s - anchor_rec_t_) / speed_));
     if (due <= now) {
-      // Too far behind (by the nominal rate): dropped, as the simulated board drops them.
+      // Too far behind (by the nominal rate): a recording loses nothing by waiting, so the replay
+      // is re-anchored kMaxBacklogSamples behind from this sample and runs on at its speed (a live
+      // board drops instead). The reads stay full: the processing takes what it can.
       const double behind_s = std::chrono::duration<double>(now - due).count() * speed_;
       if (rate_ && behind_s * *rate_ > double(kMaxBacklogSamples)) {
-        ++next_;
-        ++dropped_;
-        continue;
+        anchor_rec_t_ = s.time_s;
+        anchor_wall_ = now - std::chrono::duration_cast<Clock::duration>(
+                                 std::chrono::duration<double>(double(kMaxBacklogSamples) / *rate_ / speed_));
       }
       SourceSample& o = out.emplace_back(source_sample(rec_, next_));
       o.imu.time_s += time_offset_;

@@ -58,7 +58,8 @@ struct SourceCounters {
 // The queue between a paced source and the processing: a paced read() hands over at most this many
 // samples, and a paced source is never further behind its clock than this: when the processing falls
 // behind (a fast-forwarded board, heavy estimators), the oldest due samples are dropped and counted,
-// so that memory stays bounded and what the page shows stays current.
+// so that memory stays bounded and what the page shows stays current. A replay drops nothing: it
+// waits, re-anchored, and plays on at its speed.
 inline constexpr std::size_t kMaxBacklogSamples = 4096;
 
 enum class ReadStatus {
@@ -190,7 +191,9 @@ class LogFileSource final : public Source {
 };
 
 // A recording played back at `speed` times real time (pause, resume, speed changes while playing,
-// loop at the end if asked). Samples keep their recorded time stamps.
+// loop at the end if asked). Samples keep their recorded time stamps. When the processing falls
+// more than kMaxBacklogSamples behind, the replay plays on from where it is (every sample is kept;
+// it runs slower than asked).
 class ReplaySource final : public Source {
  public:
   ReplaySource(Recording recording, double speed = 1.0, bool loop = false);
@@ -201,7 +204,6 @@ class ReplaySource final : public Source {
   std::optional<double> nominal_rate_hz() const override;
   ReadStatus read(std::vector<SourceSample>& out, std::chrono::milliseconds timeout) override;
   void interrupt() override;
-  SourceCounters counters() const override { return {.dropped_backlog = dropped_.load()}; }
 
   void set_speed(double speed);  // > 0 and ≤ 1000; throws std::invalid_argument otherwise
   void set_paused(bool paused);
@@ -223,7 +225,6 @@ class ReplaySource final : public Source {
   std::optional<std::chrono::steady_clock::time_point> anchor_wall_;
   double anchor_rec_t_ = 0.0;
   std::atomic<bool> interrupted_{false};
-  std::atomic<std::uint64_t> dropped_{0};  // SourceCounters::dropped_backlog
 };
 
 }  // namespace imulab::host
