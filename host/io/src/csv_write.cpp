@@ -125,6 +125,20 @@ void check_sample(const ImuSampled& s, bool temperature, std::size_t row) {
   if (temperature) check_finite(s.temperature_c, row, "temperature");
 }
 
+// The reference columns of one row, true_qw..true_qz and true_pos_*_m, those given.
+void append_truth(std::string& b, const Quatd* q, const Vec3d* pos) {
+  if (q != nullptr)
+    for (double v : {q->w, q->x, q->y, q->z}) {
+      b += ',';
+      append_number(b, v);
+    }
+  if (pos != nullptr)
+    for (int k = 0; k < 3; ++k) {
+      b += ',';
+      append_number(b, (*pos)[k]);
+    }
+}
+
 void append_sample(std::string& b, const ImuSampled& s, bool seq, bool dev, bool temp) {
   append_number(b, s.time_s);
   if (seq) {
@@ -245,19 +259,8 @@ void CsvRecordingWriter::append(const Recording& r) {
         append_number(buffer_, r.mag_sensor_uT[i][k]);
       }
     }
-    if (l.truth_q) {
-      const Quatd& q = r.truth_q_earth_sensor[i];
-      for (double v : {q.w, q.x, q.y, q.z}) {
-        buffer_ += ',';
-        append_number(buffer_, v);
-      }
-    }
-    if (l.truth_pos) {
-      for (int k = 0; k < 3; ++k) {
-        buffer_ += ',';
-        append_number(buffer_, r.truth_pos_m[i][k]);
-      }
-    }
+    append_truth(buffer_, l.truth_q ? &r.truth_q_earth_sensor[i] : nullptr,
+                 l.truth_pos ? &r.truth_pos_m[i] : nullptr);
     if (l.movement) {
       buffer_ += ',';
       append_integer(buffer_, r.movement[i] != 0 ? 1 : 0);
@@ -337,19 +340,8 @@ void CsvLogWriter::append_with_truth(const ImuSampled& sample, const Truth& trut
                                             extra.size(), layout_.extra_columns.size()));
   check_sample(sample, layout_.temperature, rows_);
   append_sample(buffer_, sample, layout_.sequence, layout_.device_time, layout_.temperature);
-  if (layout_.truth_q) {
-    const Quatd& q = truth.q_earth_sensor;
-    for (double v : {q.w, q.x, q.y, q.z}) {
-      buffer_ += ',';
-      append_number(buffer_, v);
-    }
-  }
-  if (layout_.truth_pos) {
-    for (int k = 0; k < 3; ++k) {
-      buffer_ += ',';
-      append_number(buffer_, truth.pos_m[k]);
-    }
-  }
+  append_truth(buffer_, layout_.truth_q ? &truth.q_earth_sensor : nullptr,
+               layout_.truth_pos ? &truth.pos_m : nullptr);
   for (double v : extra) {
     buffer_ += ',';
     append_number(buffer_, v);
