@@ -25,6 +25,7 @@
 #include <vector>
 
 #include <pthread.h>
+#include <sys/resource.h>
 
 #include <fmt/format.h>
 #include <fmt/ranges.h>
@@ -40,6 +41,7 @@
 #include "imulab/pipeline/pipeline.hpp"
 #include "imulab/sim/scenario.hpp"
 #include "imulab/version.hpp"
+#include "serve/http.hpp"
 
 // Last: it pulls in <resolv.h>, whose macros clash with Eigen's parameter names.
 #include <httplib.h>
@@ -54,9 +56,16 @@ namespace {
 namespace fs = std::filesystem;
 using json = nlohmann::json;
 using namespace std::chrono_literals;
+using http::bool_field;
+using http::HttpError;
+using http::integer_field;
+using http::number_field;
+using http::only_keys;
+using http::string_field;
 
 struct ServeArgs {
   std::string listen = "127.0.0.1:8080";
+  std::string token;  // the access token beyond loopback (empty: one is drawn at start)
   std::string replay;
   double speed = 1.0;
   bool loop = false;
@@ -76,12 +85,6 @@ struct ServeArgs {
   // page's 100 ms budget at 30/s but a sixth at 60/s (docs/dashboard.md, measurements).
   double stream_rate = 60.0;
   double quit_after_s = 0.0;
-};
-
-// A request the server refuses: HTTP status and a message for the page.
-struct HttpError : std::runtime_error {
-  HttpError(int s, const std::string& m) : std::runtime_error(m), status(s) {}
-  int status;
 };
 
 // ---- The page's own files, read once at start-up: nothing else is ever served. -------------------
@@ -124,54 +127,7 @@ std::map<std::string, StaticFile> load_page(const std::string& dir) {
 // ---- Request validation helpers -------------------------------------------------------------------
 
 json body_object(const httplib::Request& req) {
-  if (req.body.empty()) return json::object();
-  const auto ct = req.get_header_value("Content-Type");
-  if (ct.rfind("application/json", 0) != 0)
-    throw HttpError(400, "the body must be JSON, sent with Content-Type: application/json");
-  json j;
-  try {
-    j = json::parse(req.body);
-  } catch (const json::exception& e) {  // a syntax error, or a number no double holds (1e400)
-    throw HttpError(400, fmt::format("the body is not valid JSON: {}", e.what()));
-  }
-  if (!j.is_object()) throw HttpError(400, "the body must be a JSON object");
-  return j;
-}
-
-void only_keys(const json& j, std::initializer_list<std::string_view> keys) {
-  for (const auto& [k, v] : j.items()) {
-    bool known = false;
-    for (const auto key : keys) known = known || k == key;
-    if (!known) {
-      std::string list;
-      for (const auto key : keys) list += fmt::format("{}{}", list.empty() ? "" : ", ", key);
-      throw HttpError(400, fmt::format("unknown field '{}' (known: {})", k, list));
-    }
-  }
-}
-
-double number_field(const json& j, const std::string& key, double lo, double hi) {
-  if (!j.contains(key)) throw HttpError(400, fmt::format("field '{}' is missing", key));
-  const auto& v = j.at(key);
-  if (!v.is_number()) throw HttpError(400, fmt::format("field '{}' must be a number, not {}", key, v.dump()));
-  const double x = v.get<double>();
-  if (!(x >= lo && x <= hi))
-    throw HttpError(400, fmt::format("field '{}' = {} is outside [{}, {}]", key, x, lo, hi));
-  return x;
-}
-
-std::string string_field(const json& j, const std::string& key) {
-  if (!j.contains(key)) throw HttpError(400, fmt::format("field '{}' is missing", key));
-  const auto& v = j.at(key);
-  if (!v.is_string()) throw HttpError(400, fmt::format("field '{}' must be a string, not {}", key, v.dump()));
-  return v.get<std::string>();
-}
-
-bool bool_field(const json& j, const std::string& key) {
-  const auto& v = j.at(key);
-  if (!v.is_boolean())
-    throw HttpError(400, fmt::format("field '{}' must be true or false, not {}", key, v.dump()));
-  return v.get<bool>();
+  return http::body_object(req.body, req.get_header_value("Content-Type"));
 }
 
 // A recording's file name: letters, digits, '-', '_', '.', ending in .csv; never a path.
@@ -319,6 +275,21 @@ std::unique_ptr<host::Source> serial_source(const std::string& port, unsigned ba
 
 // ---- The server ---------------------------------------------------------------------------------
 
+// At most this many connections are served at once (each on its own thread: http::ConnectionThreads);
+// more wait for one to end.
+constexpr std::size_t kMaxConnections = 1024;
+
+// cpp-httplib's task queue, on threads of one connection each.
+class ConnectionQueue final : public httplib::TaskQueue {
+ public:
+  explicit ConnectionQueue(std::size_t n) : threads_(n) {}
+  void enqueue(std::function<void()> fn) override { threads_.enqueue(std::move(fn)); }
+  void shutdown() override { threads_.shutdown(); }
+
+ private:
+  http::ConnectionThreads threads_;
+};
+
 class Dashboard {
  public:
   explicit Dashboard(const ServeArgs& a) : args_(a), pipeline_(make_options(a)) {
@@ -362,21 +333,22 @@ class Dashboard {
     } else {
       pipeline_.set_source(sim_source(args_.rate_hz, args_.seed, args_.scenario));
     }
-    const auto colon = args_.listen.rfind(':');
-    if (colon == std::string::npos)
-      throw std::invalid_argument("--listen must be HOST:PORT, e.g. 127.0.0.1:8080");
-    const std::string host = args_.listen.substr(0, colon);
-    const std::string port_text = args_.listen.substr(colon + 1);
-    int port = -1;
-    const auto [end, ec] = std::from_chars(port_text.data(), port_text.data() + port_text.size(), port);
-    if (ec != std::errc{} || end != port_text.data() + port_text.size() || port < 0 || port > 65535)
-      throw std::invalid_argument(
-          fmt::format("--listen {}: the port '{}' is not a number in 0..65535", args_.listen, port_text));
-
+    const http::ListenAddress at = http::parse_listen(args_.listen);
+    if (!at.loopback) {
+      const std::string token = args_.token.empty() ? http::new_token() : args_.token;
+      guard_.emplace(false, token);
+      std::fprintf(stderr,
+                   "imulab serve: WARNING: listening on %s, which other machines may reach. Anyone who "
+                   "can reach it can record, calibrate and open serial ports, so every request needs "
+                   "the access token (--token, or the one drawn now): open the link below, or send "
+                   "Authorization: Bearer TOKEN. Listen on 127.0.0.1 unless you need this.\n",
+                   at.host.c_str());
+    } else {
+      guard_.emplace(true, args_.token);
+    }
     routes();
     pipeline_.start();
-    // 50+ stream clients each hold a worker thread while they are connected.
-    server_.new_task_queue = [] { return new httplib::ThreadPool(96); };
+    server_.new_task_queue = [] { return new ConnectionQueue(kMaxConnections); };
     // A bounded send buffer per connection (no kernel autotuning to megabytes), so a stalled client's
     // socket fills within seconds; its write then times out and the client is cut off.
     server_.set_socket_options([this](socket_t sock) {
@@ -389,8 +361,8 @@ class Dashboard {
     server_.set_write_timeout(2s);
     server_.set_read_timeout(5s);
     server_.set_payload_max_length(1 << 20);
-    const int bound =
-        port == 0 ? server_.bind_to_any_port(host) : (server_.bind_to_port(host, port) ? port : -1);
+    const int bound = at.port == 0 ? server_.bind_to_any_port(at.host)
+                                   : (server_.bind_to_port(at.host, at.port) ? at.port : -1);
     if (bound < 0) throw std::runtime_error(fmt::format("cannot listen on {} (in use?)", args_.listen));
     // Debian's cpp-httplib is a compiled library that listens with a backlog of 5 pending connections;
     // 50 stream clients connecting at once overflow it, and a connection whose handshake is dropped
@@ -398,7 +370,9 @@ class Dashboard {
     // on a loaded machine. listen() again on the bound socket raises the backlog.
     if (listen_fd_ >= 0) ::listen(listen_fd_, 128);
     port_ = bound;
-    std::printf("imulab serve: http://%s:%d/  (%s)\n", host.c_str(), bound,
+    const bool v6 = at.host.find(':') != std::string::npos;
+    std::printf("imulab serve: http://%s%s%s:%d/%s  (%s)\n", v6 ? "[" : "", at.host.c_str(), v6 ? "]" : "",
+                bound, at.loopback ? "" : ("?token=" + guard_->token()).c_str(),
                 pipeline_.status().source_description.c_str());
     if (page_.empty())
       std::printf("imulab serve: no built page in '%s' (run scripts/setup.sh build); the API works\n",
@@ -717,37 +691,22 @@ class Dashboard {
   }
 
   void routes() {
-    // Before any route and before a body is read:
-    // - the Host header (a page on another site reaching 127.0.0.1 by DNS rebinding names another host);
-    // - every request that changes state (anything but GET and HEAD) must be JSON — a cross-site
-    //   <form> cannot send Content-Type: application/json, and a script that sets it needs a CORS
-    //   preflight, which is never granted — and, when it says where it comes from (Origin, as a browser
-    //   does), come from this server's own page; the command line sends no Origin;
-    // - a body must state its length: a chunked body would be read whole past the 1 MiB limit.
+    // Before any route and before a body is read: http::RequestGuard's rules.
     server_.set_pre_routing_handler([this](const httplib::Request& req, httplib::Response& res) {
-      const auto refuse = [&res](int status, const std::string& why) {
-        res.status = status;
-        res.set_content(json{{"error", why}}.dump(), "application/json");
+      const std::string host = req.get_header_value("Host"), origin = req.get_header_value("Origin"),
+                        type = req.get_header_value("Content-Type"),
+                        auth = req.get_header_value("Authorization"), cookie = req.get_header_value("Cookie"),
+                        token = req.get_param_value("token");
+      http::RequestHead head{req.method, host,   std::nullopt, type, req.has_header("Transfer-Encoding"),
+                             auth,       cookie, token};
+      if (req.has_header("Origin")) head.origin = origin;
+      if (const auto refusal = guard_->check(head)) {
+        res.status = refusal->first;
+        res.set_content(json{{"error", refusal->second}}.dump(-1, ' ', false, json::error_handler_t::replace),
+                        "application/json");
         return httplib::Server::HandlerResponse::Handled;
-      };
-      const std::string h = req.get_header_value("Host");
-      if (args_.listen.starts_with("127.0.0.1:") || args_.listen.starts_with("localhost:")) {
-        const std::string hn = h.substr(0, h.rfind(':'));
-        if (!h.empty() && hn != "127.0.0.1" && hn != "localhost")
-          return refuse(400, "unexpected Host header: " + h);
       }
-      if (req.method == "GET" || req.method == "HEAD") return httplib::Server::HandlerResponse::Unhandled;
-      if (req.has_header("Transfer-Encoding"))
-        return refuse(411,
-                      "a request body must state its length (Content-Length); chunked bodies are refused");
-      if (!req.get_header_value("Content-Type").starts_with("application/json"))
-        return refuse(403,
-                      "a request that changes the server's state must be JSON, sent with Content-Type: "
-                      "application/json (a cross-site form cannot send it)");
-      if (req.has_header("Origin") && req.get_header_value("Origin") != "http://" + h)
-        return refuse(403,
-                      fmt::format("cross-site request refused: Origin '{}' is not this server (http://{})",
-                                  req.get_header_value("Origin"), h));
+      if (guard_->token_in_query(head)) res.set_header("Set-Cookie", guard_->cookie());
       return httplib::Server::HandlerResponse::Unhandled;
     });
 
@@ -812,7 +771,7 @@ class Dashboard {
     server_.Post("/api/estimators/param", api([this](const auto& req, auto&) {
                    const json j = body_object(req);
                    only_keys(j, {"id", "key", "value"});
-                   const double id = number_field(j, "id", 1, 1e9);
+                   const auto id = integer_field(j, "id", 1, 1'000'000'000);
                    const std::string key = string_field(j, "key");
                    if (!j.contains("value") || !j["value"].is_number())
                      throw HttpError(400, "field 'value' must be a number");
@@ -828,7 +787,7 @@ class Dashboard {
             only_keys(j, {"kind", "rate_hz", "seed", "scenario", "speed"});
             const double speed = j.contains("speed") ? number_field(j, "speed", 0.1, 100.0) : 1.0;
             const double rate = j.contains("rate_hz") ? number_field(j, "rate_hz", 1.0, 4000.0) : 200.0;
-            const double seed = j.contains("seed") ? number_field(j, "seed", 0, 1e15) : 1.0;
+            const auto seed = j.contains("seed") ? integer_field(j, "seed", 0, 1'000'000'000'000'000) : 1;
             const std::string sc = j.contains("scenario") ? string_field(j, "scenario") : "random-motion";
             const auto& names = host::sim::builtin_scenario_names();
             if (std::find(names.begin(), names.end(), sc) == names.end())
@@ -856,9 +815,8 @@ class Dashboard {
             std::error_code ec;
             if (!fs::is_character_file(port, ec))
               throw HttpError(404, fmt::format("field 'port' = '{}': no such serial device", port));
-            const double baud = j.contains("baud") ? number_field(j, "baud", 1.0, 4e6) : 115200.0;
-            if (std::find(kBauds.begin(), kBauds.end(), static_cast<unsigned>(baud)) == kBauds.end() ||
-                baud != std::floor(baud))
+            const auto baud = j.contains("baud") ? integer_field(j, "baud", 1, 4'000'000) : 115200;
+            if (std::find(kBauds.begin(), kBauds.end(), static_cast<unsigned>(baud)) == kBauds.end())
               throw HttpError(
                   400, fmt::format("field 'baud' = {}: expected one of {}", baud, fmt::join(kBauds, ", ")));
             host::LinkMode mode = host::LinkMode::Auto;
@@ -1066,8 +1024,9 @@ class Dashboard {
   httplib::Server server_;
   std::map<std::string, StaticFile> page_;
   int port_ = 0;
-  socket_t listen_fd_ = -1;  // the listening socket (httplib keeps it private)
-  std::mutex cal_mutex_;     // guards cal_, cal_origin_, poses_
+  socket_t listen_fd_ = -1;                  // the listening socket (httplib keeps it private)
+  std::optional<http::RequestGuard> guard_;  // set in run(), once the address is known
+  std::mutex cal_mutex_;                     // guards cal_, cal_origin_, poses_
   host::CalibrationFile cal_{};
   std::string cal_origin_;  // the file it was loaded from; empty when built on the page
   std::shared_ptr<PoseSink> poses_;
@@ -1085,6 +1044,13 @@ int serve(const ServeArgs& a) {
   sigaddset(&set, SIGINT);
   sigaddset(&set, SIGTERM);
   pthread_sigmask(SIG_BLOCK, &set, nullptr);
+  // Each connection is a file descriptor: room for kMaxConnections of them besides the files (a
+  // fresh system's soft limit is 1024).
+  rlimit fds{};
+  if (getrlimit(RLIMIT_NOFILE, &fds) == 0 && fds.rlim_cur < kMaxConnections + 256) {
+    fds.rlim_cur = std::min<rlim_t>(fds.rlim_max, kMaxConnections + 256);
+    setrlimit(RLIMIT_NOFILE, &fds);
+  }
   Dashboard d(a);
   std::atomic<bool> done{false};
   std::thread waiter([&] {
@@ -1119,6 +1085,9 @@ void add_serve_command(CLI::App& app) {
       "and the page at http://127.0.0.1:8080");
   cmd->add_option("--listen", a->listen, "HOST:PORT to listen on (port 0: any free port)")
       ->capture_default_str();
+  cmd->add_option("--token", a->token,
+                  "Access token every request needs when listening beyond loopback (default: a random "
+                  "one, printed in the page's link)");
   cmd->add_option("--replay", a->replay, "Play back a recording instead of the simulated board")
       ->check(CLI::ExistingFile);
   cmd->add_option("--speed", a->speed, "Replay speed (× real time)")

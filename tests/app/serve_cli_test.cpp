@@ -7,6 +7,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -35,18 +36,28 @@ using Clock = std::chrono::steady_clock;
 
 // One request on a fresh connection; the answer's start (its status line, headers and the first of
 // its body), empty if none.
-std::string converse(int port, const std::string& text) {
+// A connected socket to `address`:`port` (-1 if none).
+int connect_to(int port, const char* address = "127.0.0.1") {
   const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
-  if (fd < 0) return {};
+  if (fd < 0) return -1;
   sockaddr_in a{};
   a.sin_family = AF_INET;
   a.sin_port = htons(static_cast<std::uint16_t>(port));
-  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  ::inet_pton(AF_INET, address, &a.sin_addr);
+  if (::connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) != 0) {
+    ::close(fd);
+    return -1;
+  }
+  return fd;
+}
+
+std::string converse(int port, const std::string& text, const char* address = "127.0.0.1") {
+  const int fd = connect_to(port, address);
+  if (fd < 0) return {};
   timeval tv{5, 0};
   ::setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
   std::string answer;
-  if (::connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) == 0 &&
-      ::send(fd, text.data(), text.size(), MSG_NOSIGNAL) == static_cast<ssize_t>(text.size())) {
+  if (::send(fd, text.data(), text.size(), MSG_NOSIGNAL) == static_cast<ssize_t>(text.size())) {
     char buf[4096];
     for (ssize_t n; (n = ::recv(fd, buf, sizeof buf, 0)) > 0;) answer.append(buf, std::size_t(n));
   }
@@ -55,9 +66,9 @@ std::string converse(int port, const std::string& text) {
 }
 
 // The status code of the answer to one request (0 if none).
-int request(int port, const std::string& text) {
+int request(int port, const std::string& text, const char* address = "127.0.0.1") {
   int status = 0;
-  std::sscanf(converse(port, text).c_str(), "HTTP/1.%*d %d", &status);
+  std::sscanf(converse(port, text, address).c_str(), "HTTP/1.%*d %d", &status);
   return status;
 }
 
@@ -95,11 +106,17 @@ std::vector<std::string> serve_argv(const std::string& dir, const std::string& r
           "60"};
 }
 
-// The port a starting server (or a wrapper that execs one) says it listens on; 0 if it did not say.
-int listening_port(Child& server) {
-  const std::string prefix = "imulab serve: http://127.0.0.1:";
+// The port a starting server (or a wrapper that execs one) says it listens on, from its line
+// "imulab serve: http://HOST:PORT/..."; 0 if it did not say. `link` gets the whole link.
+int listening_port(Child& server, std::string* link = nullptr) {
+  const std::string prefix = "imulab serve: http://";
   const auto line = server.line_starting(prefix, std::chrono::seconds(20));
-  return line ? std::stoi(line->substr(prefix.size())) : 0;
+  if (!line) return 0;
+  const auto slash = line->find('/', prefix.size());
+  const auto colon = line->rfind(':', slash);
+  if (slash == std::string::npos || colon == std::string::npos || colon < prefix.size()) return 0;
+  if (link) *link = line->substr(prefix.size() - 7, line->find(' ', slash) - (prefix.size() - 7));
+  return std::stoi(line->substr(colon + 1));
 }
 
 const std::string kJson = "Content-Type: application/json\r\n";
@@ -312,6 +329,158 @@ TEST(ServeOptions, AListenPortThatIsNotANumberIsNamed) {
   const auto r = imulab::test::imulab("serve --listen 127.0.0.1:abc --quit-after 1");
   EXPECT_NE(r.status, 0);
   EXPECT_NE(r.out.find("the port 'abc' is not a number"), std::string::npos) << r.out;
+}
+
+// Whole-number fields were read as doubles and truncated: an estimator id of 1.5 changed estimator 1,
+// a seed of 1.5 ran seed 1.
+TEST_F(Serve, AWholeNumberFieldRefusesAFraction) {
+  const std::string id =
+      converse(port_, post(port_, "/api/estimators/param", kJson, R"({"id":1.5,"key":"beta","value":0.1})"));
+  EXPECT_EQ(id.rfind("HTTP/1.1 400", 0), 0U) << id;
+  EXPECT_NE(id.find("whole number"), std::string::npos) << id;
+  EXPECT_EQ(request(port_, post(port_, "/api/source", kJson, R"({"kind":"sim","seed":1.5})")), 400);
+  EXPECT_EQ(request(port_, post(port_, "/api/source", kJson, R"({"kind":"sim","seed":1e300})")), 400);
+  EXPECT_EQ(request(port_, post(port_, "/api/source", kJson, R"({"kind":"sim","seed":-1})")), 400);
+  EXPECT_EQ(request(port_, post(port_, "/api/source", kJson, R"({"kind":"sim","seed":7.0})")), 200);
+  EXPECT_EQ(request(port_, post(port_, "/api/source", kJson, R"({"kind":"sim","seed":7})")), 200);
+}
+
+// Only 127.0.0.1 and localhost checked the Host header: on 127.0.0.2 (loopback too) a page on another
+// site that reached the server by DNS rebinding was served.
+TEST(ServeListen, EveryLoopbackAddressRefusesAForeignHost) {
+  TempDir dir;
+  auto argv = serve_argv(dir.file(""), dir.file(""), "100");
+  argv[3] = "127.0.0.2:0";
+  Child server(argv);
+  const int port = listening_port(server);
+  ASSERT_NE(port, 0) << "the server did not start";
+  const auto get = [&](const std::string& host) {
+    return request(port, "GET /api/status HTTP/1.1\r\nHost: " + host + "\r\nConnection: close\r\n\r\n",
+                   "127.0.0.2");
+  };
+  EXPECT_EQ(get("evil.example"), 400);
+  EXPECT_EQ(get("evil.example:" + std::to_string(port)), 400);
+  EXPECT_EQ(get("127.0.0.2:" + std::to_string(port)), 200);
+  EXPECT_EQ(get("localhost:" + std::to_string(port)), 200);
+  EXPECT_EQ(get("[::1]:" + std::to_string(port)), 200);
+}
+
+// `--listen 0.0.0.0` said nothing and served anyone who could reach it. Now it warns, and every
+// request needs the access token drawn at start: by header, by the page's link, or by the cookie that
+// link sets.
+TEST(ServeListen, BeyondLoopbackItWarnsAndEveryRequestNeedsTheToken) {
+  TempDir dir;
+  auto argv = serve_argv(dir.file(""), dir.file(""), "100");
+  argv[3] = "0.0.0.0:0";
+  std::string cmd = "exec";
+  for (const auto& a : argv) cmd += " '" + a + "'";
+  Child server({"/bin/sh", "-c", cmd + " 2>&1"});
+  const auto warning = server.line_starting("imulab serve: WARNING", std::chrono::seconds(20));
+  ASSERT_TRUE(warning.has_value()) << "no warning";
+  EXPECT_NE(warning->find("0.0.0.0"), std::string::npos) << *warning;
+  std::string link;
+  const int port = listening_port(server, &link);
+  ASSERT_NE(port, 0) << "the server did not start";
+  const auto at = link.find("?token=");
+  ASSERT_NE(at, std::string::npos) << link;
+  const std::string token = link.substr(at + 7);
+  EXPECT_EQ(token.size(), 32U) << "128 bits in hex: " << token;
+
+  const auto get = [&](const std::string& target, const std::string& headers) {
+    return converse(port, "GET " + target + " HTTP/1.1\r\nHost: 192.0.2.1:" + std::to_string(port) + "\r\n" +
+                              headers + "Connection: close\r\n\r\n");
+  };
+  const auto status = [](const std::string& answer) {
+    int s = 0;
+    std::sscanf(answer.c_str(), "HTTP/1.%*d %d", &s);
+    return s;
+  };
+  EXPECT_EQ(status(get("/api/status", "")), 401);
+  EXPECT_EQ(status(get("/api/status", "Authorization: Bearer " + std::string(32, '0') + "\r\n")), 401);
+  EXPECT_EQ(status(get("/api/status", "Authorization: Bearer " + token + "\r\n")), 200);
+  const std::string page = get("/?token=" + token, "");
+  EXPECT_NE(page.find("Set-Cookie: imulab_token=" + token + "; Path=/; HttpOnly; SameSite=Strict"),
+            std::string::npos)
+      << page;
+  EXPECT_EQ(status(get("/api/status", "Cookie: theme=dark; imulab_token=" + token + "\r\n")), 200);
+  // The token does not lift the other rules: a form post is still refused.
+  EXPECT_EQ(request(port, post(port, "/api/calibration/clear",
+                               "Authorization: Bearer " + token +
+                                   "\r\nContent-Type: application/x-www-form-urlencoded\r\n",
+                               "")),
+            403);
+  EXPECT_EQ(request(port, post(port, "/api/calibration/clear", "Content-Type: application/json\r\n", "{}")),
+            401);
+}
+
+// 96 slow or streaming connections locked the API out: each held one of a fixed pool of worker
+// threads, and /api/status waited for as long as they lasted. With 500 idle or slow connections and
+// 100 streams open, the API answers within 100 ms.
+TEST(ServeLoad, TheApiAnswersWithSlowConnectionsAndStreamsOpen) {
+#if defined(__SANITIZE_ADDRESS__)
+  constexpr double kBound_s = 1.0;  // the sanitizers slow every request down, not the design
+#else
+  constexpr double kBound_s = 0.1;
+#endif
+  TempDir dir;
+  Child server(serve_argv(dir.file(""), dir.file(""), "200"));
+  const int port = listening_port(server);
+  ASSERT_NE(port, 0) << "the server did not start";
+  std::vector<int> idle, slow, streams;
+  const std::string start = "GET /api/status HTTP/1.1\r\nHost: 127.0.0.1\r\n";
+  for (int i = 0; i < 250; ++i) {
+    idle.push_back(connect_to(port));
+    slow.push_back(connect_to(port));
+    ASSERT_GE(idle.back(), 0);
+    ASSERT_GE(slow.back(), 0);
+    ::send(slow.back(), start.data(), start.size(), MSG_NOSIGNAL);
+  }
+  const std::string stream_request = "GET /api/stream?rate=10 HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n";
+  for (int i = 0; i < 100; ++i) {
+    streams.push_back(connect_to(port));
+    ASSERT_GE(streams.back(), 0);
+    ::send(streams.back(), stream_request.data(), stream_request.size(), MSG_NOSIGNAL);
+  }
+  // The slow ones send a header line a second (never the end of their headers); the streams are read.
+  std::atomic<bool> stop{false};
+  std::vector<std::size_t> streamed(streams.size(), 0);
+  std::thread clients([&] {
+    auto next_line = Clock::now();
+    char buf[65536];
+    while (!stop) {
+      if (Clock::now() >= next_line) {
+        for (const int fd : slow) ::send(fd, "X-Slow: 1\r\n", 11, MSG_NOSIGNAL);
+        next_line += 1s;
+      }
+      for (std::size_t i = 0; i < streams.size(); ++i)
+        for (ssize_t n; (n = ::recv(streams[i], buf, sizeof buf, MSG_DONTWAIT)) > 0;)
+          streamed[i] += std::size_t(n);
+      std::this_thread::sleep_for(20ms);
+    }
+  });
+  std::this_thread::sleep_for(1s);
+  std::vector<double> answers_s;
+  int answered = 0;
+  for (int i = 0; i < 100; ++i) {
+    const auto t0 = Clock::now();
+    answered += request(port, start + "Connection: close\r\n\r\n") == 200 ? 1 : 0;
+    answers_s.push_back(std::chrono::duration<double>(Clock::now() - t0).count());
+    std::this_thread::sleep_for(20ms);
+  }
+  stop = true;
+  clients.join();
+  std::sort(answers_s.begin(), answers_s.end());
+  std::printf("with 250 idle, 250 slow and 100 stream connections: /api/status median %.1f ms, p99 %.1f ms\n",
+              answers_s[50] * 1e3, answers_s[98] * 1e3);
+  EXPECT_EQ(answered, 100);
+  EXPECT_LT(answers_s[98], kBound_s);
+  std::size_t fed = 0;
+  for (const auto n : streamed) fed += n > 0 ? 1 : 0;
+  EXPECT_EQ(fed, streams.size()) << "every stream is served too";
+  for (const auto* set : {&idle, &slow, &streams})
+    for (const int fd : *set) ::close(fd);
+  server.signal(SIGTERM);
+  EXPECT_EQ(server.wait(), 0);
 }
 
 }  // namespace
