@@ -141,6 +141,38 @@ TEST(Cli, InfoNamesTheDialect) {
   EXPECT_NE(bad.status, 0);
 }
 
+// An HDF5 output on a full disk printed the right error and then died of SIGSEGV in HDF5's clean-up at
+// exit. Wanted: the error, exit status 1, and no file left, neither the target nor a temporary. A
+// real full file system: a 64 KiB tmpfs in a mount namespace of the command's own.
+TEST(Cli, AnHdf5OutputOnAFullDiskFailsCleanly) {
+  if (::access("/usr/bin/unshare", X_OK) != 0) GTEST_SKIP() << "no /usr/bin/unshare to mount a tmpfs with";
+  imulab::test::TempDir dir;
+  const std::string log = dir.file("log.csv"), full = dir.file("full");
+  std::filesystem::create_directories(full);
+  ASSERT_EQ(imulab("simulate --scenario random-motion --duration 5 --rate 1000 --seed 1 --out " + quote(log))
+                .status,
+            0);
+  const std::string user = ::geteuid() == 0 ? "" : "--user --map-root-user ";
+  // Inside the namespace: the command, then what the full disk holds afterwards.
+  const std::string cmd =
+      "/usr/bin/unshare " + user +
+      "--mount /bin/sh -c 'mount -t tmpfs -o size=64k tmpfs \"$0\" || exit 77; " +
+      "\"$1\" convert \"$2\" \"$0/out.hdf5\"; rc=$?; echo \"left: [$(ls -A \"$0\")]\"; exit $rc' " +
+      quote(full) + " " + quote(imulab::test::imulab_binary()) + " " + quote(log) + " 2>&1";
+  std::string out;
+  FILE* p = popen(cmd.c_str(), "r");
+  ASSERT_NE(p, nullptr);
+  char buf[4096];
+  for (std::size_t n; (n = fread(buf, 1, sizeof buf, p)) > 0;) out.append(buf, n);
+  const int st = pclose(p);
+  ASSERT_TRUE(WIFEXITED(st)) << out;
+  if (WEXITSTATUS(st) == 77)
+    GTEST_SKIP() << "cannot mount a tmpfs here (neither as root nor in a user namespace)";
+  EXPECT_EQ(WEXITSTATUS(st), 1) << "(128 + N: killed by signal N) " << out;
+  EXPECT_NE(out.find("out.hdf5"), std::string::npos) << out;
+  EXPECT_NE(out.find("left: []"), std::string::npos) << "a partial or temporary file was left: " << out;
+}
+
 // Every verb that writes refuses to write over its input (which it would read from while it writes),
 // also through a hard link, and leaves it as it was.
 TEST(Cli, NoVerbWritesOverItsInput) {

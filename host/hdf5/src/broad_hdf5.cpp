@@ -22,6 +22,13 @@
 namespace imulab::host {
 namespace {
 
+// HDF5 1.10 crashes in the clean-up it runs at exit (H5F__close_cb, from H5_term_library) when a file
+// whose close failed, as on a full disk, is still registered: the program that had reported the error
+// then dies of SIGSEGV. Every file written here is closed before its writer returns, or abandoned as
+// a temporary that is removed, and a reader's file is closed by its handle, so that clean-up has
+// nothing to do: it is not installed (H5dont_atexit, before the library's first call).
+[[maybe_unused]] const bool kNoCleanupAtExit = [] { return H5dont_atexit() >= 0; }();
+
 constexpr const char* kExtraGroup = "imulab_extra";
 constexpr const char* kMetaPrefix = "imulab_";
 
