@@ -84,6 +84,30 @@ host::LiveOptions live_options(const RecordArgs& a) {
   return o;
 }
 
+// Why a link gave no sample, from what its bytes became: nothing at all, bytes that never made a
+// frame or a line (another device, or the baud rate), frames mostly damaged (a noisy link; a wrong
+// baud rate makes no frame at all), or frames without the board's info.
+std::string why_no_samples(const host::LiveStats& st, int baud) {
+  const auto& d = st.decoder;
+  if (d.bytes == 0) return "nothing arrived (is the board powered and streaming, on this port?)";
+  if (d.frames == 0 && st.text_lines == 0)
+    return fmt::format(
+        "{} bytes arrived but made neither a frame nor a text line (is the baud rate {} "
+        "right, or is another device on this port?)",
+        d.bytes, baud);
+  if (d.resyncs > d.frames)
+    return fmt::format(
+        "{} bytes arrived, but {} of their frames were damaged (crc {}, cobs {}, short {}, "
+        "length {}) and {} whole: the link corrupts most of what the board sends (a loose "
+        "cable, interference, a radio link at its limit), and the board's device info did "
+        "not come through",
+        d.bytes, d.resyncs, d.crc_errors, d.cobs_errors, d.too_short, d.length_errors, d.frames);
+  return fmt::format(
+      "{} bytes arrived, {} frames, {} text lines, but no sample (the board's device info "
+      "did not arrive, or its lines hold no sample columns)",
+      d.bytes, d.frames, st.text_lines);
+}
+
 int run(const RecordArgs& a) {
   if (a.duration && !(*a.duration > 0.0)) throw std::invalid_argument("--duration must be > 0 s");
   std::shared_ptr<const host::SampleCorrection> correction;
@@ -105,12 +129,8 @@ int run(const RecordArgs& a) {
     src.read(batch, std::chrono::milliseconds(100));
     if (std::chrono::duration<double>(std::chrono::steady_clock::now() - t_open).count() > a.wait_s &&
         batch.empty()) {
-      const auto st = src.stats();
-      throw std::runtime_error(
-          fmt::format("{}: no samples within {} s ({} bytes arrived, {} frames, {} text lines; is the board "
-                      "streaming, is "
-                      "the baud rate {} right?)",
-                      a.port, a.wait_s, st.decoder.bytes, st.decoder.frames, st.text_lines, a.baud));
+      throw std::runtime_error(fmt::format("{}: no samples within {} s: {}", a.port, a.wait_s,
+                                           why_no_samples(src.stats(), a.baud)));
     }
   }
   if (batch.empty()) return 130;
@@ -120,12 +140,13 @@ int run(const RecordArgs& a) {
   if (a.duration) meta.set("recording_duration_requested_s", fmt::format("{}", *a.duration));
   host::annotate_correction(meta, correction.get(), a.port);
   // The one road: the device → calibration → the recorder (the corrected samples).
-  host::RecorderSink::Options layout;
-  layout.corrected = true;
+  host::RecorderSink::Options rec_options;
+  rec_options.corrected = true;
+  host::CsvLogWriter::Layout& layout = rec_options.layout;
   const bool binary = src.mode() == host::LinkMode::Binary;
   const host::TextLineParser lines(options.text);
-  layout.device_time = binary || lines.always_has(host::TextField::Time);
-  layout.temperature = binary || lines.always_has(host::TextField::Temp);
+  layout.columns.device_time = binary || lines.always_has(host::TextField::Time);
+  layout.columns.temperature = binary || lines.always_has(host::TextField::Temp);
   layout.live_meta.emplace_back("recording_status", 40);
   for (const auto& [k, v] : src.counter_entries())
     layout.live_meta.emplace_back(k, k == "link_gaps"                       ? 440
@@ -136,7 +157,7 @@ int run(const RecordArgs& a) {
       layout.live_meta.emplace_back(k, 24);
   }
   if (correction) layout.live_meta.emplace_back("calibration_samples_flagged", 24);
-  host::RecorderSink recorder(a.out, meta, layout);
+  host::RecorderSink recorder(a.out, meta, rec_options);
   recorder.writer().set_live_meta("recording_status", "recording (a crash leaves this)");
   host::Stages stages(src.nominal_rate_hz(), true);
   stages.set_correction(correction);
@@ -144,12 +165,15 @@ int run(const RecordArgs& a) {
 
   bool done = false;
   std::string status = "complete";
-  // Losses as the file's sequence shows them (the link also counts the sample that ended a
-  // --duration run, which the file does not hold): the stages' count of what was written.
-  auto update_meta = [&] {
+  // The counters as the file's rows show them, set before the rows of a batch go to the writer so
+  // that every flush holds both (the link also counts the sample that ended a --duration run, which
+  // the file does not hold): `rows` samples, and the stages' count of losses in them.
+  auto update_meta = [&](std::size_t rows) {
     const auto& c = stages.counters();
     for (const auto& [k, v] : src.counter_entries()) {
-      if (k == "link_samples_lost")
+      if (k == "link_samples")
+        recorder.writer().set_live_meta(k, fmt::format("{}", rows));
+      else if (k == "link_samples_lost")
         recorder.writer().set_live_meta(k, fmt::format("{}", c.lost_samples));
       else if (k == "link_sample_gaps")
         recorder.writer().set_live_meta(k, fmt::format("{}", c.sequence_gaps));
@@ -174,8 +198,8 @@ int run(const RecordArgs& a) {
     }
     processed.clear();
     stages.process(std::span(batch.begin(), end), {}, processed);
+    update_meta(recorder.rows() + processed.size());
     recorder.on_samples(processed);
-    update_meta();
     batch.clear();
     if (done) break;
     if (g_stop.load()) {
@@ -210,7 +234,7 @@ int run(const RecordArgs& a) {
     }
     src.read(batch, std::chrono::milliseconds(50));
   }
-  update_meta();
+  update_meta(recorder.rows());
   recorder.writer().set_live_meta("recording_status", status);
   recorder.finish();
   src.close();

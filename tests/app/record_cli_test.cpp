@@ -161,10 +161,30 @@ TEST(RecordPty, SigkillLeavesAReadableFileMissingAtMostAQuarterSecond) {
   ASSERT_GT(rec.size(), 1000U);
   const double streamed_s = double(killed_ns - stats["first_stream_start_ns"].get<std::int64_t>()) * 1e-9;
   const double recorded_s = rec.samples.back().time_s + 0.001;
+  std::printf("kill -9 after %.2f s of streaming: %.3f s lost\n", streamed_s, streamed_s - recorded_s);
   EXPECT_LE(streamed_s - recorded_s, 0.25)
       << "streamed " << streamed_s << " s, file holds " << recorded_s << " s";
   EXPECT_EQ(rec.meta.get("recording_status").value_or(""), "recording (a crash leaves this)");
   EXPECT_EQ(meta_number(rec, "link_samples_lost"), 0.0);
+  // The counters of the last flush count its rows (they were one batch behind: rows − 1).
+  EXPECT_EQ(meta_number(rec, "link_samples"), double(rec.size()));
+}
+
+// A link that damages one byte in five delivers almost no whole frame (0.8^26 = 0.3 %) and never the
+// board's device info. The recorder said "is the baud rate right?"; a wrong baud rate makes no frame
+// at all, so it names the damage.
+TEST(RecordPty, AHeavilyCorruptedLinkIsNamedAsSuch) {
+  imulab::test::TempDir dir;
+  Board board({"--scenario", "random-motion", "--duration", "10", "--rate", "1000", "--seed", "4",
+               "--corrupt", "0.2", "--corrupt-seed", "9"});
+  ASSERT_FALSE(board.pty.empty());
+  const auto r =
+      imulab("record --quiet --port " + quote(board.pty) + " --wait 2 --out " + quote(dir.file("rec.csv")));
+  board.stop();
+  EXPECT_NE(r.status, 0);
+  EXPECT_NE(r.out.find("no samples within 2 s"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("were damaged"), std::string::npos) << r.out;
+  EXPECT_EQ(r.out.find("baud rate"), std::string::npos) << r.out;
 }
 
 // The board goes away (its pty closed) and comes back behind the same link: recording resumes

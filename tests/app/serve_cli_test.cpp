@@ -459,6 +459,12 @@ TEST(ServeLoad, TheApiAnswersWithSlowConnectionsAndStreamsOpen) {
     }
   });
   std::this_thread::sleep_for(1s);
+  std::size_t rss_kb = 0;
+  {
+    std::ifstream f("/proc/" + std::to_string(server.pid()) + "/status");
+    for (std::string key; f >> key;)
+      if (key == "VmRSS:" && f >> rss_kb) break;
+  }
   std::vector<double> answers_s;
   int answered = 0;
   for (int i = 0; i < 100; ++i) {
@@ -470,8 +476,10 @@ TEST(ServeLoad, TheApiAnswersWithSlowConnectionsAndStreamsOpen) {
   stop = true;
   clients.join();
   std::sort(answers_s.begin(), answers_s.end());
-  std::printf("with 250 idle, 250 slow and 100 stream connections: /api/status median %.1f ms, p99 %.1f ms\n",
-              answers_s[50] * 1e3, answers_s[98] * 1e3);
+  std::printf(
+      "with 250 idle, 250 slow and 100 stream connections: /api/status median %.1f ms, p99 %.1f ms; "
+      "server RSS %.1f MB\n",
+      answers_s[50] * 1e3, answers_s[98] * 1e3, double(rss_kb) / 1e3);
   EXPECT_EQ(answered, 100);
   EXPECT_LT(answers_s[98], kBound_s);
   std::size_t fed = 0;

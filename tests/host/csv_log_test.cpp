@@ -878,7 +878,7 @@ TEST(CsvLogWriter, RowsReachTheFileWithinTheFlushIntervalWithoutClose) {
   imulab::host::Metadata meta;
   meta.set("sensor", "MPU6050");
   CsvLogWriter::Layout layout;
-  layout.extra_columns = {"wall_s"};
+  layout.columns.extra = {"wall_s"};
   CsvLogWriter w(path, meta, layout, std::chrono::milliseconds(50));
   // The header is there at once.
   EXPECT_EQ(read_csv(path).size(), 0U);
@@ -895,10 +895,12 @@ TEST(CsvLogWriter, RowsReachTheFileWithinTheFlushIntervalWithoutClose) {
   for (std::size_t i = 0; i < 100; ++i) {
     const double extra[] = {static_cast<double>(i)};
     w.append(sample(i), extra);
+    w.flush_if_due();  // within the interval: nothing goes out yet
   }
   std::this_thread::sleep_for(std::chrono::milliseconds(80));
   const double extra[] = {100.0};
-  w.append(sample(100), extra);  // later than the interval: everything goes out
+  w.append(sample(100), extra);
+  w.flush_if_due();  // later than the interval: everything goes out
   const Recording r = read_csv(path);
   ASSERT_EQ(r.size(), 101U);
   EXPECT_EQ(r.meta.get("sensor"), "MPU6050");
@@ -927,7 +929,7 @@ TEST(CsvLogWriter, KilledWriterLeavesAReadableFileUpToTheLastFlush) {
   if (pid == 0) {  // the recorder: 1 kHz until killed
     try {
       CsvLogWriter::Layout layout;
-      layout.extra_columns = {"wall_s"};
+      layout.columns.extra = {"wall_s"};
       CsvLogWriter w(path, {}, layout);
       for (std::uint32_t i = 0;; ++i) {
         ImuSampled s;
@@ -938,6 +940,7 @@ TEST(CsvLogWriter, KilledWriterLeavesAReadableFileUpToTheLastFlush) {
         s.temperature_c = 24.5;
         const double extra[] = {wall()};
         w.append(s, extra);
+        w.flush_if_due();  // a batch of one row, as a recorder's at 1 kHz
         std::this_thread::sleep_for(std::chrono::microseconds(1000));
       }
     } catch (...) {

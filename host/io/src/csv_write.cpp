@@ -296,13 +296,10 @@ void CsvRecordingWriter::commit(const Metadata* final_meta) {
 CsvLogWriter::CsvLogWriter(const std::string& path, const Metadata& meta, Layout layout,
                            std::chrono::milliseconds flush_interval)
     : path_(path), layout_(std::move(layout)), flush_interval_(flush_interval) {
-  CsvRowColumns l;
-  l.sequence = layout_.sequence;
-  l.device_time = layout_.device_time;
-  l.temperature = layout_.temperature;
-  l.truth_q = layout_.truth_q;
-  l.truth_pos = layout_.truth_pos;
-  l.extra = layout_.extra_columns;
+  const CsvRowColumns& l = layout_.columns;
+  if (l.mag || l.movement)
+    throw std::invalid_argument(
+        fmt::format("CsvLogWriter {}: a live log has no magnetometer or movement columns", path_));
   buffer_ = metadata_block(meta);
   for (const auto& [key, width] : layout_.live_meta) {
     if (meta.get(key))
@@ -326,7 +323,7 @@ CsvLogWriter::~CsvLogWriter() {
 }
 
 void CsvLogWriter::append(const ImuSampled& sample, std::span<const double> extra) {
-  if (layout_.truth_q || layout_.truth_pos)
+  if (layout_.columns.truth_q || layout_.columns.truth_pos)
     throw std::logic_error(
         fmt::format("CsvLogWriter {}: the layout has truth columns; pass the truth", path_));
   append_with_truth(sample, Truth{}, extra);
@@ -335,19 +332,22 @@ void CsvLogWriter::append(const ImuSampled& sample, std::span<const double> extr
 void CsvLogWriter::append_with_truth(const ImuSampled& sample, const Truth& truth,
                                      std::span<const double> extra) {
   if (fd_ < 0) throw std::logic_error(fmt::format("CsvLogWriter {}: append after close", path_));
-  if (extra.size() != layout_.extra_columns.size())
+  if (extra.size() != layout_.columns.extra.size())
     throw std::invalid_argument(fmt::format("CsvLogWriter {}: {} extra values for {} extra columns", path_,
-                                            extra.size(), layout_.extra_columns.size()));
-  check_sample(sample, layout_.temperature, rows_);
-  append_sample(buffer_, sample, layout_.sequence, layout_.device_time, layout_.temperature);
-  append_truth(buffer_, layout_.truth_q ? &truth.q_earth_sensor : nullptr,
-               layout_.truth_pos ? &truth.pos_m : nullptr);
+                                            extra.size(), layout_.columns.extra.size()));
+  const CsvRowColumns& c = layout_.columns;
+  check_sample(sample, c.temperature, rows_);
+  append_sample(buffer_, sample, c.sequence, c.device_time, c.temperature);
+  append_truth(buffer_, c.truth_q ? &truth.q_earth_sensor : nullptr, c.truth_pos ? &truth.pos_m : nullptr);
   for (double v : extra) {
     buffer_ += ',';
     append_number(buffer_, v);
   }
   buffer_ += '\n';
   ++rows_;
+}
+
+void CsvLogWriter::flush_if_due() {
   if (std::chrono::steady_clock::now() - last_flush_ >= flush_interval_) flush();
 }
 

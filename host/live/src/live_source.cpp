@@ -13,6 +13,16 @@ namespace {
 constexpr std::size_t kDetectBytes = 256;  // at most this many bytes to tell binary from text
 constexpr std::size_t kMaxLine = 512;      // longer text lines are junk
 constexpr std::size_t kMaxPending = 4096;  // raw samples held while waiting for device info
+
+// s += c, counter by counter (the decoder's counts over every connection).
+void add_counters(protocol::DecoderCounters& s, const protocol::DecoderCounters& c) {
+  s.bytes += c.bytes, s.frames += c.frames, s.bytes_skipped_at_start += c.bytes_skipped_at_start;
+  s.bytes_dropped += c.bytes_dropped, s.cobs_errors += c.cobs_errors, s.too_short += c.too_short;
+  s.crc_errors += c.crc_errors, s.version_errors += c.version_errors, s.unknown_types += c.unknown_types;
+  s.length_errors += c.length_errors, s.oversize += c.oversize, s.resyncs += c.resyncs;
+  s.samples += c.samples, s.sample_gaps += c.sample_gaps, s.samples_lost += c.samples_lost;
+  s.sequence_restarts += c.sequence_restarts;
+}
 }  // namespace
 
 LiveSource::LiveSource(LiveOptions options) : opt_(std::move(options)), mode_(opt_.mode) {
@@ -66,14 +76,7 @@ void LiveSource::lose_link() {
     gap_open_ = true;
     next_attempt_ = lost_at_;
   }
-  const auto& c = decoder_.counters();
-  auto& s = decoder_before_;
-  s.bytes += c.bytes, s.frames += c.frames, s.bytes_skipped_at_start += c.bytes_skipped_at_start;
-  s.bytes_dropped += c.bytes_dropped, s.cobs_errors += c.cobs_errors, s.too_short += c.too_short;
-  s.crc_errors += c.crc_errors, s.version_errors += c.version_errors, s.unknown_types += c.unknown_types;
-  s.length_errors += c.length_errors, s.oversize += c.oversize, s.resyncs += c.resyncs;
-  s.samples += c.samples, s.sample_gaps += c.sample_gaps, s.samples_lost += c.samples_lost;
-  s.sequence_restarts += c.sequence_restarts;
+  add_counters(decoder_before_, decoder_.counters());
   decoder_.reset(true);
   text_line_.clear();
 }
@@ -114,14 +117,7 @@ std::size_t LiveSource::poll(std::chrono::milliseconds timeout, std::vector<ImuS
     if (out.size() > before || std::chrono::steady_clock::now() >= deadline) break;
   }
   stats_.decoder = decoder_before_;
-  const auto& c = decoder_.counters();
-  auto& s = stats_.decoder;
-  s.bytes += c.bytes, s.frames += c.frames, s.bytes_skipped_at_start += c.bytes_skipped_at_start;
-  s.bytes_dropped += c.bytes_dropped, s.cobs_errors += c.cobs_errors, s.too_short += c.too_short;
-  s.crc_errors += c.crc_errors, s.version_errors += c.version_errors, s.unknown_types += c.unknown_types;
-  s.length_errors += c.length_errors, s.oversize += c.oversize, s.resyncs += c.resyncs;
-  s.samples += c.samples, s.sample_gaps += c.sample_gaps, s.samples_lost += c.samples_lost;
-  s.sequence_restarts += c.sequence_restarts;
+  add_counters(stats_.decoder, decoder_.counters());
   return out.size() - before;
 }
 

@@ -280,7 +280,7 @@ void Pipeline::start_recording(const std::string& path) {
   meta.set("calibration_applied", correction_ ? correction_->describe() : "none");
   if (rate) meta.set("sample_rate_hz", fmt::format("{}", *rate));
   RecorderSink::Options o;
-  o.truth_q = true;
+  o.layout.columns.truth_q = true;
   recorder_ = std::make_shared<RecorderSink>(path, meta, o);
   sinks_.push_back(recorder_);
   recording_path_ = path;

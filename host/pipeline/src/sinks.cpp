@@ -17,35 +17,23 @@ namespace imulab::host {
 
 RecorderSink::Options RecorderSink::options_for(const Source& source, bool truth_q, bool truth_pos) {
   Options o;
-  o.sequence = source.has_sequence();
-  o.device_time = source.has_device_time();
-  o.temperature = source.has_temperature();
-  o.truth_q = truth_q;
-  o.truth_pos = truth_pos;
-  o.extra_columns = source.extra_columns();
+  CsvRowColumns& c = o.layout.columns;
+  c.sequence = source.has_sequence();
+  c.device_time = source.has_device_time();
+  c.temperature = source.has_temperature();
+  c.truth_q = truth_q;
+  c.truth_pos = truth_pos;
+  c.extra = source.extra_columns();
   return o;
 }
 
-namespace {
-CsvLogWriter::Layout layout_of(const RecorderSink::Options& o) {
-  CsvLogWriter::Layout l;
-  l.sequence = o.sequence;
-  l.device_time = o.device_time;
-  l.temperature = o.temperature;
-  l.truth_q = o.truth_q;
-  l.truth_pos = o.truth_pos;
-  l.extra_columns = o.extra_columns;
-  l.live_meta = o.live_meta;
-  return l;
-}
-}  // namespace
-
 RecorderSink::RecorderSink(const std::string& path, const Metadata& meta, Options options)
-    : options_(std::move(options)), writer_(path, meta, layout_of(options_), options_.flush_interval) {}
+    : options_(std::move(options)), writer_(path, meta, options_.layout, options_.flush_interval) {}
 
 void RecorderSink::on_samples(std::span<const ProcessedSample> samples) {
-  const std::size_t n_extra = options_.extra_columns.size();
-  const bool truth = options_.truth_q || options_.truth_pos;
+  const CsvRowColumns& c = options_.layout.columns;
+  const std::size_t n_extra = c.extra.size();
+  const bool truth = c.truth_q || c.truth_pos;
   for (const ProcessedSample& p : samples) {
     const ImuSampled& s = options_.corrected ? p.corrected : p.raw.imu;
     const std::span<const double> extra(p.raw.extra.data(), std::min<std::size_t>(n_extra, p.raw.n_extra));
@@ -58,6 +46,7 @@ void RecorderSink::on_samples(std::span<const ProcessedSample> samples) {
       writer_.append(s, extra);
     }
   }
+  writer_.flush_if_due();
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -114,18 +114,23 @@ class CsvRecordingWriter {
   std::string buffer_;
 };
 
-// Streaming raw-log writer for live recording. Rows go to the OS at least every `flush_interval`
-// of wall time, so a crash of the process loses at most that much; the file is valid CSV after
-// every flush (a row is never split across flushes).
+// Streaming raw-log writer for live recording. Rows go to the OS at the first flush_if_due() after
+// `flush_interval` of wall time, so a crash of the process loses about that much; the file is valid
+// CSV after every flush (a row is never split across flushes).
 class CsvLogWriter {
  public:
   struct Layout {
-    bool sequence = true;
-    bool device_time = true;
-    bool temperature = true;
-    bool truth_q = false;                    // true_qw..true_qz columns (reference orientation)
-    bool truth_pos = false;                  // true_pos_x_m..true_pos_z_m columns (reference position)
-    std::vector<std::string> extra_columns;  // names, unit included
+    // The row's columns: sequence, device time, temperature, the reference orientation
+    // (true_qw..true_qz) and position (true_pos_x_m..), extra columns. No magnetometer or movement
+    // columns (the constructor refuses them).
+    CsvRowColumns columns{.sequence = true,
+                          .device_time = true,
+                          .temperature = true,
+                          .mag = false,
+                          .truth_q = false,
+                          .truth_pos = false,
+                          .movement = false,
+                          .extra = {}};
     // Metadata whose values change while recording (counters): `# key: value` lines with room for
     // `width` characters, rewritten in place at every flush (set_live_meta), so that even a file cut by
     // a crash carries the values of its last flush.
@@ -142,13 +147,17 @@ class CsvLogWriter {
   CsvLogWriter(const CsvLogWriter&) = delete;
   CsvLogWriter& operator=(const CsvLogWriter&) = delete;
 
-  // Appends one row; `extra` has one value per Layout::extra_columns entry.
+  // Appends one row; `extra` has one value per Layout::columns.extra entry.
   void append(const ImuSampled& sample, std::span<const double> extra = {});
   // Same, with the reference columns the layout asks for.
   void append_with_truth(const ImuSampled& sample, const Truth& truth, std::span<const double> extra = {});
   // New value of a Layout::live_meta key, written at the next flush. Throws std::invalid_argument for
   // an unknown key, a value longer than its width, or a line break.
   void set_live_meta(std::string_view key, std::string_view value);
+  // Flushes when `flush_interval` has passed since the last flush. Called after a batch of rows and
+  // the counters set for them (set_live_meta), so that a flush never holds rows its counters do not
+  // count, nor counters of rows it does not hold.
+  void flush_if_due();
   // Hands buffered rows to the OS now. When a write fails (std::system_error; a full disk:
   // std::errc::no_space_on_device) the file is cut back to the end of the last flush, a whole
   // row, and closed: rows() is then what the file holds, and further appends throw.

@@ -23,18 +23,15 @@
 
 namespace imulab::host {
 
-// The recorder: an imulab raw log of the samples (CsvLogWriter: flushed every `flush_interval`, so a
-// crash loses at most that much). The layout follows what the source knows (sequence, device time,
-// temperature, truth, extra columns).
+// The recorder: an imulab raw log of the samples (CsvLogWriter: flushed at the end of the first batch
+// after `flush_interval`, so a crash loses about that much). The layout follows what the source knows
+// (sequence, device time, temperature, truth, extra columns).
 class RecorderSink final : public SampleSink {
  public:
   struct Options {
     bool corrected = false;  // write the corrected samples (a log calibrated as it is recorded)
-    bool truth_q = false;    // true_qw..true_qz columns
-    bool truth_pos = false;  // true_pos_*_m columns
-    bool sequence = true, device_time = true, temperature = true;
-    std::vector<std::string> extra_columns;  // names, unit included; the samples' extra values
-    std::vector<std::pair<std::string, std::size_t>> live_meta;  // CsvLogWriter::Layout::live_meta
+    // The file's columns (extra columns: the samples' extra values) and live metadata.
+    CsvLogWriter::Layout layout;
     std::chrono::milliseconds flush_interval{100};
   };
   // The options a source's samples fill: its sequence, device time, temperature and extra columns;
