@@ -54,8 +54,8 @@ Recording generate(double seconds, double rate_hz) {
     const double wobble = 0.02 * std::sin(2.0 * std::numbers::pi * 0.3 * s.time_s);
     const double g[3] = {std::sin(tilt + wobble), -std::sin(0.5 * tilt), std::cos(tilt + wobble)};
     for (int k = 0; k < 3; ++k) {
-      const double lsb =
-          m::accel_mps2_to_lsb((g[k] + acc_noise(rng)) * m::kStandardGravity_mps2, m::AccelRange::G2);
+      const double lsb = m::accel_mps2_to_lsb((g[k] + acc_noise(rng)) * imulab::earth::kStandardGravity_mps2,
+                                              m::AccelRange::G2);
       s.acc_sensor_mps2[k] = m::accel_lsb_to_mps2(lsb, m::AccelRange::G2);
       const double bias_dps = 0.4 * (k - 1);
       const double rate = (bias_dps + gyr_noise(rng)) * std::numbers::pi / 180.0;

@@ -20,13 +20,13 @@ namespace imulab::app {
 namespace {
 
 constexpr double kDps = 180.0 / std::numbers::pi;
-constexpr double kMg = 1e3 / host::kStandardGravity;  // m/s² → mg
+constexpr double kMg = 1e3 / earth::kStandardGravity_mps2;  // m/s² → mg
 
 struct CalArgs {
   std::string in, out, plot, sensor_id, method = "multi-position";
   std::vector<std::string> ins;  // --in, repeatable for `temperature` (several coolings of one chip)
   bool merge = false, json = false, level = false;
-  double gravity = host::kStandardGravity;
+  double gravity = earth::kStandardGravity_mps2;
   double init_s = 2.0;
   std::size_t min_poses = 9;
   InputOptions input;

@@ -483,7 +483,8 @@ class Dashboard {
                           {"meaning", p.meaning},
                           {"default", p.default_value},
                           {"min", p.min},
-                          {"max", p.max}});
+                          {"max", p.max},
+                          {"flag", p.flag}});
       est.push_back({{"name", e.name}, {"summary", e.summary}, {"params", params}});
     }
     return {{"version", imulab::kVersion},

@@ -25,7 +25,7 @@ using imulab::est::OfflineSmoother;
 using imulab::est::UpdateStatus;
 using imulab::test::kSeed;
 
-constexpr double kG = 9.81;  // the filter's default g, so the simulated specific force matches it
+constexpr double kG = imulab::earth::kStandardGravity_mps2;  // the filter's default g
 constexpr double kPi = 3.14159265358979323846;
 constexpr double kDeg = kPi / 180.0;
 

@@ -112,7 +112,7 @@ TEST(Mpu6050, DecodeDataBytesBigEndian) {
   EXPECT_EQ(w.gyr[1], -32768);
   EXPECT_EQ(w.gyr[2], 32767);
   const auto sd = to_si<double>(w, AccelRange::G2, GyroRange::Dps250);
-  EXPECT_NEAR(sd.acc_sensor_mps2.z(), kStandardGravity_mps2, 1e-12);
+  EXPECT_NEAR(sd.acc_sensor_mps2.z(), imulab::earth::kStandardGravity_mps2, 1e-12);
   EXPECT_NEAR(sd.gyr_sensor_radps.x(), std::numbers::pi / 180.0, 1e-15);
   EXPECT_NEAR(sd.temperature_c, 36.53 - 3920.0 / 340.0, 1e-12);
   const auto sf = to_si<float>(w, AccelRange::G2, GyroRange::Dps250);

@@ -116,6 +116,23 @@ TEST(Registry, BadNamesAndValuesAreClearErrors) {
   EXPECT_EQ(m->clone()->name(), "mahony");
 }
 
+// A flag (init_from_acc, dyn_acc) took any value in [0, 1]: 0.5 was accepted and read as off.
+TEST(Registry, AFlagIsZeroOrOneAndNothingBetween) {
+  std::size_t flags = 0;
+  for (const auto& e : list_estimators())
+    for (const auto& p : e.params) {
+      if (!p.flag) continue;
+      ++flags;
+      EXPECT_EQ(p.unit, "0/1") << e.name << " " << p.name;
+      const std::vector<ParamValue> half{{p.name, 0.5}}, off{{p.name, 0.0}}, on{{p.name, 1.0}};
+      const std::string why = error_of([&] { make_estimator(e.name, half); });
+      EXPECT_NE(why.find("is a flag: 0 (off) or 1 (on)"), std::string::npos) << e.name << ": " << why;
+      EXPECT_NO_THROW(make_estimator(e.name, off));
+      EXPECT_NO_THROW(make_estimator(e.name, on));
+    }
+  EXPECT_GE(flags, 4U) << "init_from_acc of madgwick, mahony and complementary; thesis_ekf's dyn_acc";
+}
+
 // ---- Simulated scenarios with truth ----
 
 Recording simulate(const std::string& scenario, const std::string& model, const sim::ScenarioOptions& o,

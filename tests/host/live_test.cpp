@@ -45,7 +45,7 @@ TEST(SerialSource, ReadsTheSimulatedBoardOverAPtyInRealTime) {
       ASSERT_EQ(got[i].imu.sequence, i);
       ASSERT_NEAR(got[i].imu.time_s, double(i) / 500.0, 1e-6);
       // Lying flat, face up, ideal model: +1 g on z, to the LSB of ±2 g.
-      ASSERT_NEAR(got[i].imu.acc_sensor_mps2.z(), mpu6050::kStandardGravity_mps2, 9.80665 / 16384.0);
+      ASSERT_NEAR(got[i].imu.acc_sensor_mps2.z(), earth::kStandardGravity_mps2, 9.80665 / 16384.0);
     }
     EXPECT_EQ(src.nominal_rate_hz().value_or(0.0), 500.0);
     EXPECT_EQ(src.counters().crc_errors, 0U);
@@ -58,7 +58,7 @@ TEST(SerialSource, ReadsTheSimulatedBoardOverAPtyInRealTime) {
 
 TEST(TextLines, CommonSketchFormats) {
   const TextLineParser p{auto_text_formats()};
-  const double g = mpu6050::kStandardGravity_mps2, d2r = std::numbers::pi / 180.0;
+  const double g = earth::kStandardGravity_mps2, d2r = std::numbers::pi / 180.0;
   for (const char* line :
        {"a/g:\t-1234\t567\t16384\t-12\t34\t5", "-1234,567,16384,-12,34,5",
         "AcX = -1234 | AcY = 567 | AcZ = 16384 | Tmp = 24.5 | GyX = -12 | GyY = 34 | GyZ = 5",

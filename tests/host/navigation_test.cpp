@@ -49,8 +49,8 @@ TEST(Navigation, NormalGravityWgs84) {
   EXPECT_THROW(nav::normal_gravity_mps2(91.0), std::invalid_argument);
   EXPECT_THROW(nav::normal_gravity_mps2(10.0, 1e6), std::invalid_argument);
   // Earth rate: 7.292115e-5 rad/s = 4.178e-3 °/s (docs/thesis.md), below one MPU6050 LSB at ±250 °/s.
-  EXPECT_NEAR(nav::kEarthRate_radps / kDeg, 4.178e-3, 1e-6);
-  EXPECT_LT(nav::kEarthRate_radps / kDeg, 250.0 / 32768.0);
+  EXPECT_NEAR(imulab::earth::kRate_radps / kDeg, 4.178e-3, 1e-6);
+  EXPECT_LT(imulab::earth::kRate_radps / kDeg, 250.0 / 32768.0);
 }
 
 // Thesis figure 2: a constant 0.1 m/s² error gives ½·b·t² = 5 m after 10 s (the issue: within 1 %),
@@ -62,7 +62,7 @@ TEST(Navigation, ErrorGrowthAndTiltCoupling) {
   const auto& last = rows.back();
   EXPECT_NEAR(last.t_s, 10.0, 1e-9);
   EXPECT_NEAR(last.bias_error_m, 5.0, 0.01 * 5.0);
-  const double tilt = 0.5 * nav::kStandardGravity_mps2 * std::sin(1.0 * kDeg) * 100.0;
+  const double tilt = 0.5 * imulab::earth::kStandardGravity_mps2 * std::sin(1.0 * kDeg) * 100.0;
   EXPECT_NEAR(last.tilt_error_m, tilt, 0.02 * tilt);
   // With the MPU6050's accelerometer noise on top (the thesis' noisy simulation): a velocity random
   // walk, 1σ = N·√(t³/3) = 7.2 cm per axis at 10 s; the other axes add in quadrature only (< 1 mm).
@@ -243,7 +243,7 @@ TEST(Navigation, EarthRateTacticalGyro) {
   };
   const double t = rec.samples.back().time_s;
   const double expected =
-      nav::normal_gravity_mps2(lat) * nav::kEarthRate_radps * std::cos(lat * kDeg) * t * t * t / 6.0;
+      nav::normal_gravity_mps2(lat) * imulab::earth::kRate_radps * std::cos(lat * kDeg) * t * t * t / 6.0;
   // Both runs carry the same chip bias; their difference is the earth rate's effect alone (the
   // Coriolis term at these speeds is < 1 mm).
   const Vec3d diff = off.states.back().pos_m - on.states.back().pos_m;

@@ -1,6 +1,6 @@
 // The server's HTTP API (docs/dashboard.md). Every call returns the parsed JSON or throws an Error
 // carrying the server's message.
-export interface ParamDesc { name: string; unit: string; meaning: string; default: number; min: number; max: number }
+export interface ParamDesc { name: string; unit: string; meaning: string; default: number; min: number; max: number; flag: boolean }
 export interface EstimatorDesc { name: string; summary: string; params: ParamDesc[] }
 export interface Info {
   version: string;

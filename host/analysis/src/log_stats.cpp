@@ -32,7 +32,7 @@ LogStatsAccumulator::LogStatsAccumulator(const Recording& first)
   // half an LSB; the negative end (−32768) lies beyond it.
   if (const auto range = first.meta.get_number("accel_range_g")) {
     const double lsb_per_g = 32768.0 / *range;
-    acc_limit_mps2_ = (32767.0 - 0.5) / lsb_per_g * mpu6050::kStandardGravity_mps2;
+    acc_limit_mps2_ = (32767.0 - 0.5) / lsb_per_g * earth::kStandardGravity_mps2;
     st_.acc_saturated = std::array<std::size_t, 3>{};
   }
   if (const auto range = first.meta.get_number("gyro_range_dps")) {

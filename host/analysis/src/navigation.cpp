@@ -402,24 +402,11 @@ double normal_gravity_mps2(double latitude_deg, double height_m) {
     throw std::invalid_argument(fmt::format("latitude must be within ±90° (got {})", latitude_deg));
   if (!(height_m >= -1e4 && height_m <= 1e5))
     throw std::invalid_argument(fmt::format("height must be within [−1e4, 1e5] m (got {})", height_m));
-  // TR8350.2 eq. 4-1: γ_e = 9.7803253359 m/s², k = 0.00193185265241, e² = 0.00669437999013.
-  constexpr double ge = 9.7803253359, k = 0.00193185265241, e2 = 0.00669437999013;
-  // m = ω²a²b/GM (table 3.3).
-  constexpr double m = 0.00344978650684;
-  const double s = std::sin(latitude_deg * kDegToRad);
-  const double s2 = s * s;
-  const double g0 = ge * (1.0 + k * s2) / std::sqrt(1.0 - e2 * s2);
-  constexpr double a = kSemiMajorAxis_m, f = kFlattening;
-  return g0 * (1.0 - 2.0 / a * (1.0 + f + m - 2.0 * f * s2) * height_m + 3.0 / (a * a) * height_m * height_m);
-}
-
-Vec3d earth_rate_enu_radps(double latitude_deg) {
-  const double phi = latitude_deg * kDegToRad;
-  return kEarthRate_radps * Vec3d(0.0, std::cos(phi), std::sin(phi));
+  return earth::normal_gravity_mps2(latitude_deg, height_m);
 }
 
 double gravity_for(const NavParams& p) {
-  return p.latitude_deg ? normal_gravity_mps2(*p.latitude_deg, p.height_m) : kStandardGravity_mps2;
+  return p.latitude_deg ? normal_gravity_mps2(*p.latitude_deg, p.height_m) : earth::kStandardGravity_mps2;
 }
 
 NavReport navigate(const RecordingPasses& passes, AnyEstimator* estimator, const GivenOrientation& given,
@@ -430,7 +417,7 @@ NavReport navigate(const RecordingPasses& passes, AnyEstimator* estimator, const
   Reader rd(passes);
   NavReport report;
   report.gravity_mps2 = gravity_for(p);
-  const Vec3d omega_e = p.earth_rate ? earth_rate_enu_radps(*p.latitude_deg) : Vec3d::Zero();
+  const Vec3d omega_e = p.earth_rate ? earth::rate_enu_radps(*p.latitude_deg) : Vec3d::Zero();
   const Alignment al = align(rd, p, report.gravity_mps2, omega_e);
   report.aligned = al.ok;
   report.alignment_note = al.note;

@@ -7,14 +7,13 @@
 
 #include <Eigen/Dense>
 
+#include "imulab/core/earth.hpp"
 #include "imulab/core/quaternion.hpp"
 #include "imulab/core/rotation.hpp"
 #include "imulab/io/recording.hpp"
 
 namespace imulab::host {
 namespace {
-
-constexpr double kGravity = 9.80665;
 
 bool valid(const Quatd& q) {
   return std::isfinite(q.w) && std::isfinite(q.x) && std::isfinite(q.y) && std::isfinite(q.z);
@@ -205,7 +204,7 @@ std::optional<ReferenceDelay> reference_delay(const Recording& rec, const Refere
       const double d1 = t[i] - t[i - ha], d2 = t[i + ha] - t[i];
       if (!(d1 > 0.0 && d2 > 0.0)) continue;
       const Vec3d pdd = 2.0 * ((p2 - p1) / d2 - (p1 - p0) / d1) / (d1 + d2);
-      force[i] = rotate_inverse(q, Vec3d(pdd + Vec3d(0.0, 0.0, kGravity)));
+      force[i] = rotate_inverse(q, Vec3d(pdd + Vec3d(0.0, 0.0, earth::kStandardGravity_mps2)));
     }
     auto acc_cost = [&](double tau) {
       Shifted a(t, acc_tri, tau), w(t, gyr_tri, tau), wd(t, gyr_dot, tau);

@@ -228,7 +228,7 @@ std::string kalibr_imu_yaml(const AllanResult& r, const std::string& topic) {
 
 void write_allan_plot(const std::string& path, const AllanResult& r) {
   constexpr double dps = 180.0 / std::numbers::pi;
-  const double mg = 1e3 / kStandardGravity;
+  const double mg = 1e3 / earth::kStandardGravity_mps2;
   std::vector<Plot> plots(2);
   const char* ax[] = {"x", "y", "z"};
   for (int sensor = 0; sensor < 2; ++sensor) {

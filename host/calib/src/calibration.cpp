@@ -107,7 +107,7 @@ struct NormFunctor {
   using JacobianType = Eigen::MatrixXd;
 
   const std::vector<Vec3d>* readings = nullptr;
-  double g = kStandardGravity;
+  double g = earth::kStandardGravity_mps2;
   int n_params = 9;
 
   int inputs() const { return n_params; }

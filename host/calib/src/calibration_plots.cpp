@@ -9,7 +9,7 @@
 namespace imulab::host {
 
 void write_pose_residual_plot(const std::string& path, const AccelCalibrationResult& r) {
-  constexpr double mg = 1e3 / kStandardGravity;
+  constexpr double mg = 1e3 / earth::kStandardGravity_mps2;
   Plot p;
   p.title = "Accelerometer calibration (" + r.method + "): |a| − g per pose";
   p.x_label = "pose";
@@ -30,7 +30,7 @@ void write_pose_residual_plot(const std::string& path, const AccelCalibrationRes
 }
 
 void write_temperature_plot(const std::string& path, const TemperatureFitResult& r) {
-  constexpr double dps = 180.0 / std::numbers::pi, mg = 1e3 / kStandardGravity;
+  constexpr double dps = 180.0 / std::numbers::pi, mg = 1e3 / earth::kStandardGravity_mps2;
   Plot g, a;
   g.title = "Gyroscope offset against temperature";
   g.x_label = "temperature (°C)";

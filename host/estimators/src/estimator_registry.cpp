@@ -129,7 +129,12 @@ class Erased final : public AnyEstimator {
     for (const auto& info : E::kParams) {
       if (info.name != key) continue;
       const S v = static_cast<S>(value);
-      if (!(std::isfinite(value) && v >= info.min && v <= info.max))
+      if (std::isfinite(value) && est::is_flag(info) && v >= info.min && v <= info.max &&
+          !est::param_value_valid(info, v))
+        throw std::invalid_argument(
+            fmt::format("estimator '{}': parameter {} = {} is a flag: 0 (off) or 1 (on), nothing between",
+                        E::kName, key, value));
+      if (!(std::isfinite(value) && est::param_value_valid(info, v)))
         throw std::invalid_argument(
             fmt::format("estimator '{}': parameter {} = {} is outside the valid range [{}, {}] {}", E::kName,
                         key, value, static_cast<double>(info.min), static_cast<double>(info.max), info.unit));
@@ -208,7 +213,7 @@ class Registry {
     const typename D::Params defaults{};
     for (const auto& p : D::kParams)
       entry.info.params.push_back({std::string(p.name), std::string(p.unit), std::string(p.meaning),
-                                   defaults.*(p.field), p.min, p.max});
+                                   defaults.*(p.field), p.min, p.max, est::is_flag(p)});
     entry.make = [](Precision precision) -> std::unique_ptr<AnyEstimator> {
       if (precision == Precision::Float) return std::make_unique<Erased<E<float>>>();
       return std::make_unique<Erased<D>>();

@@ -138,10 +138,9 @@ void read_triad(const json& j, const std::string& file, const std::string& path,
   c.knee_c = r.vec3_or("knee_c", Vec3d::Constant(1000.0));
   c.reference_c = r.number_or("reference_c", 25.0);
   // A bias beyond the chip's widest full scale (±16 g, ±2000 °/s) could never have been measured.
-  const double max_bias =
-      std::string_view(unit) == "mps2"
-          ? mpu6050::full_scale_g(mpu6050::AccelRange::G16) * mpu6050::kStandardGravity_mps2
-          : deg_to_rad(mpu6050::full_scale_dps(mpu6050::GyroRange::Dps2000));
+  const double max_bias = std::string_view(unit) == "mps2"
+                              ? mpu6050::full_scale_g(mpu6050::AccelRange::G16) * earth::kStandardGravity_mps2
+                              : deg_to_rad(mpu6050::full_scale_dps(mpu6050::GyroRange::Dps2000));
   for (Eigen::Index i = 0; i < 3; ++i) {
     if (!(std::fabs(c.bias[i]) <= max_bias))
       fail(file, fmt::format("{}[{}]", r.at(bias), i), fmt::format("{}", c.bias[i]),
@@ -165,16 +164,7 @@ CalibrationFile parse_calibration_json(std::string_view text, const std::string&
   try {
     j = json::parse(text.begin(), text.end());
   } catch (const json::parse_error& e) {
-    std::size_t line = 1, col = 1;
-    for (std::size_t i = 0; i + 1 < e.byte && i < text.size(); ++i) {
-      if (text[i] == '\n') {
-        ++line;
-        col = 1;
-      } else {
-        ++col;
-      }
-    }
-    throw InputError({file, line, col, "", ""}, fmt::format("not valid JSON ({})", e.what()));
+    throw json_syntax_error(text, e.byte, file, e.what());
   }
   const Reader r(j, file, "",
                  {"format", "version", "sensor", "sensor_id", "created_utc", "source", "temperature_range_c",

@@ -55,4 +55,18 @@ std::string describe(const InputError::Where& w, const std::string& message) {
 InputError::InputError(Where where, const std::string& message)
     : std::runtime_error(describe(where, message)), where_(std::move(where)), message_(message) {}
 
+InputError json_syntax_error(std::string_view text, std::size_t byte, const std::string& file,
+                             const char* what) {
+  std::size_t line = 1, col = 1;
+  for (std::size_t i = 0; i + 1 < byte && i < text.size(); ++i) {
+    if (text[i] == '\n') {
+      ++line;
+      col = 1;
+    } else {
+      ++col;
+    }
+  }
+  return InputError({file, line, col, "", ""}, fmt::format("not valid JSON ({})", what));
+}
+
 }  // namespace imulab::host

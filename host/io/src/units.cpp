@@ -13,7 +13,7 @@ namespace {
 
 using mpu6050::AccelRange;
 using mpu6050::GyroRange;
-constexpr double kG = mpu6050::kStandardGravity_mps2;
+constexpr double kG = earth::kStandardGravity_mps2;
 constexpr double kRad = std::numbers::pi / 180.0;
 
 constexpr Unit acc_lsb(AccelRange r) {

@@ -12,6 +12,7 @@
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
+#include "imulab/core/earth.hpp"
 #include "imulab/sim/scenario.hpp"
 
 namespace imulab::host::sim {
@@ -31,13 +32,8 @@ double TemperatureProfile::at(double t_s, double total_s) const {
   return constant_c;
 }
 
-double gravity_mps2(const EarthModel& earth) {
-  if (!earth.latitude_deg) return 9.80665;
-  // Somigliana's closed formula with the WGS84 constants (NIMA TR8350.2, eq. 4-1): equatorial normal
-  // gravity, the normal gravity constant k and the first eccentricity squared.
-  constexpr double ge = 9.7803253359, k = 0.00193185265241, e2 = 0.00669437999013;
-  const double s = std::sin(*earth.latitude_deg * std::numbers::pi / 180.0);
-  return ge * (1.0 + k * s * s) / std::sqrt(1.0 - e2 * s * s);
+double gravity_mps2(const EarthModel& model) {
+  return model.latitude_deg ? earth::normal_gravity_mps2(*model.latitude_deg) : earth::kStandardGravity_mps2;
 }
 
 double Scenario::duration_s(double g) const {
@@ -381,17 +377,7 @@ Scenario parse_scenario_json(std::string_view text, const std::string& file) {
   try {
     j = json::parse(text.begin(), text.end());
   } catch (const json::parse_error& e) {
-    // Line and column of the byte the parser stopped at.
-    std::size_t line = 1, col = 1;
-    for (std::size_t i = 0; i + 1 < e.byte && i < text.size(); ++i) {
-      if (text[i] == '\n') {
-        ++line;
-        col = 1;
-      } else {
-        ++col;
-      }
-    }
-    throw InputError({file, line, col, "", ""}, fmt::format("not valid JSON ({})", e.what()));
+    throw json_syntax_error(text, e.byte, file, e.what());
   }
   const ObjectReader top(j, file, "", {"name", "segments", "temperature", "earth_rate"});
   Scenario sc;

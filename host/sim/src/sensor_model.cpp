@@ -16,8 +16,8 @@
 namespace imulab::host::sim {
 namespace {
 
-constexpr double kDeg = std::numbers::pi / 180.0;      // rad per degree
-constexpr double kG = mpu6050::kStandardGravity_mps2;  // m/s² per g
+constexpr double kDeg = std::numbers::pi / 180.0;    // rad per degree
+constexpr double kG = earth::kStandardGravity_mps2;  // m/s² per g
 
 SensorModel mpu6050_model() {
   SensorModel m;
@@ -362,7 +362,7 @@ SensorModel parse_model_json(std::string_view text, const std::string& file) {
   try {
     j = nlohmann::json::parse(text.begin(), text.end());
   } catch (const nlohmann::json::parse_error& e) {
-    throw InputError({file, 0, 0, "", ""}, fmt::format("not valid JSON ({})", e.what()));
+    throw json_syntax_error(text, e.byte, file, e.what());
   }
   if (!j.is_object()) model_fail(file, "", j, "a model is an object {\"base\": ..., ...}");
   // "base" picks a named model to start from; every other field overrides it.

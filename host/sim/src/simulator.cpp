@@ -33,9 +33,6 @@ double Butterworth2::dc_group_delay_samples() const {
 
 namespace {
 
-// WGS84 earth rotation rate (NIMA TR8350.2 table 3.1); the thesis' 72.92115e-11 is a typo.
-constexpr double kEarthRate_radps = 7.292115e-5;
-
 double gravity_for(const Scenario& sc, const SimConfig& cfg) {
   EarthModel e = sc.earth;
   if (cfg.latitude_deg) e.latitude_deg = cfg.latitude_deg;
@@ -85,8 +82,7 @@ void Simulator::setup(const Scenario& sc) {
   if (earth_rate_on_) {
     const std::optional<double> lat = c.latitude_deg ? c.latitude_deg : sc.earth.latitude_deg;
     if (!lat) throw std::invalid_argument("earth rate needs a latitude (--latitude DEG)");
-    const double phi = *lat * std::numbers::pi / 180.0;
-    earth_rate_enu_ = kEarthRate_radps * Vec3d(0.0, std::cos(phi), std::sin(phi));  // ENU: north, up
+    earth_rate_enu_ = earth::rate_enu_radps(*lat);
   }
   dt_nominal_ = 1.0 / c.rate_hz;
   // The device clock runs fast by δ: its nominal step dt takes dt/(1 + δ) of true time.
@@ -99,7 +95,7 @@ void Simulator::setup(const Scenario& sc) {
   dlpf_applied_ =
       model_.dlpf && d.gyro_bandwidth_hz < c.rate_hz / 2.0 && d.accel_bandwidth_hz < c.rate_hz / 2.0;
   const double fs_gyr = mpu6050::full_scale_dps(c.gyro_range) * std::numbers::pi / 180.0;
-  const double fs_acc = mpu6050::full_scale_g(c.accel_range) * mpu6050::kStandardGravity_mps2;
+  const double fs_acc = mpu6050::full_scale_g(c.accel_range) * earth::kStandardGravity_mps2;
   auto coeffs = [&](const SensorErrorParams& p, const SensorChip& chip, double fs, double bw, Coeffs& k,
                     State& s) {
     k.white_sigma = p.noise_density * std::sqrt(c.rate_hz / 2.0);

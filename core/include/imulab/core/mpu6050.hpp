@@ -9,11 +9,11 @@
 #include <numbers>
 #include <span>
 
+#include "imulab/core/earth.hpp"
 #include "imulab/core/imu_sample.hpp"
 
 namespace imulab::mpu6050 {
 
-inline constexpr double kStandardGravity_mps2 = 9.80665;  // m/s² per g (CGPM 1901)
 inline constexpr std::uint8_t kI2cAddressAd0Low = 0x68;
 inline constexpr std::uint8_t kI2cAddressAd0High = 0x69;
 inline constexpr std::uint8_t kWhoAmIValue = 0x68;  // genuine parts; clones answer 0x70, 0x72, 0x98
@@ -92,7 +92,7 @@ constexpr double gyro_lsb_to_radps(double lsb, GyroRange r) {
   return lsb / gyro_sensitivity_lsb_per_dps(r) * (std::numbers::pi / 180.0);
 }
 constexpr double accel_lsb_to_mps2(double lsb, AccelRange r) {
-  return lsb / accel_sensitivity_lsb_per_g(r) * kStandardGravity_mps2;
+  return lsb / accel_sensitivity_lsb_per_g(r) * earth::kStandardGravity_mps2;
 }
 
 // Die temperature, Product Specification table 6.2 / Register Map 4.18: TEMP_OUT/340 + 36.53 °C.
@@ -109,7 +109,7 @@ constexpr std::int16_t gyro_radps_to_lsb(double radps, GyroRange r) {
   return saturate_to_int16(radps * (180.0 / std::numbers::pi) * gyro_sensitivity_lsb_per_dps(r));
 }
 constexpr std::int16_t accel_mps2_to_lsb(double mps2, AccelRange r) {
-  return saturate_to_int16(mps2 / kStandardGravity_mps2 * accel_sensitivity_lsb_per_g(r));
+  return saturate_to_int16(mps2 / earth::kStandardGravity_mps2 * accel_sensitivity_lsb_per_g(r));
 }
 constexpr std::int16_t temperature_c_to_lsb(double c) { return saturate_to_int16((c - 36.53) * 340.0); }
 

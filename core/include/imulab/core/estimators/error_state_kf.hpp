@@ -52,6 +52,7 @@
 #include <cmath>
 #include <string_view>
 
+#include "imulab/core/earth.hpp"
 #include "imulab/core/estimators/estimator.hpp"
 #include "imulab/core/estimators/gyro_integration.hpp"
 #include "imulab/core/rotation.hpp"
@@ -86,9 +87,9 @@ class ErrorStateKf {
     Scalar gyr_scale_walk = Scalar(0);    // 1/√s, random walk of the gyro scale correction
     Scalar gyr_scale_rate = Scalar(0.5);  // rad/s, an axis' scale is corrected only above this rms rate
     Scalar yaw_var_max = Scalar(1);       // rad², cap of the heading error variance
-    Scalar gravity_mps2 = Scalar(9.81);   // m/s², g removed from the specific force
-    Scalar acc_sat_mps2 = Scalar(0);      // m/s², full scale: samples at it do not integrate v (0 = off)
-    Scalar latency_s = Scalar(0);         // s, the output is extrapolated this far with the last rate
+    Scalar gravity_mps2 = Scalar(earth::kStandardGravity_mps2);  // m/s², g removed from the specific force
+    Scalar acc_sat_mps2 = Scalar(0);  // m/s², full scale: samples at it do not integrate v (0 = off)
+    Scalar latency_s = Scalar(0);     // s, the output is extrapolated this far with the last rate
     Scalar update_s =
         Scalar(0.02);  // s, interval of the covariance prediction and corrections (0: every sample)
     InputLimits<Scalar> limits{};  // dt bounds (not tunable by name)

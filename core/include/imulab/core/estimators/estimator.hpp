@@ -1,20 +1,17 @@
 // What every orientation estimator of imulab shares: the input check, the update status, the
 // diagnostics, the parameter table, and the concept the host side (pipeline, CLI, dashboard) relies on.
 //
-// Shape of an estimator (style.md; VQF's Params/State/Coefficients):
+// Shape of an estimator (as VQF's Params/State/Coefficients):
 //   struct Params  — every tunable, default, unit and meaning in its comment; plus a constexpr table
 //                    `kParams` of ParamInfo so tools can list, validate and set them by name;
 //   struct State   — copyable: save, log, restore;
 //   coefficients   — derived from Params in one place (rebuilt by set_params), never by update();
 //   update(sample, dt) per sample; set_params() keeps the state, so the output does not jump when a
 //   user drags a slider; diagnostics() returns a struct the dashboard can plot.
-//   The per-sample update() is IMULAB_FLATTEN, `[[gnu::flatten]]`: every helper it calls (quaternion
-//   product, exp step, renormalisation, rotation matrix, 3×3 products) is inlined into it. g++ -O2
-//   kept them as calls, and each call passes quaternions and vectors through memory or packs them
-//   into vector registers: flattened, eskf went from 139 to 78 ns per sample (bench/estimators_bench).
-//   The arithmetic is the same (no reassociation, no contraction), so the results are bit for bit.
-//   Not in unoptimised or sanitized builds (the debug preset): there nothing is timed, and with the
-//   sanitizers' instrumentation flattening took g++ over 7 minutes for one file.
+//   The per-sample update() is IMULAB_FLATTEN, `[[gnu::flatten]]`: every helper it calls is inlined
+//   into it, with the same arithmetic (no reassociation, no contraction), so the results are bit for
+//   bit those of the calls (the measured gain: docs/estimators.md). Empty in unoptimised and
+//   sanitized builds, where nothing is timed and flattening takes the compiler minutes per file.
 // Header only, Scalar = float or double, no heap, no exceptions, no I/O.
 #pragma once
 
@@ -86,24 +83,39 @@ constexpr void count(Diagnostics<Scalar>& d, UpdateStatus st) {
 
 // One tunable of a Params struct, for listing (README table, `--help`, the dashboard) and for setting
 // by name (`--param beta=0.03`). `field` points into Params; only Scalar fields are tunable by name.
+// The unit "0/1" (kFlagUnit) declares a flag: off 0, on 1, nothing between.
 template <typename Params, typename Scalar>
 struct ParamInfo {
   std::string_view name;     // as on the command line, e.g. "beta"
-  std::string_view unit;     // e.g. "rad/s", "1", "s"
+  std::string_view unit;     // e.g. "rad/s", "1", "s", or "0/1" for a flag
   std::string_view meaning;  // one line
   Scalar Params::*field;
   Scalar min;  // valid range, inclusive
   Scalar max;
 };
 
-// Sets one parameter by name in `p`; false if the name is unknown or the value outside [min, max]
-// or not finite (p unchanged then).
+inline constexpr std::string_view kFlagUnit = "0/1";
+
+template <typename Params, typename Scalar>
+constexpr bool is_flag(const ParamInfo<Params, Scalar>& info) {
+  return info.unit == kFlagUnit;
+}
+
+// The one rule for a parameter's value: finite, within [min, max], and 0 or 1 for a flag.
+template <typename Params, typename Scalar>
+constexpr bool param_value_valid(const ParamInfo<Params, Scalar>& info, Scalar value) {
+  if (!(value >= info.min && value <= info.max)) return false;  // NaN fails
+  return !is_flag(info) || value == Scalar(0) || value == Scalar(1);
+}
+
+// Sets one parameter by name in `p`; false if the name is unknown or the value not valid
+// (param_value_valid; p unchanged then).
 template <typename Params, typename Scalar, std::size_t N>
 constexpr bool set_param(Params& p, std::span<const ParamInfo<Params, Scalar>, N> table,
                          std::string_view name, Scalar value) {
   for (const auto& info : table) {
     if (info.name != name) continue;
-    if (!(value >= info.min && value <= info.max)) return false;  // NaN fails
+    if (!param_value_valid(info, value)) return false;
     p.*(info.field) = value;
     return true;
   }

@@ -8,13 +8,14 @@
 #include <cmath>
 #include <string_view>
 
+#include "imulab/core/earth.hpp"
 #include "imulab/core/estimators/estimator.hpp"
 
 namespace imulab::est {
 namespace detail {
 
 template <typename Scalar>
-inline constexpr Scalar kStandardGravity = Scalar(9.80665);  // m/s², for the |a| diagnostics
+inline constexpr Scalar kStandardGravity = Scalar(earth::kStandardGravity_mps2);  // m/s²
 
 // p/|p| without normalise()'s four divisions and finiteness checks (too slow for a per-sample step).
 // On the hot paths |p| ≈ 1, so a squared norm outside (1e-6, 1e6) means something broke (NaN and
@@ -109,7 +110,7 @@ template <typename Scalar>
 AccUse<Scalar> check_acc(const Vec3<Scalar>& a, Scalar sat_mps2) {
   AccUse<Scalar> u;
   const Scalar n = a.norm();
-  constexpr Scalar inv_g = Scalar(1.0 / 9.80665);
+  constexpr Scalar inv_g = Scalar(1.0 / earth::kStandardGravity_mps2);
   u.rel_error = std::fabs(n - kStandardGravity<Scalar>) * inv_g;
   if (!(n > Scalar(1e-6) * kStandardGravity<Scalar>)) return u;  // zero: free fall or a dead sensor
   if (sat_mps2 > Scalar(0) && a.cwiseAbs().maxCoeff() >= sat_mps2) return u;

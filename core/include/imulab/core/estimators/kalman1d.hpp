@@ -22,6 +22,7 @@
 #include <span>
 #include <string_view>
 
+#include "imulab/core/earth.hpp"
 #include "imulab/core/estimators/estimator.hpp"
 #include "imulab/core/rotation.hpp"
 
@@ -102,7 +103,8 @@ class Kalman1D {
     predict(s.gyr_sensor_radps.x(), dt);
     const Vec3<Scalar>& a = s.acc_sensor_mps2;
     const Scalar amax = a.cwiseAbs().maxCoeff();  // below 1 % of g: no direction; at the range: saturated
-    const bool saturated = amax >= params_.acc_saturation_mps2 || !(amax >= Scalar(0.01 * mpu6050_gravity));
+    const bool saturated =
+        amax >= params_.acc_saturation_mps2 || !(amax >= Scalar(0.01 * earth::kStandardGravity_mps2));
     const TiltFromAccel<Scalar> tilt = tilt_from_accel(a);
     UpdateStatus st = UpdateStatus::Ok;
     if (saturated || tilt.status != MathStatus::Ok) {
@@ -113,7 +115,8 @@ class Kalman1D {
       diag_.innovation = Vec3<Scalar>(nu, Scalar(0), Scalar(0));
       correct(st_.x + nu);
       st_.x = wrap_pi(st_.x);
-      diag_.acc_norm_rel_error = std::fabs(a.norm() - Scalar(mpu6050_gravity)) / Scalar(mpu6050_gravity);
+      diag_.acc_norm_rel_error =
+          std::fabs(a.norm() - Scalar(earth::kStandardGravity_mps2)) / Scalar(earth::kStandardGravity_mps2);
     }
     count(diag_, st);
     return st;
@@ -140,7 +143,6 @@ class Kalman1D {
   const Diagnostics<Scalar>& diagnostics() const { return diag_; }
 
  private:
-  static constexpr double mpu6050_gravity = 9.80665;  // m/s², only for the diagnostic |a| error
   Params params_;
   State st_;
   Diagnostics<Scalar> diag_;

@@ -1,5 +1,5 @@
 // The thesis' EKF in corrected form: a multiplicative (error-state) quaternion EKF with the gravity
-// direction as measurement (thesis-notes.md, "Formulas, and the mistakes in them").
+// direction as measurement (docs/thesis.md, "The misprints, and the forms imulab uses").
 //
 // State: q = q_earth_sensor (nominal) and the 3×3 covariance P of the rotation-vector error δθ in the
 // sensor frame, q_true = q ⊗ exp(δθ). Why 3 states rather than the thesis' 4: the covariance of a unit
@@ -31,6 +31,7 @@
 #include <limits>
 #include <string_view>
 
+#include "imulab/core/earth.hpp"
 #include "imulab/core/estimators/estimator.hpp"
 #include "imulab/core/rotation.hpp"
 
@@ -55,7 +56,7 @@ class QuaternionEkf {
     Scalar p0 = Scalar(0.1);              // rad², initial variance per axis
     Scalar yaw_var_max = Scalar(1);       // rad², cap of the variance about the vertical (yaw)
     Scalar p_max = Scalar(1);             // rad², cap of trace(P)/3
-    Scalar gravity_mps2 = Scalar(9.80665);      // m/s², g
+    Scalar gravity_mps2 = Scalar(earth::kStandardGravity_mps2);  // m/s², g
     Scalar acc_saturation_mps2 = Scalar(19.6);  // m/s², |a_i| at or above: saturated (±2 g range)
   };
   static constexpr std::array<ParamInfo<Params, Scalar>, 11> kParams{{

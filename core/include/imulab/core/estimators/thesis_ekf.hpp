@@ -18,7 +18,7 @@
 // The sign ambiguity (z and −z are the same orientation, but x⁻ − z is not small when they lie in
 // opposite hemispheres) is kept, as printed. So is the self-cancelling dynamic-acceleration step:
 // a_stat = a − Cᵀ(C·a − G) = Cᵀ·G exactly, the predicted gravity direction, so with dyn_acc = 1 the
-// roll/pitch innovation is zero up to rounding and only the yaw pull towards 0 remains (thesis-notes.md).
+// roll/pitch innovation is zero up to rounding and only the yaw pull towards 0 remains.
 //
 // Diagnostics.innovation: (roll_z − roll⁻, pitch_z − pitch⁻, 0 − yaw⁻) in rad, wrapped to (−π, π].
 // Header only, Scalar = float or double, no heap, no exceptions.
@@ -30,6 +30,7 @@
 #include <cmath>
 #include <string_view>
 
+#include "imulab/core/earth.hpp"
 #include "imulab/core/estimators/estimator.hpp"
 #include "imulab/core/rotation.hpp"
 
@@ -48,11 +49,11 @@ class ThesisEkf {
   // The thesis' GUI edits the diagonals of Q and R (ch. 5.4.1.1, fig. 33); one value for all four
   // quaternion components here, which keeps P a multiple of I (F is orthogonal).
   struct Params {
-    Scalar q_diag = Scalar(1e-6);               // 1 (quaternion component²) per step, diagonal of Q
-    Scalar r_diag = Scalar(1e-3);               // 1 (quaternion component²), diagonal of R
-    Scalar p0_diag = Scalar(1e-2);              // 1, diagonal of the initial P
-    Scalar dyn_acc = Scalar(0);                 // 0/1: apply the dynamic-acceleration removal of (5-3, 5-4)
-    Scalar gravity_mps2 = Scalar(9.80665);      // m/s², |G| in (5-3)
+    Scalar q_diag = Scalar(1e-6);   // 1 (quaternion component²) per step, diagonal of Q
+    Scalar r_diag = Scalar(1e-3);   // 1 (quaternion component²), diagonal of R
+    Scalar p0_diag = Scalar(1e-2);  // 1, diagonal of the initial P
+    Scalar dyn_acc = Scalar(0);     // 0/1: apply the dynamic-acceleration removal of (5-3, 5-4)
+    Scalar gravity_mps2 = Scalar(earth::kStandardGravity_mps2);  // m/s², |G| in (5-3)
     Scalar acc_saturation_mps2 = Scalar(19.6);  // m/s², |a_i| at or above: saturated (±2 g range)
   };
   static constexpr std::array<ParamInfo<Params, Scalar>, 6> kParams{{

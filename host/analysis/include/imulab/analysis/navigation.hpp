@@ -16,6 +16,7 @@
 #include <string>
 #include <vector>
 
+#include "imulab/core/earth.hpp"
 #include "imulab/core/imu_sample.hpp"
 #include "imulab/core/quaternion.hpp"
 #include "imulab/estimators/estimator_registry.hpp"
@@ -24,20 +25,11 @@
 
 namespace imulab::host::nav {
 
-// WGS84 (NIMA TR8350.2, table 3.1 and 3.3).
-inline constexpr double kEarthRate_radps = 7.292115e-5;  // ω_E
-inline constexpr double kSemiMajorAxis_m = 6378137.0;    // a
-inline constexpr double kFlattening = 1.0 / 298.257223563;
-inline constexpr double kStandardGravity_mps2 = 9.80665;  // used when no latitude is known
-
-// Normal gravity (m/s², magnitude, points down in ENU) at a geodetic latitude (°) and a height above
-// the ellipsoid (m): Somigliana's closed formula (TR8350.2 eq. 4-1) times the second-order height
-// correction 1 − 2/a·(1 + f + m − 2f·sin²φ)·h + 3/a²·h² (eq. 4-3). Throws std::invalid_argument for
-// |φ| > 90° or a height outside [−1e4, 1e5] m.
+// Normal gravity (m/s²) at a geodetic latitude (°) and a height above the ellipsoid (m), as
+// earth::normal_gravity_mps2 (WGS84); throws std::invalid_argument for |φ| > 90° or a height outside
+// [−1e4, 1e5] m. Without a latitude navigation uses earth::kStandardGravity_mps2, and the earth rate
+// earth::rate_enu_radps.
 double normal_gravity_mps2(double latitude_deg, double height_m = 0.0);
-
-// Earth rate in ENU at a latitude: ω_E·(0, cos φ, sin φ), rad/s.
-Vec3d earth_rate_enu_radps(double latitude_deg);
 
 // Rest detection for zero-velocity updates: a sample is at rest when, over a window centred on it,
 // the RMS of the navigation-frame acceleration (gravity removed) and the RMS of the bias-corrected rate

@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "imulab/core/calibration.hpp"
+#include "imulab/core/earth.hpp"
 #include "imulab/core/imu_sample.hpp"
 #include "imulab/io/recording.hpp"
 
@@ -23,8 +24,6 @@ class CalibrationError : public std::runtime_error {
  public:
   using std::runtime_error::runtime_error;
 };
-
-inline constexpr double kStandardGravity = 9.80665;  // m/s²
 
 // A stretch of samples [begin, end) in which the board did not move, with its means.
 struct StaticInterval {
@@ -90,7 +89,7 @@ struct MultiPositionParams {
   int min_threshold_factor = 2;
   int max_threshold_factor = 10;
   double max_init_acc_std_mps2 = 0.3;  // m/s²: above this the initial period is not still
-  double gravity_mps2 = kStandardGravity;
+  double gravity_mps2 = earth::kStandardGravity_mps2;
   std::size_t min_poses = 9;            // distinct poses needed (9 parameters)
   double min_pose_separation_deg = 10;  // poses closer than this count as one
   double face_tolerance_deg = 25;       // a pose within this of an axis counts for that face

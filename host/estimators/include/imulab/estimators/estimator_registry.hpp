@@ -31,6 +31,7 @@ struct ParamDesc {
   double default_value = 0.0;
   double min = 0.0;  // valid range, inclusive
   double max = 0.0;
+  bool flag = false;  // 0 (off) or 1 (on), nothing between (the unit "0/1")
 };
 
 struct ParamValue {

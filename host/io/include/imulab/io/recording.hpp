@@ -75,4 +75,9 @@ class InputError : public std::runtime_error {
   std::string message_;
 };
 
+// The error for a JSON document `text` of `file` that does not parse: the line and column of the
+// parser's byte offset `byte` (1-based, as nlohmann::json::parse_error::byte counts), and its message.
+InputError json_syntax_error(std::string_view text, std::size_t byte, const std::string& file,
+                             const char* what);
+
 }  // namespace imulab::host

@@ -7,6 +7,7 @@
 #include <cstdint>
 #include <vector>
 
+#include "imulab/core/earth.hpp"
 #include "imulab/core/quaternion.hpp"
 #include "imulab/sim/scenario.hpp"
 
@@ -61,7 +62,7 @@ class Motion {
 
   std::vector<Piece> pieces_;
   double duration_s_ = 0.0;
-  double g_ = 9.80665;
+  double g_ = earth::kStandardGravity_mps2;
 };
 
 }  // namespace imulab::host::sim

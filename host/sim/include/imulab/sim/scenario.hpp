@@ -71,9 +71,10 @@ struct TemperatureProfile {
   double at(double t_s, double total_s) const;
 };
 
-// Gravity and earth rotation. Without a latitude g = 9.80665 m/s²; with one, WGS84 normal gravity.
+// Gravity and earth rotation (imulab/core/earth.hpp): without a latitude standard gravity; with one,
+// WGS84 normal gravity.
 struct EarthModel {
-  bool earth_rate = false;             // add Ω_E = 7.292115e-5 rad/s (WGS84) to the gyro truth
+  bool earth_rate = false;             // add the earth rate (WGS84) to the gyro truth
   std::optional<double> latitude_deg;  // °, north positive; required for earth_rate
 };
 

@@ -117,7 +117,7 @@ class Simulator {
   Motion motion_;
   std::string scenario_name_;
   TemperatureProfile temperature_;
-  double g_ = 9.80665;
+  double g_ = earth::kStandardGravity_mps2;
   Vec3d g_earth_ = Vec3d::Zero();
   Vec3d earth_rate_enu_ = Vec3d::Zero();
   bool earth_rate_on_ = false;
