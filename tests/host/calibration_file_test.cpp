@@ -76,6 +76,15 @@ TEST(CalibrationFile, ErrorsNameTheFileAndTheField) {
       std::string::npos);
 }
 
+// A number beyond a double's range is an InputError naming the file and the number, not nlohmann's
+// out_of_range escaping the loader (found by the calibration fuzz target).
+TEST(CalibrationFile, ANumberBeyondADoubleIsAnInputError) {
+  const std::string head = R"({"format": "imulab-calibration", "version": 1, )";
+  const std::string e = error_of(head + R"("gyroscope": {"bias_radps": [0, 0, 1e999]}})");
+  EXPECT_NE(e.find("cal.json"), std::string::npos) << e;
+  EXPECT_NE(e.find("1e999"), std::string::npos) << e;
+}
+
 // A bias no MPU6050 range could have measured (beyond ±2000 °/s, ±16 g) is refused, naming the
 // component; one at the edge of the widest range is a calibration. (1e308 rad/s used to be applied.)
 TEST(CalibrationFile, ABiasBeyondTheWidestFullScaleIsRefused) {

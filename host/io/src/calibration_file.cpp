@@ -175,6 +175,9 @@ CalibrationFile parse_calibration_json(std::string_view text, const std::string&
       }
     }
     throw InputError({file, line, col, "", ""}, fmt::format("not valid JSON ({})", e.what()));
+  } catch (const json::out_of_range& e) {
+    // A number beyond a double's range (1e999) is valid JSON, but no parameter.
+    throw InputError({file, 0, 0, "", ""}, fmt::format("a number out of range ({})", e.what()));
   }
   const Reader r(j, file, "",
                  {"format", "version", "sensor", "sensor_id", "created_utc", "source", "temperature_range_c",
