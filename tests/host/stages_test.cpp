@@ -163,6 +163,48 @@ TEST(CsvChunkReader, AnErrorInALaterChunkNamesTheFilesLine) {
   std::filesystem::remove(path);
 }
 
+// Whether an unknown column holds text is the file's first row's say: a column of a note and then
+// numbers stays skipped in every chunk, and one of numbers that later holds text is refused by the
+// chunks as by the whole file (each chunk used to decide on its own first row: columns that came and
+// went between chunks; found by the csv fuzz target).
+TEST(CsvChunkReader, EveryChunkSkipsTheTextColumnsOfTheFilesFirstRow) {
+  const auto path = std::filesystem::temp_directory_path() / "imulab_chunks_text.csv";
+  auto write = [&](const char* first_note, const char* later_note) {
+    std::ofstream f(path);
+    f << "time_s,acc_x_mps2,acc_y_mps2,acc_z_mps2,gyr_x_radps,gyr_y_radps,gyr_z_radps,note\n";
+    for (int i = 0; i < 2000; ++i)
+      f << i * 0.005 << ",0,0,9.8,0,0,0," << (i == 0 ? first_note : later_note) << "\n";
+  };
+  write("start", "7");
+  const Recording whole = read_csv(path.string());
+  ASSERT_TRUE(whole.extra.empty());
+  ASSERT_EQ(whole.meta.get("csv_skipped_text_columns"), "note");
+  CsvChunkReader reader(path.string(), {}, 4096);
+  Recording chunk;
+  std::size_t n = 0, chunks = 0;
+  while (reader.next(chunk)) {
+    ++chunks;
+    EXPECT_TRUE(chunk.extra.empty()) << "chunk " << chunks;
+    EXPECT_EQ(chunk.meta.get("csv_skipped_text_columns"), "note") << "chunk " << chunks;
+    n += chunk.size();
+  }
+  EXPECT_EQ(n, 2000U);
+  EXPECT_GT(chunks, 10U);
+
+  write("7", "later");
+  EXPECT_THROW((void)read_csv(path.string()), InputError);
+  CsvChunkReader numbers(path.string(), {}, 4096);
+  try {
+    while (numbers.next(chunk)) {
+    }
+    FAIL() << "text in a column of numbers was accepted";
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.where().line, 3U) << e.what();  // the header, the first row, then the first text
+    EXPECT_EQ(e.where().value, "later") << e.what();
+  }
+  std::filesystem::remove(path);
+}
+
 TEST(CsvChunkReader, ARateGivenTimeContinuesAcrossChunks) {
   const auto path = std::filesystem::temp_directory_path() / "imulab_chunks_rate.csv";
   {

@@ -126,6 +126,10 @@ bool CsvChunkReader::next(Recording& chunk) {
   if (first_) {
     meta_ = chunk.meta;
     first_ = false;
+    // Which unknown columns hold text is the file's first row's say, not each chunk's.
+    std::vector<std::string> numeric;
+    for (const ExtraColumn& e : chunk.extra) numeric.push_back(e.name);
+    options_.numeric_extra_columns = std::move(numeric);
   }
   if (backwards_ > 0) meta_.set("csv_time_backwards", std::to_string(backwards_));
   if (dropped_partial_ > 0) meta_.set("csv_dropped_partial_rows", std::to_string(dropped_partial_));

@@ -769,29 +769,39 @@ Recording parse_text(std::string_view text, const std::string& file, const CsvRe
   Plan plan = make_plan(file, h, h.delim, dialect, options);
 
   // Columns we do not know that hold text (dates, labels) are skipped rather than refused: decided on
-  // the first data row.
+  // the first data row, unless the caller decided already (a chunk reader, on the file's first row).
   const char* data = h.data_begin;
   {
+    const auto& decided = options.numeric_extra_columns;
     const char* q = data;
     while (q < end && (*q == '\n' || *q == '\r' || *q == '#' ||
                        trim(std::string_view(q, static_cast<std::size_t>(line_end(q, end) - q))).empty()))
       q = skip_line_end(line_end(q, end), end);
-    if (q < end) {
-      const char* le = line_end(q, end);
-      const char* lend = (le > q && le[-1] == '\r') ? le - 1 : le;
-      const auto fields = split_line(q, lend, plan.delim);
+    if (q < end || decided) {
+      std::vector<std::string> fields;
+      if (!decided) {
+        const char* le = line_end(q, end);
+        const char* lend = (le > q && le[-1] == '\r') ? le - 1 : le;
+        fields = split_line(q, lend, plan.delim);
+      }
       std::string skipped;
       std::vector<std::size_t> remap(plan.extra_count);
       std::size_t kept = 0;
-      for (std::size_t i = 0; i < plan.slots.size() && i < fields.size(); ++i) {
+      for (std::size_t i = 0; i < plan.slots.size() && (decided || i < fields.size()); ++i) {
         Slot& s = plan.slots[i];
         if (s.kind != SlotKind::Extra) continue;
-        std::string_view t = trim(fields[i]);
-        if (!t.empty() && t.front() == '+') t.remove_prefix(1);
-        double v;
-        const auto [r, ec] = std::from_chars(t.data(), t.data() + t.size(), v);
-        const bool number = t.empty() || (ec != std::errc::invalid_argument && r == t.data() + t.size());
-        if (!number && !(plan.delim != ',' && looks_like_decimal_comma(t))) {
+        bool skip = false;
+        if (decided) {
+          skip = std::find(decided->begin(), decided->end(), plan.names[i]) == decided->end();
+        } else {
+          std::string_view t = trim(fields[i]);
+          if (!t.empty() && t.front() == '+') t.remove_prefix(1);
+          double v;
+          const auto [r, ec] = std::from_chars(t.data(), t.data() + t.size(), v);
+          const bool number = t.empty() || (ec != std::errc::invalid_argument && r == t.data() + t.size());
+          skip = !number && !(plan.delim != ',' && looks_like_decimal_comma(t));
+        }
+        if (skip) {
           s.kind = SlotKind::Skip;
           if (!skipped.empty()) skipped += ", ";
           skipped += plan.names[i];

@@ -53,6 +53,10 @@ struct CsvReadOptions {
   std::optional<double> rate_hz;           // for files without a time column: t = (first_row + i) / rate
   std::size_t first_row = 0;               // index of the text's first row in its file (a chunk's)
   unsigned threads = 0;                    // parser threads; 0: by file size and core count
+  // The unknown columns read as numbers, the others skipped as text; nullopt: decided on the first
+  // data row (a chunk reader passes what the file's first row decided, so that every chunk has the
+  // same columns).
+  std::optional<std::vector<std::string>> numeric_extra_columns;
 };
 
 // Reads a whole CSV file. Throws InputError (file:line:column, field, value) on anything it cannot
