@@ -727,6 +727,16 @@ TEST(CsvLog, NaNOrInfInSensorField) {
   EXPECT_TRUE(std::isnan(r.extra[0].values[0]));
 }
 
+// A number finite in its unit but not in SI (1e308 g is 9.8e308 m/s²) is refused like an infinity,
+// naming the place and the value (it was read as inf; found by the csv fuzz target).
+TEST(CsvLog, ANumberBeyondADoubleInSiUnitsIsRefused) {
+  const std::string header = "time_s,acc_x_g,acc_y_g,acc_z_g,gyr_x_radps,gyr_y_radps,gyr_z_radps\n";
+  const std::string msg = input_error([&] { read_text(header + "0,0,1e308,1,0,0,0\n"); });
+  EXPECT_NE(msg.find("t.csv:2:3:"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("'1e308'"), std::string::npos) << msg;
+  EXPECT_EQ(read_text(header + "0,0,1e307,1,0,0,0\n").samples[0].acc_sensor_mps2.y(), 1e307 * kG);
+}
+
 TEST(CsvLog, MissingGyroColumnsAreListed) {
   const std::string text = "time_s,acc_x_mps2,acc_y_mps2,acc_z_mps2,gyr_y_radps\n0,1,2,3,4\n";
   const std::string msg = input_error([&] { read_text(text); });

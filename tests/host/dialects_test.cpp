@@ -220,6 +220,18 @@ TEST(Dialects, ARawWordOutsideSixteenBitsIsNoSample) {
   EXPECT_FALSE(playground.parse("AcX = 1e21 | AcY = 0 | AcZ = 0 | Tmp = 24.5 | GyX = 0 | GyY = 0 | GyZ = 0"));
 }
 
+// A number finite in the line's unit but not in SI (1e308 g) makes the line no sample, not an
+// infinite acceleration (found by the text_line fuzz target).
+TEST(Dialects, ANumberBeyondADoubleInSiUnitsIsNoSample) {
+  TextOverrides o;
+  o.acc_unit = "g";
+  const TextLineParser text(text_format(dialect_named("text"), o));
+  EXPECT_FALSE(text.parse("ax=1e308 ay=0 az=1 gx=0 gy=0 gz=0"));
+  const auto ok = text.parse("ax=1e307 ay=0 az=1 gx=0 gy=0 gz=0");
+  ASSERT_TRUE(ok);
+  EXPECT_EQ(ok->sample.acc_sensor_mps2.x(), 1e307 * kG);
+}
+
 // The Playground sketch prints the temperature already in °C (Tmp/340.00+36.53).
 TEST(Dialects, ArduinoPlaygroundLines) {
   const std::string text =

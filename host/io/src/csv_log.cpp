@@ -225,7 +225,9 @@ bool slow_field(const Plan& plan, const Slot& slot, std::size_t c, const char*& 
       }
       if (slot.kind == SlotKind::Real) {
         if (!std::isfinite(v)) return failed("NaN or infinity in a sensor or time field", text);
-        vals[slot.target] = slot.convert ? slot.unit.to_si(v) : v;
+        const double si = slot.convert ? slot.unit.to_si(v) : v;
+        if (!std::isfinite(si)) return failed("number out of range once converted to SI units", text);
+        vals[slot.target] = si;
       } else if (slot.kind == SlotKind::Nullable) {
         vals[slot.target] = slot.convert ? slot.unit.to_si(v) : v;
       } else if (slot.kind == SlotKind::Extra) {
@@ -372,10 +374,13 @@ void parse_rows(const Plan& plan, const char* p, const char* end, Chunk& out) {
         case SlotKind::Real: {
           double v;
           const auto [q, ec] = csv_detail::parse_double(p, end, v);
-          if (ec == std::errc{} && std::isfinite(v)) {
-            p = q;
-            vals[s.target] = s.convert ? s.unit.to_si(v) : v;
-            ok = true;
+          if (ec == std::errc{}) {
+            const double si = s.convert ? s.unit.to_si(v) : v;
+            if (std::isfinite(si)) {
+              p = q;
+              vals[s.target] = si;
+              ok = true;
+            }
           }
           break;
         }

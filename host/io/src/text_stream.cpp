@@ -275,6 +275,8 @@ std::optional<TextSample> parse_with(const TextFormat& f, std::string_view line)
     s.acc_sensor_mps2[static_cast<int>(k)] = f.acc.to_si(*v[at(TextField::AccX) + k]);
     s.gyr_sensor_radps[static_cast<int>(k)] = f.gyr.to_si(*v[at(TextField::GyrX) + k]);
   }
+  // A number finite in its unit need not be in SI (1e308 g): such a line is no sample either.
+  if (!s.acc_sensor_mps2.allFinite() || !s.gyr_sensor_radps.allFinite()) return std::nullopt;
   if (const auto t = v[at(TextField::Temp)]) {
     s.temperature_c = f.temp.to_si(*t);
     out.has_temperature = true;
