@@ -9,6 +9,9 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 option(IMULAB_BUILD_TESTS "Build the unit and end-to-end tests" ON)
 option(IMULAB_BUILD_BENCH "Build the Google Benchmark programs" ON)
 option(IMULAB_WERROR "Treat warnings as errors in the project's own targets" ON)
+# The libFuzzer targets of fuzz/ (scripts/fuzz configures a clang build with it): every library is then
+# compiled with the fuzzer's coverage instrumentation, ASan and UBSan.
+option(IMULAB_FUZZ "Build the libFuzzer targets (clang only; instruments every library)" OFF)
 
 include(GNUInstallDirs)
 
@@ -19,6 +22,10 @@ if(IMULAB_CCACHE AND NOT CMAKE_CXX_COMPILER_LAUNCHER)
   set(CMAKE_CXX_COMPILER_LAUNCHER ${IMULAB_CCACHE})
 endif()
 include(cmake/imulabWarnings.cmake)
+if(IMULAB_FUZZ)
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(fmt REQUIRED)
@@ -30,6 +37,9 @@ find_package(Threads REQUIRED)
 add_subdirectory(core)
 add_subdirectory(host)
 add_subdirectory(app)
+if(IMULAB_FUZZ)
+  add_subdirectory(fuzz)
+endif()
 
 if(IMULAB_BUILD_TESTS)
   enable_testing()

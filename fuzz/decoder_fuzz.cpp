@@ -1,4 +1,4 @@
-// libFuzzer target for the wire decoder (scripts/fuzz-decoder builds and runs it under ASan + UBSan).
+// libFuzzer target for the wire decoder (scripts/fuzz decoder builds and runs it under ASan + UBSan).
 // Besides not crashing, it checks what the decoder promises: every byte is accounted for, the drop
 // counters add up to the resyncs, and every frame it delivers encodes back to a frame it decodes to
 // the same header.

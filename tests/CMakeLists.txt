@@ -58,12 +58,20 @@ if(IMULAB_TIDY)
   set_tests_properties(lint.clang_tidy PROPERTIES LABELS lint TIMEOUT 900)
 endif()
 
-# A short libFuzzer run of the wire decoder (the 10^7-input run is in docs/protocol.md).
+# Short libFuzzer runs of the fuzz targets (fuzz/; the 10^7-input runs are in docs/formats.md): one
+# clang build of them all, the libraries they link compiled once, then each target on its corpus.
 find_program(IMULAB_CLANGXX NAMES clang++-14 clang++)
 if(IMULAB_CLANGXX)
-  add_test(NAME fuzz.decoder_smoke
-    COMMAND ${PROJECT_SOURCE_DIR}/scripts/fuzz-decoder ${PROJECT_BINARY_DIR}/fuzz -runs=100000)
-  set_tests_properties(fuzz.decoder_smoke PROPERTIES LABELS fuzz TIMEOUT 300)
+  add_test(NAME fuzz.build COMMAND ${PROJECT_SOURCE_DIR}/scripts/fuzz build ${PROJECT_BINARY_DIR}/fuzz)
+  set_tests_properties(fuzz.build PROPERTIES LABELS fuzz TIMEOUT 600 FIXTURES_SETUP imulab_fuzz_build)
+  foreach(target_runs decoder:100000 csv:5000 text_line:20000 calibration:30000)
+    string(REPLACE ":" ";" target_runs ${target_runs})
+    list(GET target_runs 0 target)
+    list(GET target_runs 1 runs)
+    add_test(NAME fuzz.${target}_smoke
+      COMMAND ${PROJECT_SOURCE_DIR}/scripts/fuzz --no-build ${target} ${PROJECT_BINARY_DIR}/fuzz -runs=${runs})
+    set_tests_properties(fuzz.${target}_smoke PROPERTIES LABELS fuzz TIMEOUT 300 FIXTURES_REQUIRED imulab_fuzz_build)
+  endforeach()
 endif()
 
 # The host libraries' boundaries: link closures (no HDF5, Boost or libserialport where they do not
