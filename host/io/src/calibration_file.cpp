@@ -165,6 +165,9 @@ CalibrationFile parse_calibration_json(std::string_view text, const std::string&
     j = json::parse(text.begin(), text.end());
   } catch (const json::parse_error& e) {
     throw json_syntax_error(text, e.byte, file, e.what());
+  } catch (const json::out_of_range& e) {
+    // A number beyond a double's range (1e999) is valid JSON, but no parameter.
+    throw InputError({file, 0, 0, "", ""}, fmt::format("a number out of range ({})", e.what()));
   }
   const Reader r(j, file, "",
                  {"format", "version", "sensor", "sensor_id", "created_utc", "source", "temperature_range_c",
