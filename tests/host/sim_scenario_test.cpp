@@ -93,6 +93,25 @@ TEST(SimScenario, ErrorsNameFilePathAndValue) {
                {"bad.json:3:", "not valid JSON"});
 }
 
+// A number beyond a double's range is valid JSON: nlohmann's out_of_range escaped the loader (the
+// calibration loader had the same, found by its fuzz target). A model file named no line at all.
+TEST(SimScenario, ANumberBeyondADoubleAndAModelsSyntaxErrorAreInputErrors) {
+  expect_names(error_of(R"({"segments": [{"type": "static", "duration_s": 1e999}]})"),
+               {"bad.json", "out of range"});
+  try {
+    parse_model_json("{\n  \"gyr\": {\"noise_density\": 1e999}\n}", "m.json");
+    FAIL() << "accepted 1e999";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("out of range"), std::string::npos) << e.what();
+  }
+  try {
+    parse_model_json("{\n  \"gyr\": {\"noise_density\" 1}\n}", "m.json");
+    FAIL() << "accepted a syntax error";
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.where().line, 2U) << e.what();
+  }
+}
+
 TEST(SimScenario, MissingFileIsNamed) {
   try {
     load_scenario_file("/nonexistent/dir/s.json");

@@ -377,7 +377,8 @@ Scenario parse_scenario_json(std::string_view text, const std::string& file) {
   try {
     j = json::parse(text.begin(), text.end());
   } catch (const json::parse_error& e) {
-    throw json_syntax_error(text, e.byte, file, e.what());  } catch (const json::out_of_range& e) {  // a number beyond a double's range (1e999)
+    throw json_syntax_error(text, e.byte, file, e.what());
+  } catch (const json::out_of_range& e) {  // a number beyond a double's range (1e999)
     throw InputError({file, 0, 0, "", ""}, fmt::format("a number out of range ({})", e.what()));
   }
   const ObjectReader top(j, file, "", {"name", "segments", "temperature", "earth_rate"});

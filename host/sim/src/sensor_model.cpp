@@ -362,7 +362,8 @@ SensorModel parse_model_json(std::string_view text, const std::string& file) {
   try {
     j = nlohmann::json::parse(text.begin(), text.end());
   } catch (const nlohmann::json::parse_error& e) {
-    throw json_syntax_error(text, e.byte, file, e.what());  } catch (const nlohmann::json::out_of_range& e) {  // a number beyond a double's range (1e999)
+    throw json_syntax_error(text, e.byte, file, e.what());
+  } catch (const nlohmann::json::out_of_range& e) {  // a number beyond a double's range (1e999)
     throw InputError({file, 0, 0, "", ""}, fmt::format("a number out of range ({})", e.what()));
   }
   if (!j.is_object()) model_fail(file, "", j, "a model is an object {\"base\": ..., ...}");
