@@ -69,7 +69,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     return 0;
   }
   check(c->cal.apply_acc || c->cal.apply_gyr, "a loaded calibration applies to a sensor");
-  const double max_acc = mpu6050::full_scale_g(mpu6050::AccelRange::G16) * mpu6050::kStandardGravity_mps2;
+  const double max_acc = mpu6050::full_scale_g(mpu6050::AccelRange::G16) * earth::kStandardGravity_mps2;
   const double max_gyr = deg_to_rad(mpu6050::full_scale_dps(mpu6050::GyroRange::Dps2000));
   if (c->cal.apply_acc) check_triad(c->cal.acc, max_acc);
   if (c->cal.apply_gyr) check_triad(c->cal.gyr, max_gyr);
