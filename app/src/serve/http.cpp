@@ -272,14 +272,4 @@ void ConnectionThreads::shutdown() {
   idle_.wait(lock, [&] { return running_ == 0 && waiting_.empty(); });
 }
 
-std::size_t ConnectionThreads::running() const {
-  std::lock_guard lock(mutex_);
-  return running_;
-}
-
-std::size_t ConnectionThreads::waiting() const {
-  std::lock_guard lock(mutex_);
-  return waiting_.size();
-}
-
 }  // namespace imulab::app::http

@@ -111,13 +111,11 @@ class ConnectionThreads {
   void enqueue(std::function<void()> fn);
   // Waits for every connection, running or waiting, to end.
   void shutdown();
-  std::size_t running() const;
-  std::size_t waiting() const;
 
  private:
   void work(std::function<void()> fn);
   const std::size_t max_;
-  mutable std::mutex mutex_;
+  std::mutex mutex_;
   std::condition_variable idle_;
   std::deque<std::function<void()>> waiting_;
   std::size_t running_ = 0;
