@@ -102,7 +102,7 @@ TEST(Pipeline, RecordsEverySampleAsALogTheReaderAccepts) {
   p.set_source(std::move(replay));
   p.start_recording(path.string());
   p.start();
-  p.with_source([](Source& s) { dynamic_cast<ReplaySource&>(s).set_paused(false); });
+  p.with_source([](Source& s) { s.playback()->set_paused(false); });
   wait_for([&] { return p.status().samples >= rec.size(); });
   EXPECT_EQ(p.stop_recording(), path.string());
   p.stop();
@@ -279,6 +279,21 @@ TEST(ReplaySource, ValidatesSpeedAndPauses) {
   }
   EXPECT_EQ(out.size(), rec.size());
   EXPECT_THROW(ReplaySource(Recording{}, 1.0), std::invalid_argument);
+}
+
+// A replay offers its playback controls through the Source interface, a live source offers none.
+TEST(ReplaySource, OffersPlaybackThroughTheSourceInterface) {
+  const Recording rec = sim_recording(2.0);
+  ReplaySource r(rec, 2.0);
+  Source& as_source = r;
+  ASSERT_NE(as_source.playback(), nullptr);
+  as_source.playback()->set_paused(true);
+  EXPECT_TRUE(r.paused());
+  EXPECT_EQ(as_source.playback()->speed(), 2.0);
+  EXPECT_NEAR(as_source.playback()->duration_s(), rec.samples.back().time_s - rec.samples.front().time_s,
+              1e-12);
+  SimulatedSource sim({});
+  EXPECT_EQ(static_cast<Source&>(sim).playback(), nullptr);
 }
 
 }  // namespace

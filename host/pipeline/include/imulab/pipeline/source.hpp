@@ -58,6 +58,21 @@ enum class ReadStatus {
   End,  // the stream has ended for good (log replayed to its end, port closed)
 };
 
+// The controls of a source that plays something back (a recording): pause, speed, where it is. A
+// source that has them returns itself from Source::playback(); callers never need its concrete type.
+class PlaybackControl {
+ public:
+  virtual void set_speed(double speed) = 0;  // × real time, > 0 and ≤ 1000; throws std::invalid_argument
+  virtual void set_paused(bool paused) = 0;
+  virtual double speed() const = 0;  // × real time
+  virtual bool paused() const = 0;
+  virtual double position_s() const = 0;  // s, recorded time of the next sample, relative to the first
+  virtual double duration_s() const = 0;  // s, recorded time from the first sample to the last
+
+ protected:
+  ~PlaybackControl() = default;
+};
+
 // Where samples come from. read() runs on the pipeline thread only; interrupt() and the const
 // accessors may be called from any thread.
 class Source {
@@ -80,6 +95,8 @@ class Source {
   virtual bool has_sequence() const { return true; }
   virtual bool has_device_time() const { return true; }
   virtual bool has_temperature() const { return true; }
+  // Its playback controls, nullptr for a live source (a board, the simulator). Valid while the source is.
+  virtual PlaybackControl* playback() { return nullptr; }
 };
 
 // The simulated MPU6050 in real time: the simulator's samples released at the wall-clock pace of
@@ -178,7 +195,7 @@ class LogFileSource final : public Source {
 
 // A recording played back at `speed` times real time (pause, resume, speed changes while playing,
 // loop at the end if asked). Samples keep their recorded time stamps.
-class ReplaySource final : public Source {
+class ReplaySource final : public Source, public PlaybackControl {
  public:
   ReplaySource(Recording recording, double speed = 1.0, bool loop = false);
   static std::unique_ptr<ReplaySource> open(const std::string& path, double speed = 1.0, bool loop = false);
@@ -188,13 +205,14 @@ class ReplaySource final : public Source {
   std::optional<double> nominal_rate_hz() const override;
   ReadStatus read(std::vector<SourceSample>& out, std::chrono::milliseconds timeout) override;
   void interrupt() override;
+  PlaybackControl* playback() override { return this; }
 
-  void set_speed(double speed);  // > 0 and ≤ 1000; throws std::invalid_argument otherwise
-  void set_paused(bool paused);
-  double speed() const;
-  bool paused() const;
-  double position_s() const;  // recorded time of the next sample, relative to the first
-  double duration_s() const;
+  void set_speed(double speed) override;
+  void set_paused(bool paused) override;
+  double speed() const override;
+  bool paused() const override;
+  double position_s() const override;
+  double duration_s() const override;
 
  private:
   Recording rec_;
