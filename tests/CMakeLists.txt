@@ -23,13 +23,17 @@ function(imulab_test_suite name dir)
 endfunction()
 
 imulab_test_suite(core_tests ${CMAKE_CURRENT_SOURCE_DIR}/core imulab::core)
-imulab_test_suite(host_tests ${CMAKE_CURRENT_SOURCE_DIR}/host imulab::host)
+imulab_test_suite(host_tests ${CMAKE_CURRENT_SOURCE_DIR}/host imulab::host nlohmann_json::nlohmann_json)
 # Long tests (the 24-hour soak): label long_tests; the release test command runs them, the sanitizer
 # run leaves them out.
 imulab_test_suite(long_tests ${CMAKE_CURRENT_SOURCE_DIR}/long imulab::core)
 imulab_test_suite(app_tests ${CMAKE_CURRENT_SOURCE_DIR}/app imulab::host nlohmann_json::nlohmann_json)
 if(TARGET app_tests)
   add_dependencies(app_tests imulab)
+  # The dashboard's contract test talks HTTP to `imulab serve` (cpp-httplib's client).
+  find_package(PkgConfig REQUIRED)
+  pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
+  target_link_libraries(app_tests PRIVATE PkgConfig::HTTPLIB)
 endif()
 
 # The firmware's logic (firmware/arduino/imulab_stream/) against a register-level MPU6050 fake, and

@@ -1,4 +1,4 @@
 # imulab::pipeline — the stages (source → correction → estimators → sinks), the Source and Sink
 # interfaces, the simulated and file sources, the recorder and the stream hub.
 imulab_library(pipeline PUBLIC imulab::core imulab::io imulab::estimators imulab::sim Threads::Threads
-  PRIVATE imulab::hdf5)
+  PRIVATE imulab::hdf5 nlohmann_json::nlohmann_json)

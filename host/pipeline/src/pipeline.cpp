@@ -10,6 +10,7 @@
 
 #include "imulab/core/rotation.hpp"
 #include "imulab/estimators/sensor_delay.hpp"
+#include "imulab/pipeline/stream_contract.hpp"
 
 namespace imulab::host {
 
@@ -431,40 +432,6 @@ void Pipeline::process(std::vector<SourceSample>& batch) {
   }
 }
 
-namespace {
-
-void append_array(std::string& out, std::size_t n, const std::function<double(std::size_t)>& value) {
-  out.push_back('[');
-  for (std::size_t i = 0; i < n; ++i) {
-    if (i) out.push_back(',');
-    const double v = value(i);
-    if (std::isfinite(v)) {
-      fmt::format_to(std::back_inserter(out), "{:.6g}", v);
-    } else {
-      out += "null";
-    }
-  }
-  out.push_back(']');
-}
-
-std::string json_string(std::string_view s) {
-  std::string o = "\"";
-  for (const char c : s) {
-    if (c == '"' || c == '\\') {
-      o.push_back('\\');
-      o.push_back(c);
-    } else if (static_cast<unsigned char>(c) < 0x20) {
-      fmt::format_to(std::back_inserter(o), "\\u{:04x}", static_cast<unsigned>(c));
-    } else {
-      o.push_back(c);
-    }
-  }
-  o.push_back('"');
-  return o;
-}
-
-}  // namespace
-
 void Pipeline::publish_frame() {
   ++frame_no_;
   {
@@ -476,7 +443,6 @@ void Pipeline::publish_frame() {
     frame_samples_.clear();
     return;
   }
-  const PipelineStatus st = status();
   std::vector<ProcessedSample> samples;
   std::vector<std::pair<int, std::string>> slots;
   Clock::time_point first_arrival;
@@ -486,81 +452,14 @@ void Pipeline::publish_frame() {
     samples.swap(frame_samples_);
     slots = frame_slots_;
   }
-  const std::size_t n = samples.size();
-  std::string m;
-  m.reserve(256 + n * 200);
   // For latency measurements: wall clock at sending (ms since the epoch) and how long the frame's
   // oldest sample waited in the pipeline.
-  const double sent_ms =
+  FrameContent frame{frame_no_, samples, slots};
+  frame.sent_ms =
       std::chrono::duration<double, std::milli>(std::chrono::system_clock::now().time_since_epoch()).count();
-  const double age_ms =
-      n ? std::chrono::duration<double, std::milli>(Clock::now() - first_arrival).count() : 0.0;
-  fmt::format_to(std::back_inserter(m),
-                 "{{\"frame\":{},\"n\":{},\"sent_ms\":{:.3f},\"oldest_age_ms\":{:.3f},\"t\":", frame_no_, n,
-                 sent_ms, age_ms);
-  append_array(m, n, [&](std::size_t i) { return samples[i].raw.imu.time_s; });
-  m += ",\"seq\":";
-  append_array(m, n, [&](std::size_t i) { return static_cast<double>(samples[i].raw.imu.sequence); });
-  m += ",\"acc\":[";
-  for (int a = 0; a < 3; ++a) {
-    if (a) m.push_back(',');
-    append_array(m, n, [&](std::size_t i) { return samples[i].corrected.acc_sensor_mps2[a]; });
-  }
-  m += "],\"gyr\":[";
-  for (int a = 0; a < 3; ++a) {
-    if (a) m.push_back(',');
-    append_array(m, n, [&](std::size_t i) { return samples[i].corrected.gyr_sensor_radps[a]; });
-  }
-  m += "],\"temp\":";
-  append_array(m, n, [&](std::size_t i) { return samples[i].corrected.temperature_c; });
-  m += ",\"est\":[";
-  for (std::size_t k = 0; k < slots.size(); ++k) {
-    if (k) m.push_back(',');
-    std::vector<Quatd> q;
-    q.reserve(n);
-    for (const auto& s : samples)
-      if (k < s.estimators) q.push_back(s.q_earth_sensor[k]);
-    std::vector<EulerZyxDeg<double>> e(q.size());
-    for (std::size_t i = 0; i < q.size(); ++i) e[i] = to_deg(to_euler_zyx(q[i]));
-    fmt::format_to(std::back_inserter(m), "{{\"id\":{},\"name\":{},\"roll\":", slots[k].first,
-                   json_string(slots[k].second));
-    append_array(m, e.size(), [&](std::size_t i) { return e[i].roll_deg; });
-    m += ",\"pitch\":";
-    append_array(m, e.size(), [&](std::size_t i) { return e[i].pitch_deg; });
-    m += ",\"yaw\":";
-    append_array(m, e.size(), [&](std::size_t i) { return e[i].yaw_deg; });
-    if (!q.empty()) {
-      fmt::format_to(std::back_inserter(m), ",\"q\":[{:.6g},{:.6g},{:.6g},{:.6g}]", q.back().w, q.back().x,
-                     q.back().y, q.back().z);
-    }
-    m.push_back('}');
-  }
-  m += "]";
-  const bool truth = n > 0 && samples.back().raw.has_truth();
-  if (truth) {
-    std::vector<EulerZyxDeg<double>> e(n);
-    for (std::size_t i = 0; i < n; ++i)
-      e[i] = samples[i].raw.has_truth() ? to_deg(to_euler_zyx(samples[i].raw.truth_q_earth_sensor))
-                                        : EulerZyxDeg<double>{NAN, NAN, NAN};
-    m += ",\"truth\":{\"roll\":";
-    append_array(m, n, [&](std::size_t i) { return e[i].roll_deg; });
-    m += ",\"pitch\":";
-    append_array(m, n, [&](std::size_t i) { return e[i].pitch_deg; });
-    m += ",\"yaw\":";
-    append_array(m, n, [&](std::size_t i) { return e[i].yaw_deg; });
-    const Quatd& q = samples.back().raw.truth_q_earth_sensor;
-    fmt::format_to(std::back_inserter(m), ",\"q\":[{:.6g},{:.6g},{:.6g},{:.6g}]}}", q.w, q.x, q.y, q.z);
-  }
-  fmt::format_to(std::back_inserter(m),
-                 ",\"status\":{{\"source\":{},\"source_kind\":{},\"running\":{},\"error\":{},\"samples\":{},"
-                 "\"rate_hz\":{:.1f},\"sequence_gaps\":{},\"lost_samples\":{},\"time_gaps\":{},"
-                 "\"crc_errors\":{},\"dropped_bytes\":{},\"recording\":{},\"recorded_rows\":{},"
-                 "\"stream_clients\":{},\"stream_dropped\":{},\"load\":{:.4f},\"calibration\":{}}}}}",
-                 json_string(st.source_description), json_string(st.source_kind), st.running,
-                 json_string(st.last_error), st.samples, st.rate_hz, st.sequence_gaps, st.lost_samples,
-                 st.time_gaps, st.wire.crc_errors, st.wire.dropped_bytes, st.recording, st.recorded_rows,
-                 st.stream_clients, st.stream_dropped, st.processing_load, json_string(st.calibration));
-  hub_.publish(std::make_shared<const std::string>(std::move(m)));
+  frame.oldest_age_ms =
+      samples.empty() ? 0.0 : std::chrono::duration<double, std::milli>(Clock::now() - first_arrival).count();
+  hub_.publish(std::make_shared<const std::string>(frame_json(frame, dashboard_status(*this))));
 }
 
 }  // namespace imulab::host
