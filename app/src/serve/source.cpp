@@ -1,0 +1,145 @@
+// The source: the simulated board, a replay of a recording, a serial port; the ports there are.
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <memory>
+#include <string>
+#include <system_error>
+
+#include <fmt/format.h>
+#include <fmt/ranges.h>
+
+#include "imulab/live/serial.hpp"
+#include "imulab/live/serial_source.hpp"
+#include "imulab/sim/scenario.hpp"
+#include "serve.hpp"
+
+// Last: it pulls in <resolv.h>, whose macros clash with Eigen's parameter names.
+#include <httplib.h>
+
+namespace imulab::app::serve {
+
+namespace {
+
+namespace fs = std::filesystem;
+
+std::unique_ptr<host::Source> serial_source(const std::string& port, unsigned baud, host::LinkMode mode) {
+  host::LiveOptions o;
+  o.port = port;
+  o.baud = baud;
+  o.mode = mode;
+  return std::make_unique<host::SerialSource>(o);
+}
+
+std::unique_ptr<host::Source> sim_source(double rate_hz, std::uint64_t seed, const std::string& scenario,
+                                         double speed = 1.0) {
+  host::SimulatedSource::Options o;
+  o.speed = speed;
+  o.config.rate_hz = rate_hz;
+  o.config.seed = seed;
+  o.scenario = scenario;
+  if (scenario != "random-motion") o.duration_s = 0.0;  // the scenario's own length
+  return std::make_unique<host::SimulatedSource>(o);
+}
+
+std::unique_ptr<host::Source> requested_sim(const json& j) {
+  only_keys(j, {"kind", "rate_hz", "seed", "scenario", "speed"});
+  const double speed = j.contains("speed") ? number_field(j, "speed", 0.1, 100.0) : 1.0;
+  const double rate = j.contains("rate_hz") ? number_field(j, "rate_hz", 1.0, 4000.0) : 200.0;
+  const double seed = j.contains("seed") ? number_field(j, "seed", 0, 1e15) : 1.0;
+  const std::string sc = j.contains("scenario") ? string_field(j, "scenario") : "random-motion";
+  const auto& names = host::sim::builtin_scenario_names();
+  if (std::find(names.begin(), names.end(), sc) == names.end())
+    throw HttpError(400, fmt::format("unknown scenario '{}'", sc));
+  return sim_source(rate, static_cast<std::uint64_t>(seed), sc, speed);
+}
+
+std::unique_ptr<host::Source> requested_replay(const json& j, const std::string& recordings) {
+  only_keys(j, {"kind", "file", "speed", "loop"});
+  const std::string file = string_field(j, "file");
+  if (!valid_recording_name(file))
+    throw HttpError(400, fmt::format("'{}' is not a recording name (see /api/recordings)", file));
+  const fs::path p = fs::path(recordings) / file;
+  if (!fs::is_regular_file(p)) throw HttpError(404, fmt::format("no recording '{}'", file));
+  const double speed = j.contains("speed") ? number_field(j, "speed", 0.01, 1000.0) : 1.0;
+  const bool loop = j.contains("loop") && bool_field(j, "loop");
+  return host::ReplaySource::open(p.string(), speed, loop);
+}
+
+std::unique_ptr<host::Source> requested_serial(const json& j) {
+  only_keys(j, {"kind", "port", "baud", "mode"});
+  const std::string port = string_field(j, "port");
+  // A device node only: a real port (/dev/ttyACM0, /dev/rfcomm0) or a pseudo-terminal.
+  if (!port.starts_with("/dev/") || port.find("..") != std::string::npos)
+    throw HttpError(400, fmt::format("field 'port' = '{}': expected a device path under /dev/", port));
+  std::error_code ec;
+  if (!fs::is_character_file(port, ec))
+    throw HttpError(404, fmt::format("field 'port' = '{}': no such serial device", port));
+  const double baud = j.contains("baud") ? number_field(j, "baud", 1.0, 4e6) : 115200.0;
+  if (std::find(kBauds.begin(), kBauds.end(), static_cast<unsigned>(baud)) == kBauds.end() ||
+      baud != std::floor(baud))
+    throw HttpError(400, fmt::format("field 'baud' = {}: expected one of {}", baud, fmt::join(kBauds, ", ")));
+  host::LinkMode mode = host::LinkMode::Auto;
+  if (j.contains("mode")) {
+    try {
+      mode = parse_link_mode(string_field(j, "mode"));
+    } catch (const std::invalid_argument& e) {
+      throw HttpError(400, std::string("field 'mode': ") + e.what());
+    }
+  }
+  try {
+    return serial_source(port, static_cast<unsigned>(baud), mode);
+  } catch (const std::runtime_error& e) {
+    throw HttpError(409, e.what());  // exists but cannot be opened (busy, permissions)
+  }
+}
+
+}  // namespace
+
+host::LinkMode parse_link_mode(const std::string& m) {
+  if (m == "auto") return host::LinkMode::Auto;
+  if (m == "binary") return host::LinkMode::Binary;
+  if (m == "text") return host::LinkMode::Text;
+  throw std::invalid_argument(fmt::format("link mode '{}': expected auto, binary or text", m));
+}
+
+std::unique_ptr<host::Source> initial_source(const ServeArgs& a) {
+  if (!a.replay.empty()) return host::ReplaySource::open(a.replay, a.speed, a.loop);
+  if (!a.serial_port.empty())
+    return serial_source(a.serial_port, static_cast<unsigned>(a.baud), parse_link_mode(a.link_mode));
+  return sim_source(a.rate_hz, a.seed, a.scenario);
+}
+
+void add_source_routes(Http& http, Dashboard& d) {
+  http.post("/api/source", [&d](const httplib::Request& req, auto&) {
+    const json j = body_object(req);
+    const std::string kind = string_field(j, "kind");
+    if (kind == "sim") {
+      d.pipeline.set_source(requested_sim(j));
+    } else if (kind == "replay") {
+      d.pipeline.set_source(requested_replay(j, d.args.recordings));
+    } else if (kind == "serial") {
+      d.pipeline.set_source(requested_serial(j));
+    } else {
+      throw HttpError(400, fmt::format("field 'kind' = '{}': expected sim, replay or serial", kind));
+    }
+    return d.status();
+  });
+  http.post("/api/source/disconnect", [&d](const httplib::Request& req, auto&) {
+    only_keys(body_object(req), {});
+    d.pipeline.disconnect();
+    return d.status();
+  });
+  http.get("/api/ports", [](const auto&, auto&) {
+    // libserialport's list (USB, Bluetooth rfcomm, native); a pty is opened by its path.
+    json ports = json::array();
+    for (const auto& p : host::list_ports()) {
+      std::string desc = p.description.empty() ? p.path : p.description;
+      if (!p.transport.empty() && p.transport != "unknown") desc += " (" + p.transport + ")";
+      ports.push_back({{"path", p.path}, {"description", desc}, {"transport", p.transport}});
+    }
+    return json{{"ports", ports}, {"bauds", kBauds}};
+  });
+}
+
+}  // namespace imulab::app::serve

@@ -1,0 +1,157 @@
+// What `imulab serve` actually sends, against the schema the page's types are generated from
+// (web/src/contract.schema.json → web/src/generated/contract.ts): GET /api/status, a stream frame, and
+// the replies that carry the status, on the simulated board and on a replay (the status's replay part
+// and the replay controls reached through the source's interface). A key the server sends that the
+// schema lacks, one it lacks that the schema names, or a value of another type fails here, naming it.
+#include <unistd.h>
+
+#include <chrono>
+#include <filesystem>
+#include <functional>
+#include <optional>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "child_process.hpp"
+#include "json_schema.hpp"
+
+// Last: it pulls in <resolv.h>, whose macros clash with Eigen's parameter names.
+#include <httplib.h>
+
+namespace {
+
+namespace fs = std::filesystem;
+using imulab::test::Child;
+using imulab::test::JsonSchema;
+using nlohmann::json;
+using namespace std::chrono_literals;
+
+std::string joined(const std::vector<std::string>& errors) {
+  std::string s;
+  for (const auto& e : errors) s += e + "\n";
+  return s;
+}
+
+class ServeContract : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    recordings_ = fs::temp_directory_path() / ("imulab-serve-contract-" + std::to_string(getpid()));
+    fs::remove_all(recordings_);
+    server_.emplace(std::vector<std::string>{IMULAB_BINARY, "serve", "--listen", "127.0.0.1:0", "--rate",
+                                             "200", "--recordings", recordings_.string()});
+    const auto line = server_->line_starting("imulab serve: http://127.0.0.1:", 15s);
+    ASSERT_TRUE(line) << "serve did not say where it listens";
+    const auto from = line->find("127.0.0.1:") + 10;
+    port_ = std::stoi(line->substr(from, line->find('/', from) - from));
+    client_.emplace("127.0.0.1", port_);
+    client_->set_read_timeout(10, 0);
+  }
+  void TearDown() override {
+    if (server_) {
+      server_->signal(SIGTERM);
+      server_->wait();
+    }
+    fs::remove_all(recordings_);
+  }
+
+  json get(const std::string& path) {
+    const auto r = client_->Get(path.c_str());
+    if (!r) return nullptr;
+    EXPECT_EQ(r->status, 200) << path << ": " << r->body;
+    return json::parse(r->body);
+  }
+  json post(const std::string& path, const json& body) {
+    const auto r = client_->Post(path.c_str(), body.dump(), "application/json");
+    if (!r) return nullptr;
+    EXPECT_EQ(r->status, 200) << path << ": " << r->body;
+    return json::parse(r->body);
+  }
+  // The first stream frame holding samples and satisfying `want`.
+  json frame(const std::function<bool(const json&)>& want = [](const json&) { return true; }) {
+    httplib::Client c("127.0.0.1", port_);
+    c.set_read_timeout(10, 0);
+    std::string buf;
+    json found;
+    const auto deadline = std::chrono::steady_clock::now() + 10s;
+    c.Get("/api/stream", [&](const char* data, std::size_t len) {
+      buf.append(data, len);
+      for (auto end = buf.find("\n\n"); end != std::string::npos; end = buf.find("\n\n")) {
+        const std::string ev = buf.substr(0, end);
+        buf.erase(0, end + 2);
+        if (!ev.starts_with("data: ")) continue;  // a keep-alive comment
+        const json f = json::parse(ev.substr(6));
+        if (f["n"].get<int>() > 0 && want(f)) {
+          found = f;
+          return false;
+        }
+      }
+      return std::chrono::steady_clock::now() < deadline;
+    });
+    return found;
+  }
+
+  const JsonSchema schema_ = JsonSchema::load(IMULAB_SOURCE_DIR "/web/src/contract.schema.json");
+  fs::path recordings_;
+  std::optional<Child> server_;
+  int port_ = 0;
+  std::optional<httplib::Client> client_;
+};
+
+TEST_F(ServeContract, StatusAndFramesOnTheSimulatedBoard) {
+  const json st = get("/api/status");
+  EXPECT_EQ(joined(schema_.errors(st, "Status")), "") << st.dump(2);
+  EXPECT_EQ(st["source"]["kind"], "sim");
+  EXPECT_TRUE(st["replay"].is_null());
+
+  const json f = frame();
+  ASSERT_FALSE(f.is_null()) << "no stream frame with samples within 10 s";
+  EXPECT_EQ(joined(schema_.errors(f, "Frame")), "") << f.dump().substr(0, 3000);
+  EXPECT_TRUE(f.contains("truth"));  // the simulator knows its orientation
+  EXPECT_EQ(f["status"]["source"], st["source"]);
+
+  // Replies that carry the status carry the same shape.
+  const json est =
+      post("/api/estimators", json::parse(R"({"estimators": [{"name": "madgwick"}, {"name": "madgwick"}]})"));
+  EXPECT_EQ(joined(schema_.errors(est, "Status")), "") << est.dump(2);
+  ASSERT_EQ(est["estimators"].size(), 2u);
+  const json two = frame([](const json& x) { return x["est"].size() == 2; });
+  EXPECT_EQ(joined(schema_.errors(two, "Frame")), "") << two.dump().substr(0, 3000);
+}
+
+TEST_F(ServeContract, StatusAndFramesOnAReplay) {
+  json r = post("/api/recording/start", {{"name", "contract"}});
+  EXPECT_TRUE(r["recording"]["active"]);
+  std::this_thread::sleep_for(1500ms);
+  r = post("/api/recording/stop", json::object());
+  EXPECT_EQ(r["stopped"], "contract.csv");
+
+  r = post("/api/source", {{"kind", "replay"}, {"file", "contract.csv"}, {"speed", 0.5}, {"loop", true}});
+  EXPECT_EQ(joined(schema_.errors(r, "Status")), "") << r.dump(2);
+  ASSERT_TRUE(r["replay"].is_object()) << r.dump(2);
+  EXPECT_EQ(r["replay"]["speed"], 0.5);
+
+  // The replay controls, reached through the source's playback interface.
+  r = post("/api/replay", {{"paused", true}, {"speed", 2.0}});
+  EXPECT_EQ(joined(schema_.errors(r, "Status")), "") << r.dump(2);
+  EXPECT_EQ(r["replay"]["paused"], true);
+  EXPECT_EQ(r["replay"]["speed"], 2.0);
+  r = post("/api/replay", {{"paused", false}});
+  EXPECT_EQ(r["replay"]["paused"], false);
+
+  const json f = frame([](const json& x) { return x["status"]["replay"].is_object(); });
+  ASSERT_FALSE(f.is_null()) << "no stream frame of the replay within 10 s";
+  EXPECT_EQ(joined(schema_.errors(f, "Frame")), "") << f.dump().substr(0, 3000);
+  EXPECT_EQ(f["status"]["source"]["kind"], "replay");
+
+  // Not a replay: the controls are refused.
+  post("/api/source", {{"kind", "sim"}});
+  const auto refused = client_->Post("/api/replay", json{{"paused", true}}.dump(), "application/json");
+  ASSERT_TRUE(refused);
+  EXPECT_EQ(refused->status, 409);
+}
+
+}  // namespace
