@@ -1,5 +1,10 @@
 // The server's HTTP API (docs/dashboard.md). Every call returns the parsed JSON or throws an Error
 // carrying the server's message.
+import type { Status } from './generated/contract';
+
+// The status and the stream frame are generated from contract.schema.json, the schema the server is
+// tested against (npm run build makes src/generated/contract.ts first); the rest is typed here.
+export type { Column, Frame, Quaternion, RunningEstimator, Status } from './generated/contract';
 export interface ParamDesc { name: string; unit: string; meaning: string; default: number; min: number; max: number }
 export interface EstimatorDesc { name: string; summary: string; params: ParamDesc[] }
 export interface Info {
@@ -9,42 +14,7 @@ export interface Info {
   scenarios: string[];
   max_estimators: number;
 }
-export interface RunningEstimator { id: number; name: string; params: Record<string, number> }
-export interface Status {
-  source: { kind: string; description: string; running: boolean; error: string };
-  samples: number;
-  rate_hz: number;
-  sequence_gaps: number;
-  lost_samples: number;
-  time_gaps: number;
-  crc_errors: number;
-  dropped_bytes: number;
-  recording: { active: boolean; file: string; rows: number };
-  stream: { clients: number; dropped: number; frames: number };
-  calibration: string;
-  load: number;
-  estimators: RunningEstimator[];
-  replay: null | { paused: boolean; speed: number; position_s: number; duration_s: number };
-}
-export interface Frame {
-  frame: number;
-  n: number;
-  sent_ms: number;
-  oldest_age_ms: number;
-  t: number[];
-  seq: number[];
-  acc: number[][];
-  gyr: number[][];
-  temp: (number | null)[];
-  est: { id: number; name: string; roll: number[]; pitch: number[]; yaw: number[]; q?: number[] }[];
-  truth?: { roll: number[]; pitch: number[]; yaw: number[]; q: number[] };
-  status: {
-    source: string; source_kind: string; running: boolean; error: string; samples: number; rate_hz: number;
-    sequence_gaps: number; lost_samples: number; time_gaps: number; crc_errors: number; dropped_bytes: number;
-    recording: boolean; recorded_rows: number; stream_clients: number; stream_dropped: number; load: number;
-    calibration: string;
-  };
-}
+export interface Recordings { directory: string; recordings: { name: string; bytes: number }[] }
 
 async function call<T>(method: string, path: string, body?: unknown): Promise<T> {
   const init: RequestInit = { method };
@@ -77,7 +47,7 @@ export const api = {
   ports: () => call<{ ports: { path: string; description: string }[]; bauds: number[] }>('GET', '/api/ports'),
   recStart: () => call<Status>('POST', '/api/recording/start', {}),
   recStop: () => call<Status & { stopped: string }>('POST', '/api/recording/stop', {}),
-  recordings: () => call<{ directory: string; recordings: { name: string; bytes: number }[] }>('GET', '/api/recordings'),
+  recordings: () => call<Recordings>('GET', '/api/recordings'),
   gyroBias: (seconds: number) =>
     call<Status & { gyro_bias_radps: number[]; gyro_std_dps: number }>('POST', '/api/calibration/gyro-bias', { seconds }),
   calClear: () => call<Status>('POST', '/api/calibration/clear', {}),

@@ -157,7 +157,7 @@ async function pageTests(browser) {
 
     console.log('record → stop → download gives a CSV that imulab info accepts');
     await page.click('#rec-start');
-    await page.waitForFunction(() => window.__imulab.last.status.recording && window.__imulab.last.status.recorded_rows > 200, null, { timeout: 10000 });
+    await page.waitForFunction(() => window.__imulab.last.status.recording.active && window.__imulab.last.status.recording.rows > 200, null, { timeout: 10000 });
     await page.click('#rec-stop');
     await page.waitForSelector('#recordings a.recording');
     const dl = page.waitForEvent('download');
@@ -244,11 +244,11 @@ async function pageTests(browser) {
       await page.fill('#port-path', ptyPath);
       await page.selectOption('#baud', '115200');
       await page.click('#port-connect');
-      await page.waitForFunction(() => window.__imulab.last.status.source_kind === 'serial' && window.__imulab.last.status.samples > 0, null, { timeout: 10000 });
+      await page.waitForFunction(() => window.__imulab.last.status.source.kind === 'serial' && window.__imulab.last.status.samples > 0, null, { timeout: 10000 });
       const s0 = (await state(page)).last.status.samples;
       await sleep(2000);
       const sp = (await state(page)).last.status;
-      check(sp.source_kind === 'serial' && sp.source.includes(ptyPath), `connected to ${sp.source}`);
+      check(sp.source.kind === 'serial' && sp.source.description.includes(ptyPath), `connected to ${sp.source.description}`);
       check(sp.samples > s0 + 300, `samples arrive over the pty (${s0} → ${sp.samples} in 2 s at 200 Hz)`);
       check(Math.abs(sp.rate_hz - 200) < 15, `the link runs at the board's rate (${sp.rate_hz} Hz, expected 200 ± 15)`);
       await shot(page, 'dashboard-serial');

@@ -1,7 +1,15 @@
-// The board's orientation in 3-D: a GY-521-like board (the chip's axes drawn on it) in the ENU frame.
+// The board's orientation in 3-D: a GY-521-like board (the chip's axes drawn on it) in the ENU frame,
+// the first estimator's orientation solid and the reference as a wireframe.
 import * as THREE from 'three';
+import type { Frame } from '../api';
+import { $, type Page, type Panel } from '../page';
 
-export class BoardView {
+// The 3-D view draws with every plot draw on a GPU, but at most 20 times a second where WebGL is
+// software-rendered (no GPU, a VM, headless Chromium): there each draw is read back into the page on
+// the main thread (~5 ms on a busy 2-core machine), time in which the stream's frames wait.
+const BOARD_PERIOD_SOFTWARE_MS = 1000 / 20;
+
+class BoardView {
   private renderer: THREE.WebGLRenderer | null = null;
   private scene = new THREE.Scene();
   private camera = new THREE.PerspectiveCamera(40, 1, 0.1, 100);
@@ -80,4 +88,19 @@ export class BoardView {
     }
     this.renderer.render(this.scene, this.camera);
   }
+}
+
+export function view3dPanel(page: Page): Panel {
+  page.mount('bottom', '<div id="view3d"></div>');
+  const board = new BoardView($('view3d'));
+  let lastDraw = 0;  // performance.now() of the last draw (ms)
+  page.expose('board3d', () => ({ ok: board.ok, antialiased: board.antialiased }));
+  return {
+    draw(now: number, f: Frame) {
+      // (4 ms early is on time: animation frames come every ~16.7 ms.)
+      if (!board.antialiased && now - lastDraw < BOARD_PERIOD_SOFTWARE_MS - 4) return;
+      lastDraw = now;
+      board.set(f.est[0]?.q, f.truth?.q);
+    },
+  };
 }

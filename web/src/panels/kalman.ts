@@ -5,6 +5,7 @@
 // rate, the system variance Q and the measurement variance R; a fixed seed makes every figure
 // reproducible.
 import uPlot from 'uplot';
+import type { Panel } from '../page';
 
 export interface DemoParams {
   noiseVar: number;  // (°/s)², variance of the rate sensor's noise
@@ -59,7 +60,7 @@ const PRESETS: Record<string, DemoParams & { label: string }> = {
   fig25: { label: 'Fig. 25: noise 0.4, Q 0.01, R 1000', noiseVar: 0.4, measVarTrue: 5, q: 0.01, r: 1000, seed: 25 },
 };
 
-export function mountKalmanPlayground(el: HTMLElement) {
+function mountKalmanPlayground(el: HTMLElement) {
   el.innerHTML = `
     <section class="kalman">
       <h2>Kalman playground — the thesis' 1-D demo (ch. 4, figures 22–25)</h2>
@@ -123,4 +124,10 @@ export function mountKalmanPlayground(el: HTMLElement) {
     sliders[k].oninput = () => { current[k] = 10 ** Number(sliders[k].value); draw(); };
   seed.onchange = draw;
   applyPreset();
+}
+
+// The Kalman playground tab (#kalman): it needs nothing from the stream or the server.
+export function kalmanPanel(): Panel {
+  mountKalmanPlayground(document.getElementById('kalman')!);
+  return {};
 }

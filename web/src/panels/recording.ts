@@ -1,0 +1,42 @@
+// Recording the raw stream to an imulab CSV log on the server: record, stop, the list to download.
+import { api, type Recordings, type Status } from '../api';
+import { $, type Page, type Panel } from '../page';
+
+const MARKUP = `
+  <section id="record-panel">
+    <h2>Recording</h2>
+    <button id="rec-start">● Record</button>
+    <button id="rec-stop" disabled>■ Stop</button>
+    <div id="rec-state" class="muted"></div>
+    <ul id="recordings"></ul>
+  </section>`;
+
+export function recordingPanel(page: Page): Panel {
+  page.mount('side', MARKUP);
+  $('rec-start').onclick = () => void page.act('record', () => api.recStart());
+  $('rec-stop').onclick = async () => {
+    const r = await page.act('stop', () => api.recStop());
+    if (r) { page.message(`saved ${r.stopped}`); await page.refreshRecordings(); }
+  };
+  return {
+    recordings(r: Recordings) {
+      const ul = $('recordings');
+      ul.innerHTML = '';
+      for (const f of r.recordings) {
+        const li = document.createElement('li');
+        const a = document.createElement('a');
+        a.href = `/api/recordings/${encodeURIComponent(f.name)}`;
+        a.download = f.name;
+        a.textContent = `${f.name} (${(f.bytes / 1024).toFixed(0)} KiB)`;
+        a.className = 'recording';
+        li.appendChild(a);
+        ul.appendChild(li);
+      }
+    },
+    status(s: Status) {
+      $('rec-state').textContent = s.recording.active ? `recording: ${s.recording.rows} rows` : '';
+      $<HTMLButtonElement>('rec-start').disabled = s.recording.active;
+      $<HTMLButtonElement>('rec-stop').disabled = !s.recording.active;
+    },
+  };
+}

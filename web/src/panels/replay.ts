@@ -1,0 +1,42 @@
+// Replay of a recording: which one, at what speed, play/pause, where it is.
+import { api, type Recordings, type Status } from '../api';
+import { $, type Page, type Panel } from '../page';
+
+const MARKUP = `
+  <label>Replay
+    <select id="replay-file"></select>
+  </label>
+  <label>speed <input id="replay-speed" type="number" min="0.01" max="1000" step="0.1" value="1" />×</label>
+  <button id="replay-start">Replay</button>
+  <button id="replay-pause">Pause</button>
+  <div id="replay-pos" class="muted"></div>`;
+
+export function replayPanel(page: Page): Panel {
+  page.mount({ into: 'source-replay' }, MARKUP);
+  const file = $<HTMLSelectElement>('replay-file');
+  const speed = $<HTMLInputElement>('replay-speed');
+  $('replay-start').onclick = () => void page.act('replay', () => api.replay(file.value, Number(speed.value)));
+  $('replay-pause').onclick = async () => {
+    const st = await api.status();
+    if (!st.replay) { page.message('the source is not a replay', true); return; }
+    const paused = st.replay.paused;
+    await page.act(paused ? 'play' : 'pause', () => api.replayControl({ paused: !paused }));
+  };
+  speed.onchange = async () => {
+    const st = await api.status();
+    if (st.replay) void page.act('speed', () => api.replayControl({ speed: Number(speed.value) }));
+  };
+  return {
+    recordings(r: Recordings) {
+      const keep = file.value;
+      file.innerHTML = '';
+      for (const f of r.recordings) file.add(new Option(f.name, f.name, false, f.name === keep));
+    },
+    status(s: Status) {
+      const r = s.replay;
+      $('replay-pos').textContent = r
+        ? `${r.paused ? 'paused' : 'playing'} at ${r.speed}× — ${r.position_s.toFixed(1)} / ${r.duration_s.toFixed(1)} s`
+        : '';
+    },
+  };
+}
