@@ -230,7 +230,7 @@ class Calibrations {
       throw HttpError(
           400,
           fmt::format("'{}' is not a valid calibration name (letters, digits, _ . -; at most 64)", name));
-    const fs::path p = fs::path(d_.args.calibrations) / (name + ".json");
+    fs::path p = fs::path(d_.args.calibrations) / (name + ".json");
     if (must_exist && !fs::is_regular_file(p)) throw HttpError(404, fmt::format("no calibration '{}'", name));
     return p;
   }
