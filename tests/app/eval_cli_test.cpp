@@ -8,7 +8,9 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <map>
 #include <numbers>
+#include <set>
 #include <sstream>
 #include <string>
 #include <utility>
@@ -326,6 +328,51 @@ TEST(EstimatorsCli, ReadmeTableListsEveryParameterWithItsDefaultAndUnit) {
                                           p["default"].get<double>(), p["unit"].get<std::string>());
       EXPECT_NE(readme.find(row), std::string::npos) << "README.md lacks the row " << row;
     }
+  }
+}
+
+// docs/estimators.md's parameter table, which adds references and derivations to the registry's
+// one-line meanings, is checked against the registry too: every row names a parameter the estimator
+// has, with its default, and no parameter is missing. (A renamed parameter left a stale row behind.)
+TEST(EstimatorsCli, TheDocsParameterTableIsTheRegistrys) {
+  std::ifstream in(std::string(imulab::test::source_dir()) + "/docs/estimators.md");
+  ASSERT_TRUE(in) << "docs/estimators.md not found";
+  const test::Run js = imulab("estimators --json", false);
+  ASSERT_EQ(js.status, 0);
+  const auto j = nlohmann::json::parse(js.out);
+  std::map<std::pair<std::string, std::string>, double> registry;
+  for (const auto& e : j["estimators"])
+    for (const auto& p : e["params"]) registry[{e["name"], p["name"]}] = p["default"].get<double>();
+  std::set<std::pair<std::string, std::string>> documented;
+  std::string line;
+  std::size_t rows = 0;
+  while (std::getline(in, line)) {
+    // | `estimator` | `parameter` | default | unit | meaning |
+    if (!line.starts_with("| `")) continue;
+    std::vector<std::string> cells;
+    std::stringstream ss(line.substr(1));
+    for (std::string c; std::getline(ss, c, '|');) {
+      const auto first = c.find_first_not_of(' ');
+      cells.push_back(first == std::string::npos ? "" : c.substr(first));
+    }
+    if (cells.size() < 3 || !cells[1].starts_with('`')) continue;  // "—" (none) or "(as `eskf`)"
+    const auto name = [](std::string c) { return c.substr(1, c.find('`', 1) - 1); };
+    const std::pair<std::string, std::string> key{name(cells[0]), name(cells[1])};
+    ++rows;
+    documented.insert(key);
+    const auto it = registry.find(key);
+    if (it == registry.end()) {
+      ADD_FAILURE() << "docs/estimators.md lists " << key.first << "." << key.second
+                    << ", which it does not have";
+      continue;
+    }
+    EXPECT_NEAR(std::stod(cells[2]), it->second, 1e-12 * std::max(1.0, std::fabs(it->second)))
+        << key.first << "." << key.second << ": the docs say " << cells[2];
+  }
+  EXPECT_GT(rows, 40U) << "the table was not found";
+  for (const auto& [key, value] : registry) {
+    if (key.first == "offline") continue;  // one row says it has eskf's parameters
+    EXPECT_TRUE(documented.count(key)) << "docs/estimators.md lacks " << key.first << "." << key.second;
   }
 }
 

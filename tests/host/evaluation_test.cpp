@@ -133,6 +133,48 @@ TEST(Registry, AFlagIsZeroOrOneAndNothingBetween) {
   EXPECT_GE(flags, 4U) << "init_from_acc of madgwick, mahony and complementary; thesis_ekf's dyn_acc";
 }
 
+// The accelerometer's full scale is one parameter, acc_sat_mps2 (m/s², 0 = no check), in every
+// estimator that has one; it was `acc_saturation` (no way to turn it off) in the three thesis filters.
+// A level board at rest, then 3 s in which the accelerometer's y component sits at a full scale of
+// 8 m/s² (|a| = g, 54.6° of roll if believed): with the check the estimate stays level, without it the
+// estimate follows the accelerometer.
+TEST(Registry, TheAccelerometersFullScaleIsOneParameterWithZeroForOff) {
+  constexpr double g = 9.80665, rate_hz = 200.0, full_scale = 8.0;
+  Recording rec;
+  rec.meta.set("sample_rate_hz", "200");
+  for (int i = 0; i < 1000; ++i) {
+    ImuSampled s;
+    s.time_s = i / rate_hz;
+    s.gyr_sensor_radps = Vec3d::Zero();
+    s.acc_sensor_mps2 =
+        i < 400 ? Vec3d(0, 0, g) : Vec3d(0, full_scale, std::sqrt(g * g - full_scale * full_scale));
+    rec.samples.push_back(s);
+  }
+  const Quatd level = Quatd::identity();
+  std::size_t with_check = 0;
+  for (const auto& e : list_estimators())
+    for (const auto& p : e.params) {
+      if (p.name.find("sat") == std::string::npos) continue;
+      ++with_check;
+      EXPECT_EQ(p.name, "acc_sat_mps2") << e.name;
+      EXPECT_EQ(p.unit, "m/s^2") << e.name;
+      EXPECT_EQ(p.min, 0.0) << e.name << ": 0 turns the check off";
+      const auto tilt_deg = [&](double sat) {
+        const std::vector<ParamValue> params{{"acc_sat_mps2", sat}};
+        auto est = make_estimator(e.name, params);
+        const auto q = run_estimator(*est, rec);
+        return rad_to_deg(error_angles(q.back(), level).inclination_rad);
+      };
+      EXPECT_LT(tilt_deg(full_scale), 0.5) << e.name << ": samples at full scale only predict";
+      EXPECT_GT(tilt_deg(0.0), 5.0) << e.name << ": with the check off the accelerometer is believed";
+    }
+  EXPECT_GE(with_check, 8U) << "madgwick, mahony, complementary, kalman1d, thesis-ekf, quaternion-ekf, eskf, "
+                               "offline";
+  const std::vector<ParamValue> old_name{{"acc_saturation", 19.6}};
+  const std::string why = error_of([&] { make_estimator("kalman1d", old_name); });
+  EXPECT_NE(why.find("now called 'acc_sat_mps2'"), std::string::npos) << why;
+}
+
 // ---- Simulated scenarios with truth ----
 
 Recording simulate(const std::string& scenario, const std::string& model, const sim::ScenarioOptions& o,

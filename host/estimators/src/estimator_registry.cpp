@@ -1,6 +1,7 @@
 #include "imulab/estimators/estimator_registry.hpp"
 
 #include <algorithm>
+#include <array>
 #include <charconv>
 #include <cmath>
 #include <cstdlib>
@@ -10,6 +11,7 @@
 #include <stdexcept>
 #include <string>
 #include <type_traits>
+#include <utility>
 
 #include <fmt/format.h>
 #ifdef __linux__
@@ -28,6 +30,18 @@
 
 namespace imulab::host {
 namespace {
+
+// Parameters that were renamed: the old name is refused with the new one, so a script that still uses
+// it learns what to write instead.
+constexpr std::array<std::pair<std::string_view, std::string_view>, 1> kRenamedParams{{
+    {"acc_saturation", "acc_sat_mps2"},
+}};
+
+std::string renamed_hint(std::string_view key) {
+  for (const auto& [old_name, new_name] : kRenamedParams)
+    if (key == old_name) return fmt::format("; it is now called '{}'", new_name);
+  return "";
+}
 
 std::string valid_keys(const EstimatorInfo& info) {
   if (info.params.empty()) return "it has no parameters";
@@ -143,8 +157,8 @@ class Erased final : public AnyEstimator {
       e_.set_params(p);
       return;
     }
-    throw std::invalid_argument(fmt::format("estimator '{}': unknown parameter '{}' ({})", E::kName, key,
-                                            valid_keys(estimator_info(E::kName))));
+    throw std::invalid_argument(fmt::format("estimator '{}': unknown parameter '{}'{} ({})", E::kName, key,
+                                            renamed_hint(key), valid_keys(estimator_info(E::kName))));
   }
   std::vector<ParamValue> params() const override {
     std::vector<ParamValue> out;

@@ -108,6 +108,14 @@ constexpr bool param_value_valid(const ParamInfo<Params, Scalar>& info, Scalar v
   return !is_flag(info) || value == Scalar(0) || value == Scalar(1);
 }
 
+// The accelerometer saturation check every estimator shares (parameter `acc_sat_mps2`, m/s²): true
+// when the largest component |a_i| of a sample reaches the accelerometer's full scale `sat_mps2`,
+// whose readings then say nothing about the direction of gravity. 0 turns the check off.
+template <typename Scalar>
+constexpr bool at_full_scale(Scalar max_abs_component_mps2, Scalar sat_mps2) {
+  return sat_mps2 > Scalar(0) && max_abs_component_mps2 >= sat_mps2;
+}
+
 // Sets one parameter by name in `p`; false if the name is unknown or the value not valid
 // (param_value_valid; p unchanged then).
 template <typename Params, typename Scalar, std::size_t N>

@@ -113,7 +113,7 @@ AccUse<Scalar> check_acc(const Vec3<Scalar>& a, Scalar sat_mps2) {
   constexpr Scalar inv_g = Scalar(1.0 / earth::kStandardGravity_mps2);
   u.rel_error = std::fabs(n - kStandardGravity<Scalar>) * inv_g;
   if (!(n > Scalar(1e-6) * kStandardGravity<Scalar>)) return u;  // zero: free fall or a dead sensor
-  if (sat_mps2 > Scalar(0) && a.cwiseAbs().maxCoeff() >= sat_mps2) return u;
+  if (at_full_scale(a.cwiseAbs().maxCoeff(), sat_mps2)) return u;
   u.usable = true;
   u.dir = a * (Scalar(1) / n);
   return u;

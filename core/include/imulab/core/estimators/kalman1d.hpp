@@ -40,7 +40,8 @@ class Kalman1D {
     Scalar q = Scalar(1e-6);  // unit² per step, system variance Q ("Systemvarianz"; rad² in update())
     Scalar r = Scalar(3e-3);  // unit², measurement variance R ("Messvarianz"; rad² in update())
     Scalar p0 = Scalar(1e3);  // unit², initial variance: the start value 0 is "very unlikely" (ch. 4.1.2)
-    Scalar acc_saturation_mps2 = Scalar(19.6);  // m/s², |a_i| at or above: saturated, no correction
+    Scalar acc_sat_mps2 = Scalar(
+        19.6);  // m/s², full scale (the thesis' ±2 g range): a sample reaching it only predicts (0 = off)
   };
   static constexpr std::array<ParamInfo<Params, Scalar>, 4> kParams{{
       {"q", "unit^2", "system variance Q per step (rad^2 for orientation use)", &Params::q, Scalar(0),
@@ -48,8 +49,8 @@ class Kalman1D {
       {"r", "unit^2", "measurement variance R (rad^2 for orientation use)", &Params::r, Scalar(1e-12),
        Scalar(1e6)},
       {"p0", "unit^2", "initial variance", &Params::p0, Scalar(1e-12), Scalar(1e12)},
-      {"acc_saturation", "m/s^2", "accel component treated as saturated", &Params::acc_saturation_mps2,
-       Scalar(1), Scalar(1e4)},
+      {"acc_sat_mps2", "m/s^2", "accelerometer full scale; samples reaching it only predict (0 = off)",
+       &Params::acc_sat_mps2, Scalar(0), Scalar(1000)},
   }};
 
   struct State {
@@ -104,7 +105,7 @@ class Kalman1D {
     const Vec3<Scalar>& a = s.acc_sensor_mps2;
     const Scalar amax = a.cwiseAbs().maxCoeff();  // below 1 % of g: no direction; at the range: saturated
     const bool saturated =
-        amax >= params_.acc_saturation_mps2 || !(amax >= Scalar(0.01 * earth::kStandardGravity_mps2));
+        at_full_scale(amax, params_.acc_sat_mps2) || !(amax >= Scalar(0.01 * earth::kStandardGravity_mps2));
     const TiltFromAccel<Scalar> tilt = tilt_from_accel(a);
     UpdateStatus st = UpdateStatus::Ok;
     if (saturated || tilt.status != MathStatus::Ok) {

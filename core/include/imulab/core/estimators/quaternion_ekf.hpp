@@ -57,7 +57,8 @@ class QuaternionEkf {
     Scalar yaw_var_max = Scalar(1);       // rad², cap of the variance about the vertical (yaw)
     Scalar p_max = Scalar(1);             // rad², cap of trace(P)/3
     Scalar gravity_mps2 = Scalar(earth::kStandardGravity_mps2);  // m/s², g
-    Scalar acc_saturation_mps2 = Scalar(19.6);  // m/s², |a_i| at or above: saturated (±2 g range)
+    Scalar acc_sat_mps2 = Scalar(
+        19.6);  // m/s², full scale (the thesis' ±2 g range): a sample reaching it only predicts (0 = off)
   };
   static constexpr std::array<ParamInfo<Params, Scalar>, 11> kParams{{
       {"gyr_noise", "rad/s/sqrt(Hz)", "gyro noise density (process noise)", &Params::gyr_noise, Scalar(1e-7),
@@ -78,8 +79,8 @@ class QuaternionEkf {
       {"p_max", "rad^2", "cap of the mean error variance trace(P)/3", &Params::p_max, Scalar(1e-9),
        Scalar(10)},
       {"gravity", "m/s^2", "gravity magnitude g", &Params::gravity_mps2, Scalar(1), Scalar(100)},
-      {"acc_saturation", "m/s^2", "accel component treated as saturated", &Params::acc_saturation_mps2,
-       Scalar(1), Scalar(1e4)},
+      {"acc_sat_mps2", "m/s^2", "accelerometer full scale; samples reaching it only predict (0 = off)",
+       &Params::acc_sat_mps2, Scalar(0), Scalar(1000)},
   }};
 
   struct State {
@@ -118,7 +119,7 @@ class QuaternionEkf {
     }
     const Vec3<Scalar>& a = s.acc_sensor_mps2;
     const Scalar m = a.cwiseAbs().maxCoeff();
-    const bool usable = m >= std::numeric_limits<Scalar>::min() && !(m >= params_.acc_saturation_mps2);
+    const bool usable = m >= std::numeric_limits<Scalar>::min() && !at_full_scale(m, params_.acc_sat_mps2);
     const Vec3<Scalar> z = usable ? Vec3<Scalar>((a / m).normalized()) : Vec3<Scalar>::Zero();
     const Scalar e =
         usable ? std::fabs(m * (a / m).norm() - params_.gravity_mps2) / params_.gravity_mps2 : Scalar(0);

@@ -54,7 +54,8 @@ class ThesisEkf {
     Scalar p0_diag = Scalar(1e-2);  // 1, diagonal of the initial P
     Scalar dyn_acc = Scalar(0);     // 0/1: apply the dynamic-acceleration removal of (5-3, 5-4)
     Scalar gravity_mps2 = Scalar(earth::kStandardGravity_mps2);  // m/s², |G| in (5-3)
-    Scalar acc_saturation_mps2 = Scalar(19.6);  // m/s², |a_i| at or above: saturated (±2 g range)
+    Scalar acc_sat_mps2 = Scalar(
+        19.6);  // m/s², full scale (the thesis' ±2 g range): a sample reaching it only predicts (0 = off)
   };
   static constexpr std::array<ParamInfo<Params, Scalar>, 6> kParams{{
       {"q_diag", "1", "diagonal of Q (system covariance per step, quaternion components)", &Params::q_diag,
@@ -65,8 +66,8 @@ class ThesisEkf {
       {"dyn_acc", "0/1", "thesis dynamic-acceleration removal (5-3, 5-4); cancels itself", &Params::dyn_acc,
        Scalar(0), Scalar(1)},
       {"gravity", "m/s^2", "gravity magnitude G", &Params::gravity_mps2, Scalar(1), Scalar(100)},
-      {"acc_saturation", "m/s^2", "accel component treated as saturated", &Params::acc_saturation_mps2,
-       Scalar(1), Scalar(1e4)},
+      {"acc_sat_mps2", "m/s^2", "accelerometer full scale; samples reaching it only predict (0 = off)",
+       &Params::acc_sat_mps2, Scalar(0), Scalar(1000)},
   }};
 
   struct State {
@@ -102,7 +103,8 @@ class ThesisEkf {
     const Vec3<Scalar>& a = s.acc_sensor_mps2;
     // Zero (below 1 % of g: no direction worth measuring) or saturated: prediction only.
     const Scalar amax = a.cwiseAbs().maxCoeff();
-    const bool acc_ok = amax >= Scalar(0.01) * params_.gravity_mps2 && !(amax >= params_.acc_saturation_mps2);
+    const bool acc_ok =
+        amax >= Scalar(0.01) * params_.gravity_mps2 && !at_full_scale(amax, params_.acc_sat_mps2);
     if (!st_.initialised) {
       st_.initialised = true;
       if (acc_ok) {
