@@ -59,7 +59,7 @@ const TEXT_PERIOD_MS = 100;
 // way + time the frame waited for the page's main thread; ageMs: the first part alone) and at the draw
 // that first shows it, and the main thread's time per frame handled and per draw (ms).
 const perf = {
-  frames: 0, samples: 0, lastT: NaN, renders: 0, draws: 0, fps: 0, latestArrival: 0,
+  frames: 0, samples: 0, lastT: NaN, renders: 0, draws: 0, fps: 0, latestArrival: 0, errors: 0,
   latencyMs: [] as number[], ageMs: [] as number[], drawnLatencyMs: [] as number[], handleMs: [] as number[], drawMs: [] as number[],
   reset() { for (const a of [this.latencyMs, this.ageMs, this.drawnLatencyMs, this.handleMs, this.drawMs]) a.length = 0; },
 };
@@ -80,7 +80,7 @@ export function createPage(info: Info): { page: Page; run(panels: Panel[]): Prom
 
   const setStatus = (s: Status) => {
     status = s;
-    for (const p of panels) p.status?.(s);
+    for (const p of panels) if (p.status) guarded('show the status', () => p.status!(s));
   };
 
   const page: Page = {
@@ -149,7 +149,7 @@ export function createPage(info: Info): { page: Page; run(panels: Panel[]): Prom
     perf.samples += f.n;
     perf.lastT = f.t[f.n - 1];
     if (page.paused) return;
-    for (const p of panels) p.frame?.(f);
+    for (const p of panels) if (p.frame) guarded('take a frame', () => p.frame!(f));
     dirty = true;
     keep(perf.handleMs, performance.now() - h0);
   }
@@ -160,27 +160,40 @@ export function createPage(info: Info): { page: Page; run(panels: Panel[]): Prom
     es.onerror = () => { for (const p of panels) p.lost?.(); };
   }
 
+  // A panel hook that throws (a bug, a library's refusal of odd data) is shown and counted; the other
+  // panels and the draw loop go on.
+  function guarded(what: string, fn: () => void) {
+    try {
+      fn();
+    } catch (e) {
+      perf.errors++;
+      page.message(`the page could not ${what}: ${String(e)} (it goes on; please report this)`, true);
+      console.error(e);
+    }
+  }
+
   function render(now: number) {
+    requestAnimationFrame(render);  // first: nothing below can stop the loop
     perf.renders++;
     const live = !$('live').classList.contains('hidden');  // the Kalman tab hides the live view: draw nothing
     if (lastFrame && textDirty && now - lastText >= TEXT_PERIOD_MS) {
       textDirty = false;
       lastText = now;
       setStatus(lastFrame.status);
-      if (lastFrame.n > 0 && live && !page.paused) for (const p of panels) p.text?.(lastFrame);
+      if (lastFrame.n > 0 && live && !page.paused)
+        for (const p of panels) if (p.text) guarded('show the numbers', () => p.text!(lastFrame!));
     }
     if (dirty && !page.paused && live && lastFrame) {
       const d0 = performance.now();
       dirty = false;
       perf.draws++;
-      for (const p of panels) p.draw?.(now, lastFrame);
+      for (const p of panels) if (p.draw) guarded('draw', () => p.draw!(now, lastFrame!));
       keep(perf.drawMs, performance.now() - d0);
       if (isFinite(undrawnSince)) keep(perf.drawnLatencyMs, Date.now() - undrawnSince);
       undrawnSince = Infinity;
     } else if (page.paused || !live) {
       undrawnSince = Infinity;  // nothing is drawn on purpose: no latency to count
     }
-    requestAnimationFrame(render);
   }
 
   // Frames per second of the page, measured with the browser's performance clock.

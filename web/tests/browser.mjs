@@ -158,6 +158,59 @@ async function pageTests(browser) {
     check(true, `switched the first estimator to ${other} from the page`);
     await shot(page, 'dashboard-estimators');
 
+    console.log('a parameter box sends only a number in range; a 0/1 flag is a checkbox');
+    const getStatus = async () => (await fetch(srv.base + '/api/status')).json();
+    try {  // a failure here is counted, and the tests below still run
+      const estId = (await getStatus()).estimators[1].id;
+      const box = () => page.locator(`.estimator[data-id="${estId}"] input.param-value[data-key="beta"]`);
+      await box().waitFor();
+      const held = (await getStatus()).estimators[1].params.beta;
+      for (const bad of ['abc', 'NaN', '1e400', '--1', '', '25']) {
+        await box().fill(bad);
+        await box().dispatchEvent('change');
+        await sleep(300);
+        const now = (await getStatus()).estimators[1].params.beta;
+        const msg = await page.locator('#message').evaluate((m) => ({ text: m.textContent, error: m.classList.contains('error') }));
+        check(now === held && (await box().inputValue()) === String(held) && msg.error && msg.text.includes('beta'),
+          `beta box '${bad}': nothing sent (server ${now}), the box back at ${await box().inputValue()}, "${msg.text}"`);
+      }
+      const slider = page.locator(`.estimator[data-id="${estId}"] input.param-slider`).first();
+      const sliderBefore = Number(await slider.inputValue());
+      await box().fill('0,2');
+      await box().dispatchEvent('change');
+      await page.waitForFunction(() => window.__imulab.status?.estimators?.[1]?.params?.beta === 0.2, null, { timeout: 5000 }).catch(() => {});
+      const sliderAfter = Number(await slider.inputValue());
+      check((await getStatus()).estimators[1].params.beta === 0.2, `'0,2' (a decimal comma) sets beta = 0.2, not 2`);
+      check(sliderAfter !== sliderBefore, `typing moves the slider (${sliderBefore.toFixed(3)} → ${sliderAfter.toFixed(3)})`);
+      const flag = page.locator(`.estimator[data-id="${estId}"] input[data-key="init_from_acc"]`);
+      check((await flag.getAttribute('type')) === 'checkbox', `init_from_acc (unit 0/1) is a checkbox, not a slider (${await flag.getAttribute('type')})`);
+      await flag.check();
+      await page.waitForFunction(() => window.__imulab.status?.estimators?.[1]?.params?.init_from_acc === 1, null, { timeout: 5000 }).catch(() => {});
+      check((await getStatus()).estimators[1].params.init_from_acc === 1, 'ticking it sets init_from_acc = 1');
+    } catch (e) {
+      check(false, `parameter boxes: ${String(e.message).split('\n')[0]}`);
+    }
+
+    console.log('the plots go on drawing when the angle plot is rebuilt on a slow source');
+    const kept = (await getStatus()).estimators.map((e) => ({ name: e.name, params: e.params }));
+    await post(srv.base, '/api/source', { kind: 'sim', rate_hz: 20 });
+    const errorsBefore = errors.length;
+    for (let k = 0; k < 3; k++) {
+      const count = (await getStatus()).estimators.length;
+      await page.selectOption('#est-add', 'mahony');
+      await page.click('#est-add-btn');
+      await page.waitForFunction((c) => window.__imulab.last.est.length === c + 1, count, { timeout: 10000 }).catch(() => {});
+      await sleep(400);
+    }
+    const d0 = await page.evaluate(() => window.__imulab.perf.draws);
+    await sleep(2000);
+    const d1 = await page.evaluate(() => ({ draws: window.__imulab.perf.draws, errors: window.__imulab.perf.errors }));
+    check(d1.draws > d0 + 10, `draws go on after three adds at 20 Hz (${d0} → ${d1.draws} in 2 s)`);
+    check(errors.length === errorsBefore && d1.errors === 0, `no error in the page (${errors.slice(errorsBefore).join('; ') || 'none'}, ${d1.errors} caught)`);
+    await post(srv.base, '/api/source', { kind: 'sim', rate_hz: 200 });
+    await post(srv.base, '/api/estimators', { estimators: kept });
+    await page.waitForFunction((n) => window.__imulab.last.est.length === n && window.__imulab.last.status.rate_hz > 150, kept.length, { timeout: 10000 });
+
     console.log('record → stop → download gives a CSV that imulab info accepts');
     await page.click('#rec-start');
     await page.waitForFunction(() => window.__imulab.last.status.recording.active && window.__imulab.last.status.recording.rows > 200, null, { timeout: 10000 });

@@ -1,6 +1,6 @@
 // The running estimators: choose, add, remove, and every parameter as a slider and a number, applied
 // live (the server changes it through the estimator's setter: no restart, no jump).
-import { api, type Status } from '../api';
+import { api, type ParamDesc, type Status } from '../api';
 import { $, type Page, type Panel } from '../page';
 
 const MARKUP = `
@@ -11,10 +11,92 @@ const MARKUP = `
     <button id="est-add-btn">Add</button>
   </section>`;
 
+// The text of a number box as a number, or why it is not one. A decimal comma is read as a point
+// ("0,2" is 0.2); anything else that is not a plain finite number is refused, never sent as 0.
+export function parseParamText(text: string, p: ParamDesc): { value: number } | { error: string } {
+  let t = text.trim();
+  if (/^[+-]?\d*,\d+(?:[eE][+-]?\d+)?$/.test(t)) t = t.replace(',', '.');
+  if (!/^[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?$/.test(t))
+    return { error: t ? `'${text}' is not a number` : 'the box is empty' };
+  const v = Number(t);
+  if (!Number.isFinite(v)) return { error: `'${text}' is beyond the numbers a double holds` };
+  if (p.flag && v !== 0 && v !== 1) return { error: `${v}: a flag is 0 (off) or 1 (on)` };
+  if (v < p.min || v > p.max) return { error: `${v} is outside [${p.min}, ${p.max}] ${p.unit}` };
+  return { value: v };
+}
+
 export function estimatorsPanel(page: Page): Panel {
   page.mount('side', MARKUP);
   const info = page.info;
   let shown = '';  // the ids and names the panel was built for
+
+  // One parameter: a checkbox for a 0/1 flag; otherwise a slider and a number box that follow each
+  // other. A value is sent only when it is valid here; the box and the slider then show what the
+  // server holds, the new value or, when it refused, the old one, and the messages line says which.
+  function paramRow(id: number, name: string, p: ParamDesc, initial: number): HTMLElement {
+    const row = document.createElement('label');
+    row.className = 'param';
+    row.title = p.meaning;
+    let held = initial;  // what the server holds
+    const what = `${name}.${p.name}`;
+    const send = async (v: number, shown: (x: number) => void) => {
+      try {
+        const st = await api.setParam(id, p.name, v);
+        held = st.estimators.find((x) => x.id === id)?.params[p.name] ?? v;
+        page.setStatus(st);
+        page.message(`${what} = ${held}`);
+      } catch (err) {
+        page.message(`${what}: ${(err as Error).message}; it stays ${held}`, true);
+      }
+      shown(held);
+    };
+    if (p.flag) {
+      const box = document.createElement('input');
+      box.type = 'checkbox';
+      box.className = 'param-flag';
+      box.dataset.key = p.name;
+      box.checked = initial === 1;
+      box.onchange = () => void send(box.checked ? 1 : 0, (x) => { box.checked = x === 1; });
+      row.append(box, ` ${p.name}`);
+      return row;
+    }
+    const num = document.createElement('input');
+    num.type = 'text';
+    num.inputMode = 'decimal';
+    num.className = 'param-value';
+    num.dataset.key = p.name;
+    num.value = String(initial);
+    const slider = document.createElement('input');
+    slider.type = 'range';
+    slider.className = 'param-slider';
+    // Log scale for wide positive ranges (variances, gains), linear otherwise.
+    const logScale = p.min > 0 ? p.max / p.min > 100 : p.max > 100 * Math.max(Math.abs(initial), 1e-9) && initial > 0;
+    const lo = logScale ? Math.log10(Math.max(p.min, initial / 1e4, 1e-12)) : p.min;
+    const hi = logScale ? Math.log10(Math.min(p.max, Math.max(initial, 1e-12) * 1e4)) : p.max;
+    slider.min = String(lo);
+    slider.max = String(hi);
+    slider.step = String((hi - lo) / 200);
+    const toSlider = (v: number) => String(logScale ? Math.log10(Math.max(v, 1e-12)) : v);
+    slider.value = toSlider(initial);
+    const show = (v: number) => { num.value = String(v); slider.value = toSlider(v); };
+    slider.oninput = () => {
+      const v = Number((logScale ? 10 ** Number(slider.value) : Number(slider.value)).toPrecision(4));
+      num.value = String(v);
+      void send(Math.min(p.max, Math.max(p.min, v)), show);
+    };
+    num.onchange = () => {
+      const r = parseParamText(num.value, p);
+      if ('error' in r) {
+        page.message(`${what}: ${r.error}; it stays ${held}`, true);
+        show(held);
+        return;
+      }
+      slider.value = toSlider(r.value);
+      void send(r.value, show);
+    };
+    row.append(`${p.name} (${p.unit}) `, slider, num);
+    return row;
+  }
 
   function render(st: Status) {
     shown = JSON.stringify(st.estimators.map((e) => [e.id, e.name]));
@@ -49,45 +131,7 @@ export function estimatorsPanel(page: Page): Panel {
         head.appendChild(rm);
       }
       div.appendChild(head);
-      for (const p of desc?.params ?? []) {
-        const row = document.createElement('label');
-        row.className = 'param';
-        row.title = p.meaning;
-        const value = e.params[p.name] ?? p.default;
-        const num = document.createElement('input');
-        num.type = 'number';
-        num.className = 'param-value';
-        num.dataset.key = p.name;
-        num.min = String(p.min);
-        num.max = String(p.max);
-        num.step = 'any';
-        num.value = String(value);
-        const slider = document.createElement('input');
-        slider.type = 'range';
-        slider.className = 'param-slider';
-        // Log scale for wide positive ranges (variances, gains), linear otherwise.
-        const logScale = p.min > 0 ? p.max / p.min > 100 : p.max > 100 * Math.max(Math.abs(value), 1e-9) && value > 0;
-        const lo = logScale ? Math.log10(Math.max(p.min, value / 1e4, 1e-12)) : p.min;
-        const hi = logScale ? Math.log10(Math.min(p.max, Math.max(value, 1e-12) * 1e4)) : p.max;
-        slider.min = String(lo);
-        slider.max = String(hi);
-        slider.step = String((hi - lo) / 200);
-        slider.value = String(logScale ? Math.log10(Math.max(value, 1e-12)) : value);
-        const apply = async (v: number) => {
-          try {
-            page.setStatus(await api.setParam(e.id, p.name, v));
-            page.message(`${e.name}.${p.name} = ${v}`);
-          } catch (err) { page.message((err as Error).message, true); }
-        };
-        slider.oninput = () => {
-          const v = logScale ? 10 ** Number(slider.value) : Number(slider.value);
-          num.value = String(Number(v.toPrecision(4)));
-          void apply(Number(num.value));
-        };
-        num.onchange = () => void apply(Number(num.value));
-        row.append(`${p.name} (${p.unit}) `, slider, num);
-        div.appendChild(row);
-      }
+      for (const p of desc?.params ?? []) div.appendChild(paramRow(e.id, e.name, p, e.params[p.name] ?? p.default));
       box.appendChild(div);
     }
   }

@@ -163,7 +163,10 @@ export function plotsPanel(page: Page): Panel {
             p.u.setData(p.w.data(), false);
           } else {
             p.u.setData(p.w.view(p.w.t[n - 1] - windowS, p.u.bbox.width / devicePixelRatio), false);
-            p.u.setScale('x', { min: Math.max(p.w.t[0], p.w.t[n - 1] - windowS), max: p.w.t[n - 1] });
+            // One sample (a plot just rebuilt, a slow source) is a window that fills: uPlot cannot draw an
+            // x range of zero width.
+            const max = p.w.t[n - 1];
+            p.u.setScale('x', { min: n > 1 ? Math.max(p.w.t[0], max - windowS) : max - windowS, max });
           }
         });
       }
