@@ -114,7 +114,8 @@ TEST_F(ServeContract, StatusAndFramesOnTheSimulatedBoard) {
   ASSERT_FALSE(f.is_null()) << "no stream frame with samples within 10 s";
   EXPECT_EQ(joined(schema_.errors(f, "Frame")), "") << f.dump().substr(0, 3000);
   EXPECT_TRUE(f.contains("truth"));  // the simulator knows its orientation
-  EXPECT_EQ(f["status"]["source"], st["source"]);
+  for (const char* key : {"kind", "description", "running", "error", "link_lost"})
+    EXPECT_EQ(f["status"]["source"][key], st["source"][key]) << key;  // idle_s moves with the clock
 
   // Replies that carry the status carry the same shape.
   const json est =
@@ -123,6 +124,34 @@ TEST_F(ServeContract, StatusAndFramesOnTheSimulatedBoard) {
   ASSERT_EQ(est["estimators"].size(), 2u);
   const json two = frame([](const json& x) { return x["est"].size() == 2; });
   EXPECT_EQ(joined(schema_.errors(two, "Frame")), "") << two.dump().substr(0, 3000);
+}
+
+// One estimator added, switched or removed: each reply is the status, and the first estimator keeps
+// its id and its tuned parameter through all three.
+TEST_F(ServeContract, OneEstimatorChangesWhileTheOthersRunOn) {
+  json r =
+      post("/api/estimators", json::parse(R"({"estimators": [{"name": "madgwick"}, {"name": "mahony"}]})"));
+  const int first = r["estimators"][0]["id"].get<int>();
+  const int second = r["estimators"][1]["id"].get<int>();
+  post("/api/estimators/param", {{"id", first}, {"key", "beta"}, {"value", 0.3}});
+  r = post("/api/estimators/add", {{"name", "complementary"}, {"params", {{"tau_s", 2.0}}}});
+  EXPECT_EQ(joined(schema_.errors(r, "Status")), "") << r.dump(2);
+  ASSERT_EQ(r["estimators"].size(), 3u);
+  const int added = r["estimators"][2]["id"].get<int>();
+  EXPECT_EQ(r["estimators"][2]["params"]["tau_s"], 2.0);
+  r = post("/api/estimators/switch", {{"id", second}, {"name", "eskf"}});
+  EXPECT_EQ(joined(schema_.errors(r, "Status")), "") << r.dump(2);
+  EXPECT_EQ(r["estimators"][1]["name"], "eskf");
+  EXPECT_NE(r["estimators"][1]["id"].get<int>(), second);
+  r = post("/api/estimators/remove", {{"id", added}});
+  EXPECT_EQ(joined(schema_.errors(r, "Status")), "") << r.dump(2);
+  ASSERT_EQ(r["estimators"].size(), 2u);
+  EXPECT_EQ(r["estimators"][0]["id"].get<int>(), first);
+  EXPECT_EQ(r["estimators"][0]["params"]["beta"], 0.3);
+  const auto refused =
+      client_->Post("/api/estimators/remove", json{{"id", added}}.dump(), "application/json");
+  ASSERT_TRUE(refused);
+  EXPECT_EQ(refused->status, 400) << refused->body;
 }
 
 TEST_F(ServeContract, StatusAndFramesOnAReplay) {

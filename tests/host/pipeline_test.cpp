@@ -150,6 +150,69 @@ TEST(Pipeline, LiveParameterChangeDoesNotJump) {
   EXPECT_EQ(after[0].params[0].value, value);
 }
 
+// Adding, switching and removing estimators while a replay runs leaves the first one alone: its output
+// over the whole replay is bit for bit that of the same estimator run alone over the recording (it was
+// never restarted), and its id and tuned parameter stay.
+TEST(Pipeline, ChangingOneEstimatorLeavesTheOthersRunning) {
+  const Recording rec = sim_recording(6.0);
+  const std::vector<ParamValue> tuned{{"beta", 0.3}};
+  auto alone = make_estimator("madgwick", tuned);
+  const std::vector<Quatd> expected = run_estimator(*alone, rec);
+
+  Pipeline p({30.0, {{"madgwick", tuned}, {"mahony", {}}}});
+  const int first = p.estimators().at(0).id;
+  const int second = p.estimators().at(1).id;
+  auto sink = std::make_shared<Collect>();
+  p.add_sink(sink);
+  p.set_source(std::make_unique<ReplaySource>(rec, 4.0));
+  p.start();
+  wait_for([&] { return sink->size() >= rec.size() / 4; });
+  const int added = p.add_estimator({"complementary", {}});
+  wait_for([&] { return sink->size() >= rec.size() / 2; });
+  const int switched = p.replace_estimator(second, {"eskf", {}});
+  EXPECT_NE(switched, second);
+  EXPECT_THROW(p.replace_estimator(999, {"eskf", {}}), std::invalid_argument);
+  EXPECT_THROW(p.replace_estimator(first, {"no-such-filter", {}}), std::invalid_argument);
+  wait_for([&] { return sink->size() >= 3 * rec.size() / 4; });
+  p.remove_estimator(added);
+  EXPECT_THROW(p.remove_estimator(added), std::invalid_argument);
+  wait_for([&] { return sink->size() >= rec.size() && !p.status().running; });
+  const auto slots = p.estimators();
+  p.stop();
+  ASSERT_EQ(sink->size(), rec.size());
+  for (std::size_t i = 0; i < rec.size(); ++i) {
+    const Quatd& q = sink->samples[i].q_earth_sensor[0];
+    ASSERT_TRUE(q.w == expected[i].w && q.x == expected[i].x && q.y == expected[i].y && q.z == expected[i].z)
+        << "sample " << i << " of " << rec.size();
+  }
+  ASSERT_EQ(slots.size(), 2U);
+  EXPECT_EQ(slots[0].id, first);
+  EXPECT_EQ(slots[1].id, switched);
+  EXPECT_EQ(slots[1].name, "eskf");
+  for (const auto& v : slots[0].params) {
+    if (v.name == "beta") {
+      EXPECT_EQ(v.value, 0.3);
+    }
+  }
+}
+
+// A source that stops sending (a paused replay here, a silent port or a stopped board alike) reads
+// 0 Hz within a second and says for how long nothing has come: the rate used to stay at its last value.
+TEST(Pipeline, ASilentSourceReadsZeroHertzAndSaysSinceWhen) {
+  Pipeline p;
+  p.set_source(std::make_unique<ReplaySource>(sim_recording(20.0), 1.0));
+  p.start();
+  wait_for([&] { return p.status().rate_hz > 150.0; });
+  EXPECT_LT(p.status().idle_s, 0.5);
+  p.with_source([](Source& s) { s.playback()->set_paused(true); });
+  std::this_thread::sleep_for(1500ms);
+  const PipelineStatus s = p.status();
+  p.stop();
+  EXPECT_EQ(s.rate_hz, 0.0);
+  EXPECT_GT(s.idle_s, 1.2);
+  EXPECT_LT(s.idle_s, 3.0);
+}
+
 TEST(Pipeline, RunsSeveralEstimatorsAndRejectsBadOnes) {
   Pipeline p;
   EXPECT_THROW(p.add_estimator({"no-such-filter", {}}), std::invalid_argument);
@@ -180,9 +243,6 @@ double latency_of(const Pipeline& p, std::size_t slot) {
   return std::nan("");
 }
 
-// A source that states its DLPF setting (here the simulator's, as a board's device info does) gives
-// every estimator with a `latency` that was not given one the gyro delay of that setting (register
-// map rev. 4.2, register 26); a latency the user gave stays, before and after; a source that states
 // A source just set is shown with nothing counted until it runs: the status used to name the new
 // source beside the old one's sample count (the page then measured the new board's samples from
 // the old count).
@@ -204,6 +264,9 @@ TEST(Pipeline, ASourceJustSetShowsNoneOfTheOldSourcesCounts) {
   p.stop();
 }
 
+// A source that states its DLPF setting (here the simulator's, as a board's device info does) gives
+// every estimator with a `latency` that was not given one the gyro delay of that setting (register
+// map rev. 4.2, register 26); a latency the user gave stays, before and after; a source that states
 // none (DLPF_CFG 0's 256 Hz is above a 200 Hz board's Nyquist rate: the simulator does not apply it)
 // puts the default back.
 TEST(Pipeline, EstimatorsTakeTheDelayTheSourceStates) {

@@ -36,8 +36,10 @@ async function call<T>(method: string, path: string, body?: unknown): Promise<T>
 export const api = {
   info: () => call<Info>('GET', '/api/info'),
   status: () => call<Status>('GET', '/api/status'),
-  setEstimators: (list: { name: string; params?: Record<string, number> }[]) =>
-    call<Status>('POST', '/api/estimators', { estimators: list }),
+  addEstimator: (name: string, params: Record<string, number> = {}) =>
+    call<Status>('POST', '/api/estimators/add', { name, params }),
+  switchEstimator: (id: number, name: string) => call<Status>('POST', '/api/estimators/switch', { id, name }),
+  removeEstimator: (id: number) => call<Status>('POST', '/api/estimators/remove', { id }),
   setParam: (id: number, key: string, value: number) => call<Status>('POST', '/api/estimators/param', { id, key, value }),
   simulate: (scenario: string, rate_hz: number) => call<Status>('POST', '/api/source', { kind: 'sim', scenario, rate_hz }),
   replay: (file: string, speed: number) => call<Status>('POST', '/api/source', { kind: 'replay', file, speed, loop: true }),

@@ -62,7 +62,9 @@ ReadStatus SerialSource::read(std::vector<SourceSample>& out, std::chrono::milli
 SourceCounters SerialSource::counters() const {
   const std::lock_guard lock(mutex_);
   const auto& d = live_.stats().decoder;
-  return {d.bytes, d.frames, d.crc_errors, d.bytes_dropped};
+  SourceCounters c{d.bytes, d.frames, d.crc_errors, d.bytes_dropped};
+  c.link_lost = live_.link_lost();
+  return c;
 }
 
 std::vector<std::pair<std::string, std::string>> SerialSource::counter_entries() const {

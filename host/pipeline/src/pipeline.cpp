@@ -231,7 +231,19 @@ void Pipeline::remove_estimator(int id) {
   std::lock_guard lock(est_mutex_);
   const auto it = std::find_if(slots_.begin(), slots_.end(), [&](const Slot& s) { return s.id == id; });
   if (it == slots_.end()) throw std::invalid_argument(fmt::format("no running estimator has id {}", id));
+  if (slots_.size() == 1) throw std::invalid_argument("at least one estimator must run");
   slots_.erase(it);
+}
+
+int Pipeline::replace_estimator(int id, const EstimatorSpec& spec) {
+  Slot slot = make_slot(spec);  // may throw
+  std::lock_guard lock(est_mutex_);
+  const auto it = std::find_if(slots_.begin(), slots_.end(), [&](const Slot& s) { return s.id == id; });
+  if (it == slots_.end()) throw std::invalid_argument(fmt::format("no running estimator has id {}", id));
+  slot.id = next_id_++;
+  apply_sensor_delay_locked(slot);
+  *it = std::move(slot);
+  return it->id;
 }
 
 void Pipeline::replace_estimators(const std::vector<EstimatorSpec>& specs) {
@@ -317,6 +329,7 @@ PipelineStatus Pipeline::status() const {
   {
     std::lock_guard lock(stats_mutex_);
     s = stats_;
+    s.idle_s = std::chrono::duration<double>(Clock::now() - last_arrival_).count();
   }
   {
     std::lock_guard lock(source_mutex_);
@@ -328,6 +341,7 @@ PipelineStatus Pipeline::status() const {
     s.source_description = src ? src->describe() : "";
     s.running = src != nullptr;
     if (src) s.wire = src->counters();
+    if (!src || source_changed_) s.idle_s = 0.0;
     s.last_error = last_error_;
   }
   {
@@ -347,6 +361,21 @@ PipelineStatus Pipeline::status() const {
 void Pipeline::reset_counters_locked() {
   stats_ = without_counts(stats_);
   rate_window_.clear();
+  last_arrival_ = Clock::now();
+}
+
+// The rate over the last second, also while nothing arrives: a board that stops reads 0 Hz within a
+// second, not its last rate.
+void Pipeline::update_rate_locked(Clock::time_point now) {
+  rate_window_.emplace_back(now, stats_.samples);
+  while (rate_window_.size() > 2 && now - rate_window_.front().first > std::chrono::seconds(1))
+    rate_window_.pop_front();
+  if (rate_window_.size() >= 2) {
+    const double span =
+        std::chrono::duration<double>(rate_window_.back().first - rate_window_.front().first).count();
+    if (span > 0.2)
+      stats_.rate_hz = static_cast<double>(rate_window_.back().second - rate_window_.front().second) / span;
+  }
 }
 
 void Pipeline::loop() {
@@ -396,6 +425,10 @@ void Pipeline::loop() {
       for (std::size_t i = 0; i < batch.size(); i += kProcessSlice)
         process(std::span<const SourceSample>(batch).subspan(i, std::min(kProcessSlice, batch.size() - i)));
       busy_s_ += std::chrono::duration<double>(Clock::now() - t0).count();
+      if (batch.empty()) {
+        std::lock_guard lock(stats_mutex_);
+        update_rate_locked(Clock::now());
+      }
       if (st == ReadStatus::End) {
         std::lock_guard lock(source_mutex_);
         if (!source_changed_ && source_.get() == src) {
@@ -471,15 +504,8 @@ void Pipeline::update_stats(Clock::time_point now) {
   stats_.time_gaps = c.time_gaps;
   stats_.sequence_restarts = c.sequence_restarts;
   stats_.dropped_backlog = source_dropped_;
-  rate_window_.emplace_back(now, stats_.samples);
-  while (rate_window_.size() > 2 && now - rate_window_.front().first > std::chrono::seconds(1))
-    rate_window_.pop_front();
-  if (rate_window_.size() >= 2) {
-    const double span =
-        std::chrono::duration<double>(rate_window_.back().first - rate_window_.front().first).count();
-    if (span > 0.2)
-      stats_.rate_hz = static_cast<double>(rate_window_.back().second - rate_window_.front().second) / span;
-  }
+  last_arrival_ = now;
+  update_rate_locked(now);
 }
 
 void Pipeline::publish_frame() {

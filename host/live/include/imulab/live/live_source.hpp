@@ -65,6 +65,7 @@ class LiveSource {
   LinkMode mode() const { return mode_; }
   const std::optional<protocol::DeviceInfo>& device_info() const { return info_; }
   const LiveStats& stats() const { return stats_; }
+  bool link_lost() const { return lost_; }  // the device went away; poll() is reopening it
   // The link and the device as metadata for a raw log: source, link_port, link_baud, link_mode,
   // device_* and the sensor settings.
   Metadata metadata() const;

@@ -109,6 +109,9 @@ struct PipelineStatus {
   std::string source_description;
   bool running = false;    // a source is attached and delivering
   std::string last_error;  // why the last source stopped, if it failed
+  // s since the last sample arrived, or since the source was attached when none has: a silent port,
+  // a board that stopped, a paused replay.
+  double idle_s = 0.0;
   std::uint64_t samples = 0;
   double rate_hz = 0.0;  // measured over the last second
   std::uint64_t sequence_gaps = 0;
@@ -159,6 +162,8 @@ class Pipeline {
   std::vector<EstimatorSlot> estimators() const;
   int add_estimator(const EstimatorSpec& spec);  // throws std::invalid_argument from the registry
   void remove_estimator(int id);                 // throws std::invalid_argument for an unknown id
+  // Another estimator in the place of `id` (a new id, a fresh state); the others run on untouched.
+  int replace_estimator(int id, const EstimatorSpec& spec);
   void replace_estimators(const std::vector<EstimatorSpec>& specs);
   void set_estimator_param(int id, std::string_view key, double value);  // through the setter: no jump
 
@@ -190,7 +195,8 @@ class Pipeline {
   void process(std::span<const SourceSample> batch);
   // The status counters and the rate from the stages, under stats_mutex_.
   void update_stats(std::chrono::steady_clock::time_point now);
-  void recording_failed_locked(const std::exception& e);  // under est_mutex_: the recorder threw
+  void update_rate_locked(std::chrono::steady_clock::time_point now);  // under stats_mutex_
+  void recording_failed_locked(const std::exception& e);               // under est_mutex_: the recorder threw
   void publish_frame();
   void reset_counters_locked();
 
@@ -226,6 +232,7 @@ class Pipeline {
   bool restart_stages_ = true;
   std::vector<ProcessedSample> processed_;
   std::deque<std::pair<std::chrono::steady_clock::time_point, std::uint64_t>> rate_window_;
+  std::chrono::steady_clock::time_point last_arrival_;  // of the last sample, or the source's attachment
 
   // The frame being assembled for the stream (pipeline thread only): at most kMaxFrameSamples.
   std::vector<ProcessedSample> frame_samples_;

@@ -53,6 +53,8 @@ struct SourceCounters {
   // Samples a paced source dropped, due but more than kMaxBacklogSamples behind: the pipeline could
   // not keep up (they show as sequence gaps too, lost samples).
   std::uint64_t dropped_backlog = 0;
+  // The device went away and the source is reopening it (a board unplugged, a Bluetooth link lost).
+  bool link_lost = false;
 };
 
 // The queue between a paced source and the processing: a paced read() hands over at most this many
