@@ -1,14 +1,17 @@
 // Browser tests of the dashboard: a real `imulab serve` on the simulated board and Debian's Chromium
 // driven by playwright-core (headless). Screenshots go to the artefact directory; their paths are printed.
 //
-//   node web/tests/browser.mjs IMULAB_BINARY ARTEFACT_DIR [--no-measure] [--strict]
+//   node web/tests/browser.mjs IMULAB_BINARY ARTEFACT_DIR [--no-measure] [--strict] [--only=PART,...]
 //
+// PART is one of page, views, requests, clients, measure (--only runs those alone, while iterating).
+// IMULAB_WEB=DIR serves the page from DIR instead of the binary's own (e.g. an older build of the page,
+// to see a test fail on it).
 // The last part measures the performance at 1 kHz input (server CPU, page fps, latency; ~25 s) and
 // prints it against the issue's targets; --no-measure leaves it out (quicker while iterating). A
 // missed speed target is printed as MISS and fails the run only with --strict: speed targets are
 // measurements, not tests (a loaded machine can keep Chromium off the CPU), so CI reports them.
 import { spawn, execFileSync } from 'node:child_process';
-import { mkdtempSync, mkdirSync, readFileSync, writeFileSync, rmSync } from 'node:fs';
+import { mkdtempSync, mkdirSync, readFileSync, writeFileSync, rmSync, symlinkSync } from 'node:fs';
 import http from 'node:http';
 import os from 'node:os';
 import path from 'node:path';
@@ -17,6 +20,8 @@ import { chromium } from 'playwright-core';
 const [bin, artefacts = 'build/web-artifacts'] = process.argv.slice(2).filter((a) => !a.startsWith('--'));
 const measure = !process.argv.includes('--no-measure');
 const strict = process.argv.includes('--strict');
+const only = (process.argv.find((a) => a.startsWith('--only=')) ?? '').slice(7).split(',').filter(Boolean);
+const part = (name) => !only.length || only.includes(name);
 if (!bin) {
   console.error('usage: node web/tests/browser.mjs IMULAB_BINARY ARTEFACT_DIR [--no-measure] [--strict]');
   process.exit(2);
@@ -41,7 +46,8 @@ const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
 // Starts `imulab serve` on a free port; resolves with its base URL once it listens.
 function startServer(extra = []) {
   const rec = mkdtempSync(path.join(os.tmpdir(), 'imulab-rec-'));
-  const child = spawn(bin, ['serve', '--listen', '127.0.0.1:0', '--recordings', rec, ...extra], { stdio: ['ignore', 'pipe', 'pipe'] });
+  const web = process.env.IMULAB_WEB ? ['--web', process.env.IMULAB_WEB] : [];
+  const child = spawn(bin, ['serve', '--listen', '127.0.0.1:0', '--recordings', rec, ...web, ...extra], { stdio: ['ignore', 'pipe', 'pipe'] });
   let err = '';
   child.stderr.on('data', (d) => { err += d; });
   return new Promise((resolve, reject) => {
@@ -346,6 +352,215 @@ async function pageTests(browser) {
   }
 }
 
+// The first line a child process prints.
+function firstLine(child, what) {
+  return new Promise((resolve, reject) => {
+    let out = '';
+    const timer = setTimeout(() => reject(new Error(`${what} printed nothing: ${out}`)), 10000);
+    child.stdout.on('data', (d) => {
+      out += d;
+      const nl = out.indexOf('\n');
+      if (nl >= 0) { clearTimeout(timer); resolve(out.slice(0, nl).trim()); }
+    });
+  });
+}
+
+// The plots, the estimators, the link line and the layout as a user meets them: each section is one
+// defect users hit, checked through the page's controls.
+async function viewTests(browser) {
+  const boardLink = path.join(mkdtempSync(path.join(os.tmpdir(), 'imulab-board-')), 'board');
+  const srv = await startServer(['--rate', '200', '--allow-port', boardLink]);
+  const page = await browser.newPage({ viewport: { width: 1400, height: 1000 } });
+  const errors = [], missing = [];
+  page.on('pageerror', (e) => errors.push(String(e)));
+  page.on('response', (r) => { if (r.status() === 404) missing.push(r.url()); });
+  const getStatus = async () => (await fetch(srv.base + '/api/status')).json();
+  // A section that throws is one failure; the next sections still run.
+  const section = async (what, fn) => {
+    console.log(what);
+    try { await fn(); } catch (e) { check(false, `${what}: ${String(e.message).split('\n')[0]}`); }
+  };
+  // Samples of the angle plot's series `label` kept from before time `t0` (s).
+  const keptBefore = (label, t0) => page.evaluate(([l, t]) => {
+    const p = window.__imulab.plots.angle;
+    const j = p.u.series.findIndex((s) => s.label === l) - 1;
+    if (j < 0) return 0;
+    let n = 0;
+    p.w.t.forEach((x, i) => { if (x < t && p.w.cols[j][i] != null) n++; });
+    return n;
+  }, [label, t0]);
+  const board = [];
+  try {
+    await page.goto(srv.base + '/');
+    await page.waitForFunction(() => window.__imulab && window.__imulab.perf.samples > 100, null, { timeout: 15000 });
+
+    await section('adding, switching or removing one estimator leaves the others running', async () => {
+      const r = await post(srv.base, '/api/estimators', { estimators: [{ name: 'madgwick' }, { name: 'mahony' }] });
+      const [a, b] = r.json.estimators.map((e) => e.id);
+      await post(srv.base, '/api/estimators/param', { id: a, key: 'beta', value: 0.3 });
+      await page.waitForFunction((id) => window.__imulab.last.est[0]?.id === id && window.__imulab.last.n > 0, a, { timeout: 10000 });
+      await page.waitForSelector(`.estimator[data-id="${b}"] select.est-name`);
+      await sleep(1500);
+      const t0 = (await state(page)).lastT;
+      const label = `madgwick#${a} roll`;
+      const before = await keptBefore(label, t0);
+      await page.selectOption('#est-add', 'complementary');
+      await page.click('#est-add-btn');
+      await page.waitForFunction(() => window.__imulab.status?.estimators?.length === 3, null, { timeout: 5000 });
+      await page.locator(`.estimator[data-id="${b}"] select.est-name`).selectOption('eskf');
+      await page.waitForFunction(() => window.__imulab.status?.estimators?.some((e) => e.name === 'eskf'), null, { timeout: 5000 });
+      const c = (await getStatus()).estimators.find((e) => e.name === 'complementary')?.id;
+      await page.locator(`.estimator[data-id="${c}"] .est-head button`).click();
+      await page.waitForFunction(() => window.__imulab.status?.estimators?.length === 2, null, { timeout: 5000 });
+      await page.waitForFunction(() => window.__imulab.last.est.length === 2 && window.__imulab.last.n > 0, null, { timeout: 5000 });
+      await sleep(300);
+      const st = await getStatus();
+      check(st.estimators[0].id === a && st.estimators[0].params.beta === 0.3,
+        `after add, switch and remove from the page, madgwick keeps id ${a} and its tuned beta 0.3 (id ${st.estimators[0].id}, beta ${st.estimators[0].params.beta})`);
+      check(st.estimators[1].name === 'eskf' && st.estimators.length === 2, `mahony was switched to eskf in its place (${st.estimators.map((e) => e.name)})`);
+      const after = await keptBefore(label, t0);
+      check(before > 200 && after >= before, `madgwick's plotted history stays (${before} → ${after} samples from before the changes)`);
+      // Colours: two estimators and the reference are nine series, none sharing a colour.
+      const colours = await page.evaluate(() => { const u = window.__imulab.plots.angle.u; return u.series.slice(1).map((s, i) => (typeof s.stroke === 'function' ? s.stroke(u, i + 1) : s.stroke)); });
+      check(colours.length === 9 && new Set(colours).size === colours.length, `the angle plot's ${colours.length} series have ${new Set(colours).size} distinct colours`);
+    });
+
+    await section('a zoom holds every plot on one time range and keeps its samples; a double-click goes back live', async () => {
+      await page.selectOption('#window', '2');
+      await sleep(2500);
+      const box = await page.locator('#plot-acc .u-over').boundingBox();
+      await page.mouse.move(box.x + box.width * 0.3, box.y + box.height / 2);
+      await page.mouse.down();
+      await page.mouse.move(box.x + box.width * 0.6, box.y + box.height / 2, { steps: 6 });
+      await page.mouse.up();
+      await sleep(3500);  // longer than the 2 s window
+      const z = await page.evaluate(() => Object.entries(window.__imulab.plots).map(([k, p]) => {
+        const x = p.u.scales.x;
+        let n = 0;
+        for (const t of p.u.data[0]) if (t >= x.min && t <= x.max) n++;
+        return { k, min: x.min, max: x.max, n };
+      }));
+      check(z.every((p) => Math.abs(p.min - z[0].min) < 1e-9 && Math.abs(p.max - z[0].max) < 1e-9),
+        `every plot shows the zoomed range (${z.map((p) => `${p.k} ${p.min?.toFixed(2)}–${p.max?.toFixed(2)}`).join(', ')})`);
+      check(z.every((p) => p.n >= 20), `a window later the zoomed range still holds its samples (${z.map((p) => `${p.k} ${p.n}`).join(', ')})`);
+      await page.dblclick('#plot-acc .u-over');
+      const t1 = (await state(page)).lastT;
+      await sleep(1000);
+      const xmax = await page.evaluate(() => window.__imulab.plots.acc.u.scales.x.max);
+      check(xmax > t1, `after a double-click the plots follow the stream again (x max ${xmax.toFixed(2)} s > ${t1.toFixed(2)} s)`);
+    });
+
+    await section('a pause keeps the samples that arrive meanwhile; Live shows them, no straight line across', async () => {
+      await page.click('#pause');
+      await sleep(1500);
+      const label = await page.textContent('#pause');
+      await page.click('#pause');
+      await sleep(600);
+      const step = await page.evaluate(() => { const t = window.__imulab.plots.acc.w.t; let m = 0; for (let i = 1; i < t.length; i++) m = Math.max(m, t[i] - t[i - 1]); return m; });
+      check(step < 0.05, `the largest time step in the plots after a 1.5 s pause is ${(step * 1e3).toFixed(1)} ms (5 ms at 200 Hz; < 50 ms)`);
+      check(label === 'Live', `while paused the button offers Live ("${label}")`);
+    });
+
+    await section('angles that wrap at ±180° break the line, never draw a vertical one', async () => {
+      const spin = path.join(srv.rec, 'spin.json');
+      writeFileSync(spin, JSON.stringify({ name: 'spin', segments: [{ type: 'rotate', duration: 12, axis: [0, 0, 1], rate_dps: 90 }] }));
+      execFileSync(bin, ['simulate', '--scenario', spin, '--rate', '200', '--model', 'ideal', '--out', path.join(srv.rec, 'spin.csv')]);
+      await page.selectOption('#window', '10');
+      const r = await post(srv.base, '/api/source', { kind: 'replay', file: 'spin.csv', speed: 1, loop: false });
+      check(r.status === 200, `replaying a 90 °/s yaw spin (${r.status} ${r.json?.error ?? ''})`);
+      await page.waitForFunction(() => window.__imulab.last?.status?.replay?.position_s > 6, null, { timeout: 15000 });
+      const w = await page.evaluate(() => {
+        const u = window.__imulab.plots.angle.u;
+        let jumps = 0, hi = 0, lo = 0;
+        for (let s = 1; s < u.data.length; s++) {
+          const d = u.data[s];
+          for (let i = 1; i < d.length; i++) {
+            if (d[i] != null && d[i - 1] != null && Math.abs(d[i] - d[i - 1]) > 180) jumps++;
+            if (d[i] != null && u.series[s].label.endsWith('yaw')) { hi = Math.max(hi, d[i]); lo = Math.min(lo, d[i]); }
+          }
+        }
+        return { jumps, hi, lo };
+      });
+      check(w.hi > 170 && w.lo < -170, `the yaw wrapped in the window (${w.lo.toFixed(1)}…${w.hi.toFixed(1)}°)`);
+      check(w.jumps === 0, `no line joins −180° and +180° (${w.jumps} such segments drawn)`);
+      const btn = await page.textContent('#replay-pause');
+      await page.click('#replay-pause');
+      await page.waitForFunction(() => window.__imulab.status?.replay?.paused === true, null, { timeout: 5000 });
+      await sleep(300);
+      const btn2 = await page.textContent('#replay-pause');
+      check(btn === 'Pause replay' && btn2 === 'Play replay', `the replay's button says what it does ("${btn}" → "${btn2}")`);
+    });
+
+    await section('a silent port says "no data", not a healthy 0 Hz, and leaves no old plots on screen', async () => {
+      const py = spawn('python3', ['-c', 'import os, pty, time\nm, s = pty.openpty()\nprint(os.ttyname(s), flush=True)\ntime.sleep(120)'], { stdio: ['ignore', 'pipe', 'inherit'] });
+      board.push(py);
+      symlinkSync(await firstLine(py, 'the silent pty'), boardLink);
+      const r = await post(srv.base, '/api/source', { kind: 'serial', port: boardLink });
+      check(r.status === 200, `connected to a port that sends nothing (${r.status} ${r.json?.error ?? ''})`);
+      await sleep(3500);
+      const link = await page.locator('#link').evaluate((e) => ({ text: e.textContent, bad: e.classList.contains('bad') }));
+      check(/no data for [3-9] s/.test(link.text) && link.bad, `the link line: "${link.text}" (marked bad: ${link.bad})`);
+      const plots = await page.evaluate(() => ({ points: window.__imulab.plots.acc.w.t.length, stale: document.getElementById('plot-grid')?.classList.contains('stale') }));
+      check(plots.points === 0 && plots.stale, `the replay's plots are gone (${plots.points} points) and the plots are marked stale (${plots.stale})`);
+      await shot(page, 'dashboard-no-data');
+      py.kill('SIGTERM');
+      rmSync(boardLink, { force: true });
+    });
+
+    await section('a board that drops says "board lost, reconnecting" without its old rate', async () => {
+      const sim = spawn(bin, ['simulate', '--pty', '--link', boardLink, '--rate', '200', '--scenario', 'random-motion'], { stdio: ['ignore', 'pipe', 'pipe'] });
+      board.push(sim);
+      await firstLine(sim, 'simulate --pty');
+      await post(srv.base, '/api/source', { kind: 'serial', port: boardLink });
+      await page.waitForFunction(() => window.__imulab.last.status.source.kind === 'serial' && window.__imulab.last.status.rate_hz > 150, null, { timeout: 10000 });
+      const truth = await page.evaluate(() => window.__imulab.board3d.truthShown);
+      check(truth === false, `a board without a reference shows no reference wireframe in the 3-D view (${truth})`);
+      sim.kill('SIGKILL');
+      await sleep(2500);
+      const link = await page.textContent('#link');
+      check(link.includes('board lost, reconnecting') && !/\b(1\d\d|200) Hz/.test(link), `the link line: "${link}"`);
+    });
+
+    await section('the layout: nothing off-screen at a laptop\'s, a desktop\'s and a phone\'s size', async () => {
+      await post(srv.base, '/api/source', { kind: 'sim', rate_hz: 200 });
+      for (const [w, h] of [[1920, 1080], [1400, 1000], [1280, 720], [390, 844]]) {
+        await page.setViewportSize({ width: w, height: h });
+        await sleep(1200);
+        const box = page.locator('.estimator').first().locator('input.param-value').first();
+        await box.scrollIntoViewIfNeeded();
+        await box.fill('abc');
+        await box.dispatchEvent('change');
+        await sleep(300);
+        const m = await page.evaluate(() => {
+          const r = (el) => el.getBoundingClientRect();
+          const msg = r(document.getElementById('message'));
+          return { sw: document.documentElement.scrollWidth, sh: document.documentElement.scrollHeight,
+            plotW: Math.min(...[...document.querySelectorAll('.plot')].map((p) => r(p).width)),
+            msgIn: msg.height > 0 && msg.top >= 0 && msg.bottom <= innerHeight && msg.left >= 0 && msg.right <= innerWidth,
+            headerTop: r(document.querySelector('header')).top };
+        });
+        check(m.sw <= w, `${w}×${h}: the page is ${m.sw} px wide (≤ ${w})`);
+        if (w >= 1000) check(m.sh <= h && m.headerTop === 0, `${w}×${h}: the page itself does not scroll (${m.sh} px tall), the header stays on top`);
+        check(m.plotW >= Math.min(400, w - 60), `${w}×${h}: the narrowest plot is ${Math.round(m.plotW)} px wide`);
+        check(m.msgIn, `${w}×${h}: the message about the refused value is on screen`);
+        const file = path.resolve(artefacts, `dashboard-${w}x${h}.png`);
+        await page.screenshot({ path: file });
+        console.log(`  screenshot: ${file}`);
+      }
+      await page.setViewportSize({ width: 1400, height: 1000 });
+    });
+
+    check(missing.length === 0, `no request of the page got a 404 (${missing.join(', ') || 'none'})`);
+    const icon = await fetch(srv.base + '/favicon.ico');
+    check(icon.status === 200 && (icon.headers.get('content-type') ?? '').startsWith('image/'), `GET /favicon.ico → ${icon.status} ${icon.headers.get('content-type')}`);
+    check(errors.length === 0, `no errors in the page${errors.length ? ': ' + errors.join('; ') : ''}`);
+  } finally {
+    for (const b of board) b.kill('SIGKILL');
+    await page.close();
+    await srv.stop();
+  }
+}
+
 async function badRequests() {
   console.log('bad requests get 400 with a message');
   const srv = await startServer();
@@ -362,6 +577,10 @@ async function badRequests() {
       ['/api/estimators', { estimators: [] }, 'application/json', 'at least one'],
       ['/api/estimators/param', { id: 1, key: 'nope', value: 1 }, 'application/json', 'nope'],
       ['/api/estimators/param', { id: 1, key: 'beta', value: 'x' }, 'application/json', 'value'],
+      ['/api/estimators/add', { name: 'no-such-filter' }, 'application/json', 'no-such-filter'],
+      ['/api/estimators/switch', { id: 1, name: 'madgwick', extra: 1 }, 'application/json', "unknown field 'extra'"],
+      ['/api/estimators/remove', { id: 999 }, 'application/json', 'no running estimator has id 999'],
+      ['/api/estimators/remove', { id: 1 }, 'application/json', 'at least one'],
       ['/api/recording/start', { name: '../evil' }, 'application/json', 'not a valid recording name'],
       ['/api/calibration/gyro-bias', { seconds: 1e9 }, 'application/json', 'seconds'],
       ['/api/replay', { speed: 0 }, 'application/json', 'speed'],
@@ -497,10 +716,11 @@ async function measurements(browser) {
 
 const { browser, userDir } = await launch();
 try {
-  await pageTests(browser);
-  await badRequests();
-  await stalledClients();
-  if (measure) await measurements(browser);
+  if (part('page')) await pageTests(browser);
+  if (part('views')) await viewTests(browser);
+  if (part('requests')) await badRequests();
+  if (part('clients')) await stalledClients();
+  if (measure && part('measure')) await measurements(browser);
 } catch (e) {
   failures++;
   console.log(`  FAIL ${e.stack || e}`);

@@ -61,6 +61,8 @@ std::map<std::string, StaticFile> load_page(const std::string& dir) {
     files[url] = {ss.str(), mime_type(e.path())};
   }
   files["/"] = files["/index.html"];
+  // Browsers and other tools ask for /favicon.ico whatever the page links: the page's icon answers.
+  if (files.contains("/favicon.svg") && !files.contains("/favicon.ico")) files["/favicon.ico"] = files["/favicon.svg"];
   return files;
 }
 
