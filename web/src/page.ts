@@ -7,8 +7,7 @@ import { api, type Frame, type Info, type Recordings, type Status } from './api'
 
 // A panel: a function that mounts its markup, wires its controls and returns the hooks it needs.
 export interface Panel {
-  // Every stream frame with samples, as it arrives, unless the plots are paused: keep what is needed,
-  // draw nothing.
+  // Every stream frame with samples, as it arrives, paused or not: keep what is needed, draw nothing.
   frame?(f: Frame): void;
   // The latest status: at most 10 times a second from the stream, and the replies of API calls.
   status?(s: Status): void;
@@ -76,6 +75,7 @@ export function createPage(info: Info): { page: Page; run(panels: Panel[]): Prom
   // measured) at which the oldest sample not yet drawn arrived in the pipeline; Infinity when all are drawn.
   let undrawnSince = Infinity;
   const debug: Record<string, unknown> = { perf };
+  let messageTimer: ReturnType<typeof setTimeout> | undefined;
   (window as unknown as { __imulab: unknown }).__imulab = debug;
 
   const setStatus = (s: Status) => {
@@ -106,10 +106,13 @@ export function createPage(info: Info): { page: Page; run(panels: Panel[]): Prom
       }
       el.insertAdjacentHTML('beforeend', html);
     },
+    // A confirmation fades after a few seconds; an error stays until the next message (a click hides it).
     message(text, error = false) {
       const m = $('message');
       m.textContent = text;
       m.className = error ? 'message error' : 'message';
+      clearTimeout(messageTimer);
+      if (!error) messageTimer = setTimeout(() => { if (m.textContent === text) m.textContent = ''; }, 6000);
     },
     async act(what, fn) {
       try {
@@ -148,7 +151,6 @@ export function createPage(info: Info): { page: Page; run(panels: Panel[]): Prom
     if (f.n === 0) return;
     perf.samples += f.n;
     perf.lastT = f.t[f.n - 1];
-    if (page.paused) return;
     for (const p of panels) if (p.frame) guarded('take a frame', () => p.frame!(f));
     dirty = true;
     keep(perf.handleMs, performance.now() - h0);
@@ -210,6 +212,7 @@ export function createPage(info: Info): { page: Page; run(panels: Panel[]): Prom
 
   async function run(list: Panel[]) {
     panels = list;
+    $('message').onclick = () => { $('message').textContent = ''; };
     setStatus(await api.status());
     await Promise.all([page.refreshRecordings(), ...panels.map((p) => p.start?.())]);
     connectStream();

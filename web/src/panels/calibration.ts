@@ -43,10 +43,14 @@ export function calibrationPanel(page: Page): Panel {
       chip.textContent = `${done ? '✓' : '○'} ${f}`;
       box.appendChild(chip);
     }
+    // Fit waits for enough poses, and says so: six faces alone are 6 poses, the fit needs 9.
+    const wait = c.active && !c.enough ? ` · Fit needs ≥ 9 distinct poses with every face up once: turn onto corners or edges too` : '';
     $('cal-acc-state').textContent = c.active
-      ? `${c.distinct_poses ?? 0} distinct poses · ${c.message ?? ''}${c.full ? ' · buffer full' : ''}`
+      ? `${c.distinct_poses ?? 0} distinct poses · ${c.message ?? ''}${c.full ? ' · buffer full' : ''}${wait}`
       : '';
-    $<HTMLButtonElement>('cal-acc-fit').disabled = !(c.active && c.enough);
+    const fit = $<HTMLButtonElement>('cal-acc-fit');
+    fit.disabled = !(c.active && c.enough);
+    fit.title = fit.disabled ? (c.active ? 'needs ≥ 9 distinct poses, every face up once' : 'start the guided calibration first') : '';
     $<HTMLButtonElement>('cal-acc-cancel').disabled = !c.active;
     $<HTMLButtonElement>('cal-acc-start').disabled = c.active;
     (window as unknown as { __calibration: Coverage }).__calibration = c;
@@ -97,6 +101,11 @@ export function calibrationPanel(page: Page): Panel {
   };
   $('cal-save').onclick = async () => {
     const name = $<HTMLInputElement>('cal-name').value.trim();
+    const taken = [...$<HTMLSelectElement>('cal-load-name').options].some((o) => o.value === name);
+    if (taken && !window.confirm(`A calibration named '${name}' is saved already. Replace it?`)) {
+      page.message(`not saved: '${name}' exists (choose another name, or confirm to replace it)`, true);
+      return;
+    }
     const r = await page.act(`save ${name}`, () => api.calSave(name));
     if (r) { page.message(`saved calibration ${r.saved}`); await refreshCalibrations(); }
   };
@@ -104,6 +113,13 @@ export function calibrationPanel(page: Page): Panel {
     const name = $<HTMLSelectElement>('cal-load-name').value;
     if (!name) { page.message('no saved calibration to load', true); return; }
     void page.act(`load ${name}`, () => api.calLoad(name));
+  };
+
+  $('cal-download').onclick = (ev) => {
+    if (page.status && !page.status.calibration) {
+      ev.preventDefault();
+      page.message('no calibration is applied: nothing to download (fit, hold still, or load one first)', true);
+    }
   };
 
   return {

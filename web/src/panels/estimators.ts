@@ -1,5 +1,6 @@
 // The running estimators: choose, add, remove, and every parameter as a slider and a number, applied
-// live (the server changes it through the estimator's setter: no restart, no jump).
+// live (the server changes it through the estimator's setter: no restart, no jump). Adding, switching or
+// removing one leaves the others running: their states, ids, tuned parameters and plotted history stay.
 import { api, type ParamDesc, type Status } from '../api';
 import { $, type Page, type Panel } from '../page';
 
@@ -114,9 +115,9 @@ export function estimatorsPanel(page: Page): Panel {
       for (const d of info.estimators) sel.add(new Option(d.name, d.name, false, d.name === e.name));
       sel.title = desc?.summary ?? '';
       sel.onchange = async () => {
-        const list = st.estimators.map((x) => (x.id === e.id ? { name: sel.value } : { name: x.name, params: x.params }));
-        const r = await page.act(`estimator ${sel.value}`, () => api.setEstimators(list));
+        const r = await page.act(`${e.name}#${e.id} → ${sel.value}`, () => api.switchEstimator(e.id, sel.value));
         if (r) page.setStatus(r);
+        else sel.value = e.name;
       };
       head.appendChild(sel);
       if (st.estimators.length > 1) {
@@ -124,8 +125,7 @@ export function estimatorsPanel(page: Page): Panel {
         rm.textContent = '✕';
         rm.title = 'remove';
         rm.onclick = async () => {
-          const list = st.estimators.filter((x) => x.id !== e.id).map((x) => ({ name: x.name, params: x.params }));
-          const r = await page.act('remove estimator', () => api.setEstimators(list));
+          const r = await page.act(`remove ${e.name}#${e.id}`, () => api.removeEstimator(e.id));
           if (r) page.setStatus(r);
         };
         head.appendChild(rm);
@@ -139,10 +139,7 @@ export function estimatorsPanel(page: Page): Panel {
   const add = $<HTMLSelectElement>('est-add');
   for (const d of info.estimators) add.add(new Option(d.name, d.name));
   $('est-add-btn').onclick = async () => {
-    const st = await api.status();
-    const list = st.estimators.map((x) => ({ name: x.name, params: x.params }));
-    list.push({ name: add.value, params: {} });
-    const r = await page.act(`add ${add.value}`, () => api.setEstimators(list));
+    const r = await page.act(`add ${add.value}`, () => api.addEstimator(add.value));
     if (r) page.setStatus(r);
   };
 

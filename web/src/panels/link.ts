@@ -12,11 +12,15 @@ export function linkPanel(page: Page): Panel {
         el.className = 'link bad';
         return;
       }
-      el.textContent = `${s.source.kind} · ${s.rate_hz.toFixed(0)} Hz · ${s.samples} samples · gaps ${s.sequence_gaps} (lost ${s.lost_samples}` +
+      // A source that sends nothing is not healthy: the line says so, and since when.
+      const idle = s.source.idle_s >= 1 ? `${s.source.idle_s.toFixed(0)} s` : '';
+      const state = s.source.link_lost ? `board lost, reconnecting… no data for ${idle || 'a moment'}`
+        : idle ? `no data for ${idle}` : `${s.rate_hz.toFixed(0)} Hz`;
+      el.textContent = `${s.source.kind} · ${state} · ${s.samples} samples · gaps ${s.sequence_gaps} (lost ${s.lost_samples}` +
         (s.dropped_backlog ? `, ${s.dropped_backlog} dropped: processing behind` : '') + `) · ` +
         `CRC errors ${s.wire.crc_errors} · dropped bytes ${s.wire.dropped_bytes} · clients ${s.stream.clients}` +
         (s.recording.active ? ` · ● REC ${s.recording.rows}` : '');
-      el.className = s.sequence_gaps || s.wire.crc_errors ? 'link warn' : 'link ok';
+      el.className = s.source.link_lost || idle ? 'link bad' : s.sequence_gaps || s.wire.crc_errors ? 'link warn' : 'link ok';
     },
     lost() {
       el.textContent = 'stream lost: reconnecting…';

@@ -1,43 +1,97 @@
 // The live plots (uPlot): accelerometer, gyroscope (°/s), roll/pitch/yaw of every running estimator
-// with the reference dashed, temperature; pause, the time window, drag to zoom, double-click to reset.
+// with the reference dashed, temperature.
+//
+// Live, every plot follows the same time window. Pause, or a drag on any plot (a zoom), holds every
+// plot on the same time range while the samples go on being kept, so nothing is lost: Live (or a
+// double-click) goes back to following the stream with the held time filled in. A line breaks where
+// samples are missing (a gap in time) and where an angle wraps at ±180°, never bridging either.
 import uPlot from 'uplot';
 import 'uplot/dist/uPlot.min.css';
-import type { Column, Frame } from '../api';
+import type { Column, Frame, Status } from '../api';
 import { $, type Page, type Panel } from '../page';
 
 const RAD2DEG = 180 / Math.PI;
-const COLORS = ['#d62728', '#2ca02c', '#1f77b4', '#ff7f0e', '#9467bd', '#8c564b', '#e377c2', '#17becf'];
+const AXES = ['x', 'y', 'z'];
+const AXIS_COLORS = ['#d62728', '#2ca02c', '#1f77b4'];
+const TRUTH_COLORS = ['#111111', '#555555', '#999999'];  // dashed
+// While held, the samples of this much time beyond the window are kept (then the oldest go).
+const HOLD_KEEP_S = 120;
 
-// A time window of columns, trimmed as it grows.
-class Window {
+// Estimator k's roll, pitch and yaw: one hue per estimator (golden-angle steps apart), three
+// lightnesses for the three angles, so no two series of the angle plot share a colour.
+export function angleColor(k: number, angle: number): string {
+  const hue = Math.round((12 + k * 137.508) % 360);
+  return `hsl(${hue}, 75%, ${[34, 48, 62][angle]}%)`;
+}
+
+// A time window of columns, trimmed as it grows. A step longer than 3 typical steps (a gap) and, in a
+// column of angles, a jump of more than 180° between two samples (a wrap at ±180°) get a row of their
+// own between the two samples, with null where the line must break (every column for a gap, the
+// wrapping column for a wrap; the others carry their midpoint there).
+export class Window {
   t: number[] = [];
   cols: (number | null)[][];
-  constructor(n: number) { this.cols = Array.from({ length: n }, () => []); }
+  private step = NaN;  // s, the typical sample step (a running mean of the steps that were not gaps)
+  constructor(n: number, private readonly wraps = false) { this.cols = Array.from({ length: n }, () => []); }
   push(t: number[], cols: Column[]) {
-    for (let i = 0; i < t.length; i++) this.t.push(t[i]);
-    for (let c = 0; c < this.cols.length; c++) {
-      const src = cols[c];
-      const dst = this.cols[c];
-      for (let i = 0; i < t.length; i++) dst.push(src ? src[i] ?? null : null);
+    for (let i = 0; i < t.length; i++) {
+      const n = this.t.length;
+      const last = n ? this.t[n - 1] : NaN;
+      const dt = t[i] - last;
+      if (dt > 0) {
+        const gap = dt > 3 * this.step;
+        let wrap = false;
+        if (this.wraps && !gap) {
+          for (let c = 0; c < this.cols.length && !wrap; c++) {
+            const a = this.cols[c][n - 1], b = cols[c]?.[i];
+            wrap = a != null && b != null && Math.abs(b - a) > 180;
+          }
+        }
+        if (gap || wrap) {
+          this.t.push(last + dt / 2);
+          for (let c = 0; c < this.cols.length; c++) {
+            const a = this.cols[c][n - 1], b = cols[c]?.[i] ?? null;
+            const breaks = gap || a == null || b == null || Math.abs(b - a) > 180;
+            this.cols[c].push(breaks ? null : (a + b) / 2);
+          }
+        }
+        if (!gap) this.step = Number.isFinite(this.step) ? 0.95 * this.step + 0.05 * dt : dt;
+      }
+      this.t.push(t[i]);
+      for (let c = 0; c < this.cols.length; c++) this.cols[c].push(cols[c]?.[i] ?? null);
     }
   }
   trim(seconds: number) {
     if (!this.t.length) return;
-    const cut = this.t[this.t.length - 1] - seconds;
-    let k = 0;
-    while (k < this.t.length && this.t[k] < cut) k++;
+    const k = this.index(this.t[this.t.length - 1] - seconds);
     if (k > 0 && (k > 2048 || k > this.t.length / 4)) {
       this.t.splice(0, k);
       for (const c of this.cols) c.splice(0, k);
     }
   }
-  clear() { this.t = []; for (const c of this.cols) c.length = 0; }
+  clear() { this.t = []; for (const c of this.cols) c.length = 0; this.step = NaN; }
+  // The first index at or after time `from` (binary search: a held window is long).
+  index(from: number): number {
+    let lo = 0, hi = this.t.length;
+    while (lo < hi) { const m = (lo + hi) >> 1; if (this.t[m] < from) lo = m + 1; else hi = m; }
+    return lo;
+  }
+  // The columns of another window, by label, for a plot rebuilt with other series: the running
+  // estimators keep their history, a new one starts empty.
+  adopt(old: Window, oldLabels: string[], labels: string[]) {
+    this.t = old.t.slice();
+    this.step = old.step;
+    this.cols = labels.map((l) => {
+      const j = oldLabels.indexOf(l);
+      return j >= 0 ? old.cols[j].slice() : new Array<number | null>(this.t.length).fill(null);
+    });
+  }
   data(): uPlot.AlignedData { return [this.t, ...this.cols] as unknown as uPlot.AlignedData; }
   // At most ~2 points per pixel column: each bucket of samples becomes its first and last time with
-  // the bucket's min and max of every column (the envelope a plot of all points would show).
+  // the bucket's min and max of every column (the envelope a plot of all points would show); a bucket
+  // in which a column breaks (a null) breaks there too.
   view(from: number, pixels: number): uPlot.AlignedData {
-    let i0 = 0;
-    while (i0 < this.t.length && this.t[i0] < from) i0++;
+    const i0 = this.index(from);
     const n = this.t.length - i0;
     const buckets = Math.max(1, Math.floor(pixels));
     if (n <= 2 * buckets) {
@@ -52,20 +106,25 @@ class Window {
       t.push(this.t[a], this.t[e - 1]);
       for (let c = 0; c < this.cols.length; c++) {
         const src = this.cols[c];
-        let lo = Infinity, hi = -Infinity;
-        for (let i = a; i < e; i++) { const v = src[i]; if (v != null) { if (v < lo) lo = v; if (v > hi) hi = v; } }
-        cols[c].push(isFinite(lo) ? lo : null, isFinite(hi) ? hi : null);
+        let lo = Infinity, hi = -Infinity, broken = false;
+        for (let i = a; i < e; i++) {
+          const v = src[i];
+          if (v == null) broken = true;
+          else { if (v < lo) lo = v; if (v > hi) hi = v; }
+        }
+        if (broken || !isFinite(lo)) cols[c].push(null, null);
+        else cols[c].push(lo, hi);
       }
     }
     return [t, ...cols] as unknown as uPlot.AlignedData;
   }
 }
 
-interface Plot { u: uPlot; w: Window; el: HTMLElement }
+interface Plot { u: uPlot; w: Window; el: HTMLElement; labels: string[] }
 
 const MARKUP = `
   <div class="toolbar">
-    <button id="pause">Pause</button>
+    <button id="pause" title="space">Pause</button>
     <label>window
       <select id="window">
         <option value="2">2 s</option>
@@ -74,9 +133,9 @@ const MARKUP = `
         <option value="30">30 s</option>
       </select>
     </label>
-    <span class="muted">drag on a plot to zoom, double-click to reset</span>
+    <span id="plot-state" class="muted">drag on a plot to zoom every plot, double-click to go back live</span>
   </div>
-  <div class="grid">
+  <div class="grid" id="plot-grid">
     <div class="plot" id="plot-acc"></div>
     <div class="plot" id="plot-gyr"></div>
     <div class="plot" id="plot-angle"></div>
@@ -86,15 +145,23 @@ const MARKUP = `
 export function plotsPanel(page: Page): Panel {
   page.mount('content', MARKUP);
   let windowS = 10;
-  let zoomed = false;
-  let angleKey = '';  // the estimator set the angle plot was built for
+  let zoom: { min: number; max: number } | null = null;  // the held time range of a zoom
+  let angleKey = '';   // the estimator set the angle plot was built for
+  let sourceKey = '';  // the source the plots show
+  let stale = false;
   const plots: Record<string, Plot> = {};
+  const held = () => page.paused || zoom !== null;
   page.expose('plots', () => plots);
+  page.expose('plotZoom', () => zoom);
 
-  function makePlot(el: HTMLElement, title: string, unit: string, labels: string[], dashed: boolean[] = []): Plot {
-    const series: uPlot.Series[] = [{ label: 't (s)', value: (_u, v) => (v == null ? '' : v.toFixed(2)) }];
+  const dark = matchMedia('(prefers-color-scheme: dark)').matches;
+  const axisColors = dark ? { stroke: '#ccd', grid: { stroke: '#2c3540' }, ticks: { stroke: '#2c3540' } } : {};
+
+  function makePlot(el: HTMLElement, title: string, unit: string, labels: string[], colors: string[], dashed: boolean[] = [],
+    w = new Window(labels.length)): Plot {
+    const series: uPlot.Series[] = [{ label: 't (s)', value: (_u, v) => (v == null ? '' : v.toFixed(3)) }];
     labels.forEach((l, i) =>
-      series.push({ label: l, stroke: COLORS[i % COLORS.length], width: 1, dash: dashed[i] ? [6, 4] : undefined,
+      series.push({ label: l, stroke: colors[i], width: 1, dash: dashed[i] ? [6, 4] : undefined,
         value: (_u, v) => (v == null ? '—' : v.toFixed(3)) }),
     );
     const opts: uPlot.Options = {
@@ -103,38 +170,101 @@ export function plotsPanel(page: Page): Panel {
       height: 210,
       scales: { x: { time: false } },
       series,
-      axes: [{ label: 't (s)' }, { label: unit, size: 60 }],
-      cursor: { drag: { x: true, y: false } },
+      axes: [{ label: 't (s)', ...axisColors }, { label: unit, size: 60, ...axisColors }],
+      // The cursor and its value readout follow the mouse on every plot at once.
+      // A drag zooms through zoomTo (every plot at once), not uPlot's own zoom of one plot.
+      cursor: { drag: { x: true, y: false, setScale: false }, sync: { key: 'imulab-time' } },
       legend: { live: true },
-      hooks: { setSelect: [() => { zoomed = true; }] },
     };
-    const w = new Window(labels.length);
     const u = new uPlot(opts, w.data(), el);
+    u.over.addEventListener('mousedown', () => { dragFrom = u; });
     new ResizeObserver(() => u.setSize({ width: el.clientWidth, height: 210 })).observe(el);
-    return { u, w, el };
+    return { u, w, el, labels };
+  }
+
+  // A drag on one plot: every plot shows the chosen time range, from all the samples kept. The range is
+  // read once, at the release, from the plot the drag began on (the synced cursor draws the same
+  // selection on the others, and uPlot reports a selection at each redraw too); the plots stand still
+  // while the mouse drags, so the range is the one under the selection box.
+  let dragFrom: uPlot | null = null;
+  document.addEventListener('mouseup', () => {  // capture: before uPlot's own release handler
+    const u = dragFrom;
+    dragFrom = null;
+    if (u) zoomTo(u);
+  }, true);
+  function zoomTo(u: uPlot) {
+    if (u.select.width < 2) return;
+    const min = u.posToVal(u.select.left, 'x'), max = u.posToVal(u.select.left + u.select.width, 'x');
+    for (const p of Object.values(plots)) p.u.setSelect({ left: 0, top: 0, width: 0, height: 0 }, false);
+    if (!(max > min)) return;
+    zoom = { min, max };
+    for (const p of Object.values(plots)) {
+      p.u.batch(() => {
+        p.u.setData(p.w.data(), false);
+        p.u.setScale('x', { min, max });
+      });
+    }
+    showState();
+  }
+
+  function live() {
+    zoom = null;
+    page.paused = false;
+    showState();
+    page.redraw();
+  }
+
+  function showState() {
+    $('pause').textContent = held() ? 'Live' : 'Pause';
+    $('plot-state').textContent = zoom
+      ? `held on ${zoom.min.toFixed(2)}–${zoom.max.toFixed(2)} s (samples are kept): double-click or Live to follow the stream`
+      : page.paused
+        ? 'paused (samples are kept): Live to follow the stream'
+        : 'drag on a plot to zoom every plot, double-click to go back live';
   }
 
   function ensureAnglePlot(f: Frame) {
-    const labels: string[] = [], dashed: boolean[] = [];
-    for (const e of f.est) for (const a of ['roll', 'pitch', 'yaw']) { labels.push(`${e.name}#${e.id} ${a}`); dashed.push(false); }
-    if (f.truth) for (const a of ['roll', 'pitch', 'yaw']) { labels.push(`truth ${a}`); dashed.push(true); }
+    const labels: string[] = [], dashed: boolean[] = [], colors: string[] = [];
+    f.est.forEach((e, k) => ['roll', 'pitch', 'yaw'].forEach((a, i) => {
+      labels.push(`${e.name}#${e.id} ${a}`); dashed.push(false); colors.push(angleColor(k, i));
+    }));
+    if (f.truth) ['roll', 'pitch', 'yaw'].forEach((a, i) => { labels.push(`truth ${a}`); dashed.push(true); colors.push(TRUTH_COLORS[i]); });
     const key = labels.join('|');
     if (key === angleKey) return;
     angleKey = key;
     const el = $('plot-angle');
-    if (plots.angle) plots.angle.u.destroy();
+    const w = new Window(labels.length, true);
+    if (plots.angle) {
+      w.adopt(plots.angle.w, plots.angle.labels, labels);
+      plots.angle.u.destroy();
+    }
     el.innerHTML = '';
-    plots.angle = makePlot(el, 'roll / pitch / yaw', '°', labels, dashed);
+    plots.angle = makePlot(el, 'roll / pitch / yaw', '°', labels, colors, dashed, w);
+    if (zoom) plots.angle.u.setScale('x', zoom);
   }
 
-  plots.acc = makePlot($('plot-acc'), 'accelerometer', 'm/s²', ['x', 'y', 'z']);
-  plots.gyr = makePlot($('plot-gyr'), 'gyroscope', '°/s', ['x', 'y', 'z']);
-  plots.temp = makePlot($('plot-temp'), 'temperature', '°C', ['die']);
-  document.querySelector('.grid')!.addEventListener('dblclick', () => { zoomed = false; page.redraw(); });
+  function clearAll() {
+    for (const p of Object.values(plots)) { p.w.clear(); p.u.setData(p.w.data()); }
+    zoom = null;
+    showState();
+  }
+
+  plots.acc = makePlot($('plot-acc'), 'accelerometer', 'm/s²', AXES, AXIS_COLORS);
+  plots.gyr = makePlot($('plot-gyr'), 'gyroscope', '°/s', AXES, AXIS_COLORS);
+  plots.temp = makePlot($('plot-temp'), 'temperature', '°C', ['die'], [AXIS_COLORS[0]]);
+  $('plot-grid').addEventListener('dblclick', live);
   $('pause').onclick = () => {
-    page.paused = !page.paused;
-    $('pause').textContent = page.paused ? 'Resume' : 'Pause';
+    if (held()) { live(); return; }
+    page.paused = true;
+    showState();
   };
+  // Space pauses and resumes, unless a box or a list has the keyboard.
+  document.addEventListener('keydown', (ev) => {
+    if (ev.key !== ' ' || ev.ctrlKey || ev.metaKey || ev.altKey) return;
+    if ((ev.target as HTMLElement).closest('input, select, textarea, button')) return;
+    ev.preventDefault();
+    $('pause').click();
+  });
   const win = $<HTMLSelectElement>('window');
   win.onchange = () => { windowS = Number(win.value); page.redraw(); };
 
@@ -142,7 +272,7 @@ export function plotsPanel(page: Page): Panel {
     frame(f: Frame) {
       const t = f.t;
       const last = plots.acc.w.t.length ? plots.acc.w.t[plots.acc.w.t.length - 1] : -Infinity;
-      if (t[0] < last) { for (const p of Object.values(plots)) p.w.clear(); }  // a new source: time restarted
+      if (t[0] < last) clearAll();  // time restarted: a new source, a replay looping
       plots.acc.w.push(t, f.acc);
       plots.gyr.w.push(t, f.gyr.map((c) => c.map((v) => (v == null ? null : v * RAD2DEG))));
       plots.temp.w.push(t, [f.temp]);
@@ -151,23 +281,39 @@ export function plotsPanel(page: Page): Panel {
       for (const e of f.est) cols.push(e.roll, e.pitch, e.yaw);
       if (f.truth) cols.push(f.truth.roll, f.truth.pitch, f.truth.yaw);
       plots.angle.w.push(t, cols);
-      for (const p of Object.values(plots)) p.w.trim(windowS);
+      const keep = held() ? windowS + HOLD_KEEP_S : windowS;
+      for (const p of Object.values(plots)) p.w.trim(keep);
+    },
+    status(s: Status) {
+      // Another source: its plots start empty, not under the last one's lines.
+      const key = `${s.source.kind}|${s.source.description}`;
+      if (key !== sourceKey) {
+        if (sourceKey) clearAll();
+        sourceKey = key;
+      }
+      // Nothing arriving: the plots say since when, and what they show is marked as old.
+      const nowStale = s.source.running && s.source.idle_s >= 1;
+      if (nowStale !== stale) {
+        stale = nowStale;
+        $('plot-grid').classList.toggle('stale', stale);
+        $('live').classList.toggle('stale', stale);  // the numbers and the 3-D view are as old
+      }
+      if (stale) $('plot-grid').dataset.stale = s.source.link_lost
+        ? `board lost, reconnecting… no data for ${s.source.idle_s.toFixed(0)} s`
+        : `no data for ${s.source.idle_s.toFixed(0)} s`;
     },
     draw() {
+      if (zoom || dragFrom) return;  // held on a time range, or a zoom being chosen: the plots stand still
       for (const p of Object.values(plots)) {
         const n = p.w.t.length;
         if (!n) continue;
         // batch(): one synchronous redraw for the data and the scale together (timed by the page).
         p.u.batch(() => {
-          if (zoomed) {
-            p.u.setData(p.w.data(), false);
-          } else {
-            p.u.setData(p.w.view(p.w.t[n - 1] - windowS, p.u.bbox.width / devicePixelRatio), false);
-            // One sample (a plot just rebuilt, a slow source) is a window that fills: uPlot cannot draw an
-            // x range of zero width.
-            const max = p.w.t[n - 1];
-            p.u.setScale('x', { min: n > 1 ? Math.max(p.w.t[0], max - windowS) : max - windowS, max });
-          }
+          p.u.setData(p.w.view(p.w.t[n - 1] - windowS, p.u.bbox.width / devicePixelRatio), false);
+          // One sample (a plot just rebuilt, a slow source) is a window that fills: uPlot cannot draw an
+          // x range of zero width.
+          const max = p.w.t[n - 1];
+          p.u.setScale('x', { min: n > 1 ? Math.max(p.w.t[0], max - windowS) : max - windowS, max });
         });
       }
     },

@@ -8,7 +8,7 @@ const MARKUP = `
   </label>
   <label>speed <input id="replay-speed" type="number" min="0.01" max="1000" step="0.1" value="1" />×</label>
   <button id="replay-start">Replay</button>
-  <button id="replay-pause">Pause</button>
+  <button id="replay-pause" disabled>Pause replay</button>
   <div id="replay-pos" class="muted"></div>`;
 
 export function replayPanel(page: Page): Panel {
@@ -20,7 +20,8 @@ export function replayPanel(page: Page): Panel {
     const st = await api.status();
     if (!st.replay) { page.message('the source is not a replay', true); return; }
     const paused = st.replay.paused;
-    await page.act(paused ? 'play' : 'pause', () => api.replayControl({ paused: !paused }));
+    const r = await page.act(paused ? 'play' : 'pause', () => api.replayControl({ paused: !paused }));
+    if (r) page.setStatus(r);
   };
   speed.onchange = async () => {
     const st = await api.status();
@@ -34,6 +35,10 @@ export function replayPanel(page: Page): Panel {
     },
     status(s: Status) {
       const r = s.replay;
+      // The button says what it will do, and is there only for a replay (the plots' Pause holds the view).
+      const btn = $<HTMLButtonElement>('replay-pause');
+      btn.disabled = !r;
+      btn.textContent = r?.paused ? 'Play replay' : 'Pause replay';
       $('replay-pos').textContent = r
         ? `${r.paused ? 'paused' : 'playing'} at ${r.speed}× — ${r.position_s.toFixed(1)} / ${r.duration_s.toFixed(1)} s`
         : '';

@@ -79,28 +79,32 @@ class BoardView {
   }
 
   // q = [w, x, y, z], q_earth_sensor (Hamilton, ENU).
+  get truthShown() { return this.truth.visible; }
+
   set(q: number[] | undefined, truth: number[] | undefined) {
     if (!this.renderer) return;
     if (q) this.board.quaternion.set(q[1], q[2], q[3], q[0]);
-    if (truth) {
-      this.truth.visible = true;
-      this.truth.quaternion.set(truth[1], truth[2], truth[3], truth[0]);
-    }
+    this.truth.visible = truth !== undefined;  // a source without a reference shows none
+    if (truth) this.truth.quaternion.set(truth[1], truth[2], truth[3], truth[0]);
     this.renderer.render(this.scene, this.camera);
   }
 }
 
 export function view3dPanel(page: Page): Panel {
-  page.mount('bottom', '<div id="view3d"></div>');
+  page.mount('bottom', '<div id="view3d-box"><div id="view3d"></div><div id="view3d-legend" class="legend3d"></div></div>');
   const board = new BoardView($('view3d'));
+  const legend = $('view3d-legend');
   let lastDraw = 0;  // performance.now() of the last draw (ms)
-  page.expose('board3d', () => ({ ok: board.ok, antialiased: board.antialiased }));
+  let said = '';
+  page.expose('board3d', () => ({ ok: board.ok, antialiased: board.antialiased, truthShown: board.truthShown }));
   return {
     draw(now: number, f: Frame) {
       // (4 ms early is on time: animation frames come every ~16.7 ms.)
       if (!board.antialiased && now - lastDraw < BOARD_PERIOD_SOFTWARE_MS - 4) return;
       lastDraw = now;
       board.set(f.est[0]?.q, f.truth?.q);
+      const text = `solid: ${f.est[0] ? `${f.est[0].name}#${f.est[0].id}` : 'no estimator'}` + (f.truth ? ' · wireframe: the reference' : '');
+      if (text !== said) { said = text; legend.textContent = text; }
     },
   };
 }
