@@ -12,6 +12,7 @@ import { plotsPanel } from './panels/plots';
 import { recordingPanel } from './panels/recording';
 import { replayPanel } from './panels/replay';
 import { sourcePanel } from './panels/source';
+import { spectrumPanel } from './panels/spectrum';
 import { view3dPanel } from './panels/view3d';
 
 function wireTabs() {
@@ -29,6 +30,7 @@ async function main() {
   await run([
     linkPanel(page),
     plotsPanel(page),
+    spectrumPanel(page),
     numbersPanel(page),
     view3dPanel(page),
     sourcePanel(page),

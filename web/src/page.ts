@@ -45,6 +45,20 @@ export interface Page {
   redraw(): void;
   // A value for the browser tests and measurements (window.__imulab.NAME).
   expose(name: string, get: () => unknown): void;
+  // The page's own settings (plot window, units, open views), kept across reloads in this browser.
+  pref<T>(key: string, fallback: T): T;
+  setPref(key: string, value: unknown): void;
+}
+
+const PREFS_KEY = 'imulab.prefs';
+
+function loadPrefs(): Record<string, unknown> {
+  try {
+    const v = JSON.parse(localStorage.getItem(PREFS_KEY) ?? '{}') as unknown;
+    return v && typeof v === 'object' ? (v as Record<string, unknown>) : {};
+  } catch {
+    return {};  // unreadable or refused storage: the defaults
+  }
 }
 
 export const $ = <T extends HTMLElement = HTMLElement>(id: string) => document.getElementById(id) as T;
@@ -76,6 +90,7 @@ export function createPage(info: Info): { page: Page; run(panels: Panel[]): Prom
   let undrawnSince = Infinity;
   const debug: Record<string, unknown> = { perf };
   let messageTimer: ReturnType<typeof setTimeout> | undefined;
+  const prefs = loadPrefs();
   (window as unknown as { __imulab: unknown }).__imulab = debug;
 
   const setStatus = (s: Status) => {
@@ -132,6 +147,15 @@ export function createPage(info: Info): { page: Page; run(panels: Panel[]): Prom
     },
     redraw() { dirty = true; },
     expose(name, get) { Object.defineProperty(debug, name, { get, enumerable: true }); },
+    // A stored value of another type than the default's (an older page's, edited by hand) is ignored.
+    pref<T>(key: string, fallback: T): T {
+      const v = prefs[key];
+      return v !== undefined && typeof v === typeof fallback ? (v as T) : fallback;
+    },
+    setPref(key, value) {
+      prefs[key] = value;
+      try { localStorage.setItem(PREFS_KEY, JSON.stringify(prefs)); } catch { /* storage refused: this session only */ }
+    },
   };
   page.expose('status', () => status);
   page.expose('last', () => lastFrame);

@@ -521,6 +521,37 @@ async function viewTests(browser) {
       check(link.includes('board lost, reconnecting') && !/\b(1\d\d|200) Hz/.test(link), `the link line: "${link}"`);
     });
 
+    await section('the spectrum reads the simulated chip\'s noise density; the page keeps its settings across a reload', async () => {
+      // The mpu6050 model's white noise: 0.005 °/s/√Hz and 400 µg/√Hz (datasheet, one-sided), on a board
+      // at rest, 200 Hz (its low-pass filter is off: 256 Hz is above the Nyquist rate), 4× real time.
+      // The scenario's 10 s are 2000 samples in 15 Welch segments: the median over the 39 bins of
+      // 10–40 Hz is within ~3 % (one standard deviation) of the density; ±15 % allowed.
+      await page.check('#spectrum-open');
+      await page.selectOption('#spectrum-channel', 'gyr x');
+      await post(srv.base, '/api/source', { kind: 'sim', scenario: 'static-tilt', rate_hz: 200, speed: 4 });
+      await page.waitForFunction(() => window.__imulab.last.status.source.description.includes('static-tilt'), null, { timeout: 5000 });
+      await page.waitForFunction(() => window.__imulab.spectrum.samples >= 1990, null, { timeout: 10000 });
+      await sleep(700);
+      const g = await page.evaluate(() => window.__imulab.spectrum);
+      check(Math.abs(g.density / 0.005 - 1) < 0.15, `gyro x noise density ${g.density.toPrecision(3)} ${g.unit} at ${g.fs.toFixed(1)} Hz (model 0.005, ±15 %)`);
+      await page.selectOption('#spectrum-channel', 'acc x');
+      await sleep(800);
+      const a = await page.evaluate(() => window.__imulab.spectrum);
+      const ug = (a.density / 9.80665) * 1e6;
+      check(Math.abs(ug / 400 - 1) < 0.15, `accelerometer x noise density ${ug.toFixed(0)} µg/√Hz (model 400, ±15 %)`);
+      check(Math.abs(a.fs - 200) < 2, `the spectrum's rate from the sample times: ${a.fs.toFixed(2)} Hz`);
+      await shot(page, 'dashboard-spectrum');
+      await page.selectOption('#window', '5');
+      await post(srv.base, '/api/source', { kind: 'sim', rate_hz: 200 });
+      await page.reload();
+      await page.waitForFunction(() => window.__imulab && window.__imulab.perf.samples > 10, null, { timeout: 15000 });
+      const kept = await page.evaluate(() => ({ open: document.getElementById('spectrum-open').checked,
+        channel: document.getElementById('spectrum-channel').value, window: document.getElementById('window').value }));
+      check(kept.open && kept.channel === 'acc x' && kept.window === '5', `after a reload the spectrum is open on acc x and the window is 5 s (${JSON.stringify(kept)})`);
+      await page.uncheck('#spectrum-open');
+      await page.selectOption('#window', '10');
+    });
+
     await section('the layout: nothing off-screen at a laptop\'s, a desktop\'s and a phone\'s size', async () => {
       await post(srv.base, '/api/source', { kind: 'sim', rate_hz: 200 });
       for (const [w, h] of [[1920, 1080], [1400, 1000], [1280, 720], [390, 844]]) {
@@ -663,11 +694,13 @@ async function stalledClients() {
 // full 10 s window. The page's start (its first second: code compiled, shaders built, layout) is not
 // steady state and is left out of the latency: its worst frame is printed beside the figures.
 async function measurements(browser) {
-  console.log('measurements at 1 kHz: server CPU, page fps with four 10 s plots, latency');
+  console.log('measurements at 1 kHz: server CPU, page fps with four 10 s plots, two estimators and the spectrum, latency');
   const srv = await startServer(['--rate', '1000']);
   const page = await browser.newPage({ viewport: { width: 1400, height: 1000 } });
   try {
+    await post(srv.base, '/api/estimators/add', { name: 'madgwick' });
     await page.goto(srv.base + '/');
+    await page.check('#spectrum-open');
     await page.waitForFunction(() => window.__imulab && window.__imulab.perf.lastT > 11, null, { timeout: 30000 });
     const startMax = await page.evaluate(() => Math.max(...window.__imulab.perf.latencyMs));
     const ticks = 100;  // USER_HZ: /proc/PID/stat counts CPU time in 1/100 s
@@ -690,7 +723,7 @@ async function measurements(browser) {
         drawn_latency_ms_median: r1(q(s.drawn, 0.5)), drawn_latency_ms_p95: r1(q(s.drawn, 0.95)),
         start_latency_ms_max: r1(startMax), webgl_antialiased: s.board?.antialiased ?? null };
     };
-    const ok = (f) => f.server_cpu_percent_of_one_core <= 10 && f.page_fps >= 30 && f.points_per_plot >= 9900 && f.latency_ms_p95 <= 100;
+    const ok = (f) => f.server_cpu_percent_of_one_core <= 10 && f.page_fps >= 50 && f.points_per_plot >= 9900 && f.latency_ms_p95 <= 50;
     // A machine loaded beyond its cores can keep Chromium off the CPU for most of a second, enough for
     // 5 % of the 10 s; then the measurement is taken once more (both are printed and written).
     const figs = [await once()];
@@ -703,9 +736,9 @@ async function measurements(browser) {
     writeFileSync(path.resolve(artefacts, 'measurements.json'), JSON.stringify(figs, null, 2));
     const fig = figs[figs.length - 1];
     target(fig.server_cpu_percent_of_one_core <= 10, `server CPU ${fig.server_cpu_percent_of_one_core} % of one core at 1 kHz with a page connected (≤ 10 %)`);
-    target(fig.page_fps >= 30, `page ${fig.page_fps} frames/s with four plots of a 10 s window (≥ 30)`);
+    target(fig.page_fps >= 50, `page ${fig.page_fps} frames/s with four plots of a 10 s window, two estimators and the spectrum (≥ 50)`);
     check(fig.points_per_plot >= 9900, `the plots hold a 10 s window at 1 kHz (${fig.points_per_plot} samples)`);
-    target(fig.latency_ms_p95 <= 100, `95 % of frames reach the page within ${fig.latency_ms_p95} ms of their oldest sample's arrival (≤ 100 ms)`);
+    target(fig.latency_ms_p95 <= 50, `95 % of frames reach the page within ${fig.latency_ms_p95} ms of their oldest sample's arrival (≤ 50 ms)`);
     console.log(`  (drawn: 95 % of samples are on a plot within ${fig.drawn_latency_ms_p95} ms; at the page's start the worst frame took ${fig.start_latency_ms_max} ms)`);
     await shot(page, 'dashboard-1khz');
   } finally {

@@ -144,7 +144,7 @@ const MARKUP = `
 
 export function plotsPanel(page: Page): Panel {
   page.mount('content', MARKUP);
-  let windowS = 10;
+  let windowS = page.pref('plots.window', 10);
   let zoom: { min: number; max: number } | null = null;  // the held time range of a zoom
   let angleKey = '';   // the estimator set the angle plot was built for
   let sourceKey = '';  // the source the plots show
@@ -266,7 +266,9 @@ export function plotsPanel(page: Page): Panel {
     $('pause').click();
   });
   const win = $<HTMLSelectElement>('window');
-  win.onchange = () => { windowS = Number(win.value); page.redraw(); };
+  if ([...win.options].some((o) => Number(o.value) === windowS)) win.value = String(windowS);
+  else windowS = 10;
+  win.onchange = () => { windowS = Number(win.value); page.setPref('plots.window', windowS); page.redraw(); };
 
   return {
     frame(f: Frame) {
@@ -285,9 +287,10 @@ export function plotsPanel(page: Page): Panel {
       for (const p of Object.values(plots)) p.w.trim(keep);
     },
     status(s: Status) {
-      // Another source: its plots start empty, not under the last one's lines.
+      // Another source: its plots start empty, not under the last one's lines. A source that ended
+      // leaves its plots as they were.
       const key = `${s.source.kind}|${s.source.description}`;
-      if (key !== sourceKey) {
+      if (s.source.running && key !== sourceKey) {
         if (sourceKey) clearAll();
         sourceKey = key;
       }

@@ -5,7 +5,7 @@ import { $, type Page, type Panel } from '../page';
 const MARKUP = `
   <section id="record-panel">
     <h2>Recording</h2>
-    <button id="rec-start">● Record</button>
+    <button id="rec-start" title="r">● Record</button>
     <button id="rec-stop" disabled>■ Stop</button>
     <div id="rec-state" class="muted"></div>
     <ul id="recordings"></ul>
@@ -18,6 +18,13 @@ export function recordingPanel(page: Page): Panel {
     const r = await page.act('stop', () => api.recStop());
     if (r) { page.message(`saved ${r.stopped}`); await page.refreshRecordings(); }
   };
+  // r starts and stops a recording, unless a box or a list has the keyboard.
+  document.addEventListener('keydown', (ev) => {
+    if (ev.key !== 'r' || ev.ctrlKey || ev.metaKey || ev.altKey) return;
+    if ((ev.target as HTMLElement).closest('input, select, textarea')) return;
+    const start = $<HTMLButtonElement>('rec-start');
+    (start.disabled ? $('rec-stop') : start).click();
+  });
   return {
     recordings(r: Recordings) {
       const ul = $('recordings');
@@ -38,7 +45,7 @@ export function recordingPanel(page: Page): Panel {
       const r = s.recording;
       $('rec-state').textContent = r.active ? `recording: ${r.rows} rows`
         : r.status ? `${r.status} (${r.rows} rows kept)` : '';
-      $('rec-state').className = !r.active && r.status ? 'message error' : 'muted';
+      $('rec-state').className = !r.active && r.status ? 'error-text' : 'muted';
       $<HTMLButtonElement>('rec-start').disabled = s.recording.active;
       $<HTMLButtonElement>('rec-stop').disabled = !s.recording.active;
     },
