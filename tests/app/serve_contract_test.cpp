@@ -108,6 +108,7 @@ TEST_F(ServeContract, StatusAndFramesOnTheSimulatedBoard) {
   const json st = get("/api/status");
   EXPECT_EQ(joined(schema_.errors(st, "Status")), "") << st.dump(2);
   EXPECT_EQ(st["source"]["kind"], "sim");
+  EXPECT_EQ(st["source"]["nominal_rate_hz"], 200.0);  // --rate 200
   EXPECT_TRUE(st["replay"].is_null());
 
   const json f = frame();

@@ -41,7 +41,8 @@ export const api = {
   switchEstimator: (id: number, name: string) => call<Status>('POST', '/api/estimators/switch', { id, name }),
   removeEstimator: (id: number) => call<Status>('POST', '/api/estimators/remove', { id }),
   setParam: (id: number, key: string, value: number) => call<Status>('POST', '/api/estimators/param', { id, key, value }),
-  simulate: (scenario: string, rate_hz: number) => call<Status>('POST', '/api/source', { kind: 'sim', scenario, rate_hz }),
+  simulate: (scenario: string, rate_hz: number, speed = 1) =>
+    call<Status>('POST', '/api/source', { kind: 'sim', scenario, rate_hz, speed }),
   replay: (file: string, speed: number) => call<Status>('POST', '/api/source', { kind: 'replay', file, speed, loop: true }),
   serial: (port: string, baud: number) => call<Status>('POST', '/api/source', { kind: 'serial', port, baud }),
   disconnect: () => call<Status>('POST', '/api/source/disconnect', {}),

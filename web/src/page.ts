@@ -40,6 +40,8 @@ export interface Page {
   setStatus(s: Status): void;
   // The latest status the page knows (null before the first).
   readonly status: Status | null;
+  // The latest stream frame with samples (null before the first).
+  readonly lastSamples: Frame | null;
   refreshRecordings(): Promise<void>;
   // Something the plots show changed besides new samples (window, zoom): draw on the next frame.
   redraw(): void;
@@ -82,6 +84,7 @@ export function createPage(info: Info): { page: Page; run(panels: Panel[]): Prom
   let panels: Panel[] = [];
   let status: Status | null = null;
   let lastFrame: Frame | null = null;
+  let lastWithSamples: Frame | null = null;
   let dirty = false;      // new samples since the panels last drew
   let textDirty = false;  // a new frame since the status and numbers were last given out
   let lastText = 0;       // performance.now() of the last status/numbers update (ms)
@@ -141,6 +144,7 @@ export function createPage(info: Info): { page: Page; run(panels: Panel[]): Prom
     },
     setStatus,
     get status() { return status; },
+    get lastSamples() { return lastWithSamples; },
     async refreshRecordings() {
       const r = await api.recordings();
       for (const p of panels) p.recordings?.(r);
@@ -174,6 +178,7 @@ export function createPage(info: Info): { page: Page; run(panels: Panel[]): Prom
     textDirty = true;
     if (f.n === 0) return;
     perf.samples += f.n;
+    lastWithSamples = f;
     perf.lastT = f.t[f.n - 1];
     for (const p of panels) if (p.frame) guarded('take a frame', () => p.frame!(f));
     dirty = true;

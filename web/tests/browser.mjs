@@ -370,7 +370,7 @@ function firstLine(child, what) {
 async function viewTests(browser) {
   const boardLink = path.join(mkdtempSync(path.join(os.tmpdir(), 'imulab-board-')), 'board');
   const srv = await startServer(['--rate', '200', '--allow-port', boardLink]);
-  const page = await browser.newPage({ viewport: { width: 1400, height: 1000 } });
+  const page = await browser.newPage({ viewport: { width: 1400, height: 1000 }, acceptDownloads: true });
   const errors = [], missing = [];
   page.on('pageerror', (e) => errors.push(String(e)));
   page.on('response', (r) => { if (r.status() === 404) missing.push(r.url()); });
@@ -443,6 +443,18 @@ async function viewTests(browser) {
       check(z.every((p) => Math.abs(p.min - z[0].min) < 1e-9 && Math.abs(p.max - z[0].max) < 1e-9),
         `every plot shows the zoomed range (${z.map((p) => `${p.k} ${p.min?.toFixed(2)}–${p.max?.toFixed(2)}`).join(', ')})`);
       check(z.every((p) => p.n >= 20), `a window later the zoomed range still holds its samples (${z.map((p) => `${p.k} ${p.n}`).join(', ')})`);
+      // The held range as CSV: one row per 5 ms sample inside it, SI units in the column names.
+      const dl = page.waitForEvent('download');
+      await page.click('#plot-export');
+      const file = path.resolve(artefacts, 'zoom-export.csv');
+      await (await dl).saveAs(file);
+      const rows = readFileSync(file, 'utf8').trim().split('\n');
+      const head = rows[0].split(','), ts = rows.slice(1).map((r) => Number(r.split(',')[0]));
+      const accZ = rows.slice(1).map((r) => Number(r.split(',')[head.indexOf('acc_z_mps2')]));
+      const span = z[0].max - z[0].min;
+      check(head[0] === 'time_s' && head.includes('gyr_z_radps') && head.some((h) => h.endsWith('_roll_deg')), `the export's columns: ${head.slice(0, 9).join(', ')}…`);
+      check(Math.abs(ts.length - span * 200) <= 2 && ts.every((t) => t >= z[0].min && t <= z[0].max) && accZ.every(Number.isFinite),
+        `the export holds ${ts.length} samples of the ${span.toFixed(3)} s range (${(span * 200).toFixed(0)} ± 2 at 200 Hz), all inside it`);
       await page.dblclick('#plot-acc .u-over');
       const t1 = (await state(page)).lastT;
       await sleep(1000);
@@ -483,6 +495,46 @@ async function viewTests(browser) {
       });
       check(w.hi > 170 && w.lo < -170, `the yaw wrapped in the window (${w.lo.toFixed(1)}…${w.hi.toFixed(1)}°)`);
       check(w.jumps === 0, `no line joins −180° and +180° (${w.jumps} such segments drawn)`);
+      // The same spin unwrapped: yaw runs on through ±180°; as quaternions: unit norm; in rad and g.
+      await page.selectOption('#angle-mode', 'unwrapped');
+      await sleep(300);
+      const unw = await page.evaluate(() => {
+        const p = window.__imulab.plots.angle, j = p.labels.findIndex((l) => l.startsWith('truth') && l.endsWith('yaw'));
+        const v = p.w.cols[j].filter((x) => x != null);
+        let back = 0;
+        for (let i = 1; i < v.length; i++) if (v[i] < v[i - 1] - 1e-9) back++;
+        return { span: Math.max(...v) - Math.min(...v), back };
+      });
+      check(unw.span > 540 && unw.back === 0, `unwrapped, the reference yaw rises through ${unw.span.toFixed(0)}° without stepping back (${unw.back} steps back)`);
+      await page.selectOption('#angle-mode', 'quat');
+      await sleep(300);
+      const qn = await page.evaluate(() => {
+        const p = window.__imulab.plots.angle;
+        let worst = 0;
+        for (let g = 0; g < p.w.cols.length / 4; g++) {
+          for (let i = 0; i < p.w.t.length; i++) {
+            const q = [0, 1, 2, 3].map((c) => p.w.cols[4 * g + c][i]);
+            if (q.some((x) => x == null)) continue;
+            worst = Math.max(worst, Math.abs(Math.hypot(...q) - 1));
+          }
+        }
+        return { worst, series: p.labels.length };
+      });
+      check(qn.series % 4 === 0 && qn.worst < 1e-6, `as quaternions: ${qn.series} series, |q| = 1 within ${qn.worst.toExponential(1)}`);
+      await page.selectOption('#angle-mode', 'wrapped');
+      await page.selectOption('#unit-acc', 'g');
+      await page.selectOption('#unit-angle', 'rad');
+      await sleep(400);
+      const units = await page.evaluate(() => {
+        const last = (p, c) => { const d = p.u.data[c + 1]; for (let i = d.length - 1; i >= 0; i--) if (d[i] != null) return d[i]; return NaN; };
+        const ps = window.__imulab.plots;
+        return { accZ: last(ps.acc, 2), gyrZ: last(ps.gyr, 2), accTitle: ps.acc.u.root.querySelector('.u-title').textContent, gyrTitle: ps.gyr.u.root.querySelector('.u-title').textContent };
+      });
+      // A level board (ideal model) reads 1 g up and the spin's 90 °/s = π/2 rad/s.
+      check(Math.abs(units.accZ - 1) < 0.01 && Math.abs(units.gyrZ - Math.PI / 2) < 0.01,
+        `in g and rad/s: acc z ${units.accZ.toFixed(4)} g, gyro z ${units.gyrZ.toFixed(4)} rad/s ("${units.accTitle}", "${units.gyrTitle}")`);
+      await page.selectOption('#unit-acc', 'm/s²');
+      await page.selectOption('#unit-angle', 'deg');
       const btn = await page.textContent('#replay-pause');
       await page.click('#replay-pause');
       await page.waitForFunction(() => window.__imulab.status?.replay?.paused === true, null, { timeout: 5000 });
@@ -550,6 +602,20 @@ async function viewTests(browser) {
       check(kept.open && kept.channel === 'acc x' && kept.window === '5', `after a reload the spectrum is open on acc x and the window is 5 s (${JSON.stringify(kept)})`);
       await page.uncheck('#spectrum-open');
       await page.selectOption('#window', '10');
+    });
+
+    await section('the source panel shows the running board\'s rate; a simulated board runs faster than real time', async () => {
+      await post(srv.base, '/api/source', { kind: 'sim', rate_hz: 50 });
+      await sleep(500);
+      check((await page.inputValue('#sim-rate')) === '50', `a board started at 50 Hz elsewhere: the rate box reads ${await page.inputValue('#sim-rate')}`);
+      await page.fill('#sim-rate', '100');
+      await page.selectOption('#sim-speed', '4');
+      await page.click('#sim-start');
+      await page.waitForFunction(() => window.__imulab.last.status.source.nominal_rate_hz === 100, null, { timeout: 5000 });
+      await sleep(2500);
+      const st = await getStatus();
+      // 100 samples per simulated second at 4 simulated seconds per second.
+      check(Math.abs(st.rate_hz - 400) < 40, `a 100 Hz board at 4×: ${st.rate_hz.toFixed(0)} samples/s (400 ± 40)`);
     });
 
     await section('the layout: nothing off-screen at a laptop\'s, a desktop\'s and a phone\'s size', async () => {

@@ -62,7 +62,8 @@ std::map<std::string, StaticFile> load_page(const std::string& dir) {
   }
   files["/"] = files["/index.html"];
   // Browsers and other tools ask for /favicon.ico whatever the page links: the page's icon answers.
-  if (files.contains("/favicon.svg") && !files.contains("/favicon.ico")) files["/favicon.ico"] = files["/favicon.svg"];
+  if (files.contains("/favicon.svg") && !files.contains("/favicon.ico"))
+    files["/favicon.ico"] = files["/favicon.svg"];
   return files;
 }
 

@@ -341,6 +341,7 @@ PipelineStatus Pipeline::status() const {
     s.source_description = src ? src->describe() : "";
     s.running = src != nullptr;
     if (src) s.wire = src->counters();
+    if (src) s.nominal_rate_hz = src->nominal_rate_hz();
     if (!src || source_changed_) s.idle_s = 0.0;
     s.last_error = last_error_;
   }

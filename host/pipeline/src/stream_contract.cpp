@@ -79,6 +79,7 @@ std::string status_json(const DashboardStatus& status) {
         {"running", st.running},
         {"error", st.last_error},
         {"idle_s", st.idle_s},
+        {"nominal_rate_hz", st.nominal_rate_hz ? json(*st.nominal_rate_hz) : json(nullptr)},
         {"link_lost", st.wire.link_lost}}},
       {"samples", st.samples},
       {"rate_hz", st.rate_hz},

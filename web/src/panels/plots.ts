@@ -11,17 +11,68 @@ import type { Column, Frame, Status } from '../api';
 import { $, type Page, type Panel } from '../page';
 
 const RAD2DEG = 180 / Math.PI;
+const G = 9.80665;  // m/s², standard gravity: the unit g
 const AXES = ['x', 'y', 'z'];
 const AXIS_COLORS = ['#d62728', '#2ca02c', '#1f77b4'];
-const TRUTH_COLORS = ['#111111', '#555555', '#999999'];  // dashed
+const TRUTH_COLORS = ['#111111', '#444444', '#777777', '#aaaaaa'];  // dashed
 // While held, the samples of this much time beyond the window are kept (then the oldest go).
 const HOLD_KEEP_S = 120;
 
-// Estimator k's roll, pitch and yaw: one hue per estimator (golden-angle steps apart), three
-// lightnesses for the three angles, so no two series of the angle plot share a colour.
-export function angleColor(k: number, angle: number): string {
+// Estimator k's roll, pitch and yaw (or its quaternion's four parts): one hue per estimator
+// (golden-angle steps apart), one lightness per part, so no two series of the angle plot share a colour.
+export function angleColor(k: number, part: number): string {
   const hue = Math.round((12 + k * 137.508) % 360);
-  return `hsl(${hue}, 75%, ${[34, 48, 62][angle]}%)`;
+  return `hsl(${hue}, 75%, ${[30, 42, 54, 66][part]}%)`;
+}
+
+type AngleMode = 'wrapped' | 'unwrapped' | 'quat';
+
+// q = q_z(yaw) ⊗ q_y(pitch) ⊗ q_x(roll) from ZYX Euler angles in degrees, [w, x, y, z] (Hamilton).
+export function eulerZyxToQuat(roll: number, pitch: number, yaw: number): number[] {
+  const h = Math.PI / 360;
+  const cr = Math.cos(roll * h), sr = Math.sin(roll * h), cp = Math.cos(pitch * h), sp = Math.sin(pitch * h);
+  const cy = Math.cos(yaw * h), sy = Math.sin(yaw * h);
+  return [cr * cp * cy + sr * sp * sy, sr * cp * cy - cr * sp * sy, cr * sp * cy + sr * cp * sy, cr * cp * sy - sr * sp * cy];
+}
+
+// What the angle plot shows of the wrapped roll/pitch/yaw it keeps (groups of three columns): the
+// angles unwrapped (each step taken as the shortest turn, so yaw runs on past ±180°), or each group's
+// quaternion, its sign kept continuous (q and −q are one orientation). Stateful: rows arrive in order.
+class AngleDerive {
+  private last: (number | null)[] = [];
+  private unwrapped: number[] = [];
+  private q: (number[] | null)[] = [];
+  constructor(readonly mode: Exclude<AngleMode, 'wrapped'>, readonly groups: number) {}
+  columns(): number { return this.mode === 'quat' ? 4 * this.groups : 3 * this.groups; }
+  apply(cols: ArrayLike<number | null | undefined>[], n: number): (number | null)[][] {
+    if (this.mode === 'unwrapped') {
+      return cols.map((c, j) => {
+        const out: (number | null)[] = [];
+        for (let i = 0; i < n; i++) {
+          const v = c?.[i];
+          if (v == null) { out.push(null); continue; }
+          const prev = this.last[j];
+          this.unwrapped[j] = prev == null ? v : this.unwrapped[j] + ((((v - prev + 540) % 360) + 360) % 360) - 180;
+          this.last[j] = v;
+          out.push(this.unwrapped[j]);
+        }
+        return out;
+      });
+    }
+    const out: (number | null)[][] = Array.from({ length: 4 * this.groups }, () => []);
+    for (let g = 0; g < this.groups; g++) {
+      for (let i = 0; i < n; i++) {
+        const r = cols[3 * g]?.[i], p = cols[3 * g + 1]?.[i], y = cols[3 * g + 2]?.[i];
+        if (r == null || p == null || y == null) { for (let c = 0; c < 4; c++) out[4 * g + c].push(null); continue; }
+        let q = eulerZyxToQuat(r, p, y);
+        const prev = this.q[g];
+        if (prev && prev[0] * q[0] + prev[1] * q[1] + prev[2] * q[2] + prev[3] * q[3] < 0) q = q.map((x) => -x);
+        this.q[g] = q;
+        for (let c = 0; c < 4; c++) out[4 * g + c].push(q[c]);
+      }
+    }
+    return out;
+  }
 }
 
 // A time window of columns, trimmed as it grows. A step longer than 3 typical steps (a gap) and, in a
@@ -31,6 +82,7 @@ export function angleColor(k: number, angle: number): string {
 export class Window {
   t: number[] = [];
   cols: (number | null)[][];
+  scale = 1;  // the values are shown × this (a unit chosen on the page: g, rad)
   private step = NaN;  // s, the typical sample step (a running mean of the steps that were not gaps)
   constructor(n: number, private readonly wraps = false) { this.cols = Array.from({ length: n }, () => []); }
   push(t: number[], cols: Column[]) {
@@ -86,7 +138,11 @@ export class Window {
       return j >= 0 ? old.cols[j].slice() : new Array<number | null>(this.t.length).fill(null);
     });
   }
-  data(): uPlot.AlignedData { return [this.t, ...this.cols] as unknown as uPlot.AlignedData; }
+  data(): uPlot.AlignedData {
+    const s = this.scale;
+    const cols = s === 1 ? this.cols : this.cols.map((c) => c.map((v) => (v == null ? null : v * s)));
+    return [this.t, ...cols] as unknown as uPlot.AlignedData;
+  }
   // At most ~2 points per pixel column: each bucket of samples becomes its first and last time with
   // the bucket's min and max of every column (the envelope a plot of all points would show); a bucket
   // in which a column breaks (a null) breaks there too.
@@ -94,8 +150,9 @@ export class Window {
     const i0 = this.index(from);
     const n = this.t.length - i0;
     const buckets = Math.max(1, Math.floor(pixels));
+    const s = this.scale;
     if (n <= 2 * buckets) {
-      return [this.t.slice(i0), ...this.cols.map((c) => c.slice(i0))] as unknown as uPlot.AlignedData;
+      return [this.t.slice(i0), ...this.cols.map((c) => c.slice(i0).map((v) => (v == null ? null : v * s)))] as unknown as uPlot.AlignedData;
     }
     const per = n / buckets;
     const t: number[] = [];
@@ -113,7 +170,7 @@ export class Window {
           else { if (v < lo) lo = v; if (v > hi) hi = v; }
         }
         if (broken || !isFinite(lo)) cols[c].push(null, null);
-        else cols[c].push(lo, hi);
+        else cols[c].push(lo * s, hi * s);
       }
     }
     return [t, ...cols] as unknown as uPlot.AlignedData;
@@ -133,6 +190,12 @@ const MARKUP = `
         <option value="30">30 s</option>
       </select>
     </label>
+    <label>acc <select id="unit-acc"><option value="m/s²">m/s²</option><option value="g">g</option></select></label>
+    <label>angles <select id="unit-angle"><option value="deg">°</option><option value="rad">rad</option></select></label>
+    <label>orientation <select id="angle-mode">
+      <option value="wrapped">roll/pitch/yaw</option><option value="unwrapped">unwrapped</option><option value="quat">quaternion</option>
+    </select></label>
+    <button id="plot-export" class="hidden" title="the samples of the held time range as CSV">Export CSV</button>
     <span id="plot-state" class="muted">drag on a plot to zoom every plot, double-click to go back live</span>
   </div>
   <div class="grid" id="plot-grid">
@@ -146,7 +209,13 @@ export function plotsPanel(page: Page): Panel {
   page.mount('content', MARKUP);
   let windowS = page.pref('plots.window', 10);
   let zoom: { min: number; max: number } | null = null;  // the held time range of a zoom
-  let angleKey = '';   // the estimator set the angle plot was built for
+  let angleKey = '';   // the estimator set, mode and unit the angle plot was built for
+  let accUnit = page.pref('plots.acc_unit', 'm/s²');
+  let angleUnit = page.pref('plots.angle_unit', 'deg');
+  let angleMode = page.pref<AngleMode>('plots.angle_mode', 'wrapped');
+  let angleRaw = new Window(0, true);  // roll/pitch/yaw, degrees, as they come: what every mode is made from
+  let rawLabels: string[] = [];
+  let derive: AngleDerive | null = null;
   let sourceKey = '';  // the source the plots show
   let stale = false;
   const plots: Record<string, Plot> = {};
@@ -216,6 +285,7 @@ export function plotsPanel(page: Page): Panel {
 
   function showState() {
     $('pause').textContent = held() ? 'Live' : 'Pause';
+    $('plot-export').classList.toggle('hidden', !zoom);
     $('plot-state').textContent = zoom
       ? `held on ${zoom.min.toFixed(2)}–${zoom.max.toFixed(2)} s (samples are kept): double-click or Live to follow the stream`
       : page.paused
@@ -223,34 +293,123 @@ export function plotsPanel(page: Page): Panel {
         : 'drag on a plot to zoom every plot, double-click to go back live';
   }
 
+  // The angle plot for the running estimators (and the reference), in the chosen mode and unit: rebuilt
+  // when any of them changes, from the kept roll/pitch/yaw, so the running estimators keep their history.
   function ensureAnglePlot(f: Frame) {
-    const labels: string[] = [], dashed: boolean[] = [], colors: string[] = [];
-    f.est.forEach((e, k) => ['roll', 'pitch', 'yaw'].forEach((a, i) => {
-      labels.push(`${e.name}#${e.id} ${a}`); dashed.push(false); colors.push(angleColor(k, i));
-    }));
-    if (f.truth) ['roll', 'pitch', 'yaw'].forEach((a, i) => { labels.push(`truth ${a}`); dashed.push(true); colors.push(TRUTH_COLORS[i]); });
-    const key = labels.join('|');
+    const names = f.est.map((e) => `${e.name}#${e.id}`);
+    if (f.truth) names.push('truth');
+    const raw = names.flatMap((n) => ['roll', 'pitch', 'yaw'].map((a) => `${n} ${a}`));
+    const key = `${raw.join('|')}|${angleMode}|${angleUnit}`;
     if (key === angleKey) return;
     angleKey = key;
-    const el = $('plot-angle');
-    const w = new Window(labels.length, true);
-    if (plots.angle) {
-      w.adopt(plots.angle.w, plots.angle.labels, labels);
-      plots.angle.u.destroy();
+    if (raw.join('|') !== rawLabels.join('|')) {
+      const w = new Window(raw.length, true);
+      w.adopt(angleRaw, rawLabels, raw);
+      angleRaw = w;
+      rawLabels = raw;
     }
+    const parts = angleMode === 'quat' ? ['qw', 'qx', 'qy', 'qz'] : ['roll', 'pitch', 'yaw'];
+    const labels: string[] = [], dashed: boolean[] = [], colors: string[] = [];
+    names.forEach((n, k) => parts.forEach((a, i) => {
+      const truth = n === 'truth';
+      labels.push(`${n} ${a}`); dashed.push(truth); colors.push(truth ? TRUTH_COLORS[i] : angleColor(k, i));
+    }));
+    let w = angleRaw;
+    derive = null;
+    if (angleMode !== 'wrapped') {
+      derive = new AngleDerive(angleMode, names.length);
+      w = new Window(derive.columns());
+      w.push(angleRaw.t, derive.apply(angleRaw.cols, angleRaw.t.length));
+    }
+    w.scale = angleMode !== 'quat' && angleUnit === 'rad' ? 1 / RAD2DEG : 1;
+    if (plots.angle) plots.angle.u.destroy();
+    const el = $('plot-angle');
     el.innerHTML = '';
-    plots.angle = makePlot(el, 'roll / pitch / yaw', '°', labels, colors, dashed, w);
-    if (zoom) plots.angle.u.setScale('x', zoom);
+    const title = angleMode === 'quat' ? 'orientation quaternion' : angleMode === 'unwrapped' ? 'roll / pitch / yaw, unwrapped' : 'roll / pitch / yaw';
+    plots.angle = makePlot(el, title, angleMode === 'quat' ? '1' : angleUnit === 'rad' ? 'rad' : '°', labels, colors, dashed, w);
+    if (zoom) {
+      plots.angle.u.setData(w.data(), false);
+      plots.angle.u.setScale('x', zoom);
+    }
   }
 
+  // The accelerometer and gyroscope plots in the chosen units (the windows keep m/s² and rad/s).
+  function buildSensorPlots() {
+    for (const k of ['acc', 'gyr'] as const) {
+      const old = plots[k];
+      if (old) { old.u.destroy(); old.el.innerHTML = ''; }
+      const w = old?.w ?? new Window(3);
+      w.scale = k === 'acc' ? (accUnit === 'g' ? 1 / G : 1) : (angleUnit === 'deg' ? RAD2DEG : 1);
+      const unit = k === 'acc' ? accUnit : angleUnit === 'deg' ? '°/s' : 'rad/s';
+      plots[k] = makePlot($(`plot-${k}`), k === 'acc' ? 'accelerometer' : 'gyroscope', unit, AXES, AXIS_COLORS, [], w);
+      if (zoom) { plots[k].u.setData(w.data(), false); plots[k].u.setScale('x', zoom); }
+    }
+  }
+
+  // The samples of the zoomed range, one row per sample (the rows the plots add where a line breaks are
+  // left out): time, accelerometer and gyroscope in SI units, temperature, and the angle plot's series
+  // as it shows them (degrees, or the quaternion), each column's unit in its name.
+  function exportCsv(): { name: string; text: string } | null {
+    if (!zoom) return null;
+    const { min, max } = zoom;
+    const acc = plots.acc.w, gyr = plots.gyr.w, temp = plots.temp.w, ang = plots.angle?.w;
+    const index = (w: Window) => { const m = new Map<number, number>(); for (let i = w.index(min); i < w.t.length && w.t[i] <= max; i++) m.set(w.t[i], i); return m; };
+    const gi = index(gyr), ti = index(temp), ai = ang ? index(ang) : new Map<number, number>();
+    const angleUnitName = angleMode === 'quat' ? '' : '_deg';
+    const angLabels = (plots.angle?.labels ?? []).map((l) => l.replace(/[^A-Za-z0-9]+/g, '_') + angleUnitName);
+    const head = ['time_s', 'acc_x_mps2', 'acc_y_mps2', 'acc_z_mps2', 'gyr_x_radps', 'gyr_y_radps', 'gyr_z_radps', 'temperature_c', ...angLabels];
+    const lines = [head.join(',')];
+    const cell = (v: number | null | undefined) => (v == null ? '' : String(v));
+    for (let i = acc.index(min); i < acc.t.length && acc.t[i] <= max; i++) {
+      if (acc.cols.every((c) => c[i] == null)) continue;  // a break in the line, not a sample
+      const t = acc.t[i], g = gi.get(t), tt = ti.get(t), a = ai.get(t);
+      lines.push([t.toFixed(6), ...acc.cols.map((c) => cell(c[i])), ...gyr.cols.map((c) => cell(g === undefined ? null : c[g])),
+        cell(tt === undefined ? null : temp.cols[0][tt]), ...(ang?.cols ?? []).map((c) => cell(a === undefined ? null : c[a]))].join(','));
+    }
+    return { name: `imulab-${min.toFixed(2)}-${max.toFixed(2)}s.csv`, text: lines.join('\n') + '\n' };
+  }
+  page.expose('exportCsv', exportCsv);
+  $('plot-export').onclick = () => {
+    const e = exportCsv();
+    if (!e) return;
+    const a = document.createElement('a');
+    a.href = URL.createObjectURL(new Blob([e.text], { type: 'text/csv' }));
+    a.download = e.name;
+    a.click();
+    setTimeout(() => URL.revokeObjectURL(a.href), 10000);
+    page.message(`exported ${e.text.split('\n').length - 2} samples of ${zoom!.min.toFixed(2)}–${zoom!.max.toFixed(2)} s`);
+  };
+
   function clearAll() {
+    angleRaw.clear();
     for (const p of Object.values(plots)) { p.w.clear(); p.u.setData(p.w.data()); }
     zoom = null;
     showState();
   }
 
-  plots.acc = makePlot($('plot-acc'), 'accelerometer', 'm/s²', AXES, AXIS_COLORS);
-  plots.gyr = makePlot($('plot-gyr'), 'gyroscope', '°/s', AXES, AXIS_COLORS);
+  const units = { acc: $<HTMLSelectElement>('unit-acc'), angle: $<HTMLSelectElement>('unit-angle'), mode: $<HTMLSelectElement>('angle-mode') };
+  const choose = (sel: HTMLSelectElement, v: string, fallback: string) => {
+    sel.value = [...sel.options].some((o) => o.value === v) ? v : fallback;
+    return sel.value;
+  };
+  accUnit = choose(units.acc, accUnit, 'm/s²');
+  angleUnit = choose(units.angle, angleUnit, 'deg');
+  angleMode = choose(units.mode, angleMode, 'wrapped') as AngleMode;
+  units.acc.onchange = () => { accUnit = units.acc.value; page.setPref('plots.acc_unit', accUnit); buildSensorPlots(); page.redraw(); };
+  units.angle.onchange = () => {
+    angleUnit = units.angle.value;
+    page.setPref('plots.angle_unit', angleUnit);
+    buildSensorPlots();
+    rebuildAngles();
+  };
+  units.mode.onchange = () => { angleMode = units.mode.value as AngleMode; page.setPref('plots.angle_mode', angleMode); rebuildAngles(); };
+  // At once, also when no samples arrive (a paused replay, an ended source).
+  function rebuildAngles() {
+    angleKey = '';
+    if (page.lastSamples) ensureAnglePlot(page.lastSamples);
+    page.redraw();
+  }
+  buildSensorPlots();
   plots.temp = makePlot($('plot-temp'), 'temperature', '°C', ['die'], [AXIS_COLORS[0]]);
   $('plot-grid').addEventListener('dblclick', live);
   $('pause').onclick = () => {
@@ -276,15 +435,17 @@ export function plotsPanel(page: Page): Panel {
       const last = plots.acc.w.t.length ? plots.acc.w.t[plots.acc.w.t.length - 1] : -Infinity;
       if (t[0] < last) clearAll();  // time restarted: a new source, a replay looping
       plots.acc.w.push(t, f.acc);
-      plots.gyr.w.push(t, f.gyr.map((c) => c.map((v) => (v == null ? null : v * RAD2DEG))));
+      plots.gyr.w.push(t, f.gyr);
       plots.temp.w.push(t, [f.temp]);
       ensureAnglePlot(f);
       const cols: Column[] = [];
       for (const e of f.est) cols.push(e.roll, e.pitch, e.yaw);
       if (f.truth) cols.push(f.truth.roll, f.truth.pitch, f.truth.yaw);
-      plots.angle.w.push(t, cols);
+      angleRaw.push(t, cols);
+      if (derive) plots.angle.w.push(t, derive.apply(cols, t.length));
       const keep = held() ? windowS + HOLD_KEEP_S : windowS;
       for (const p of Object.values(plots)) p.w.trim(keep);
+      if (derive) angleRaw.trim(keep);
     },
     status(s: Status) {
       // Another source: its plots start empty, not under the last one's lines. A source that ended

@@ -11,6 +11,8 @@ const MARKUP = `
       <select id="sim-scenario"></select>
     </label>
     <label>rate <input id="sim-rate" type="number" min="1" max="4000" value="200" /> Hz</label>
+    <label title="faster than real time: a guided calibration or a long scenario in less time">speed
+      <select id="sim-speed"><option value="1">1×</option><option value="2">2×</option><option value="4">4×</option><option value="10">10×</option></select></label>
     <button id="sim-start">Simulate</button>
     <div id="source-replay"></div>
     <label>Port <select id="port"></select></label>
@@ -24,8 +26,9 @@ export function sourcePanel(page: Page): Panel {
   page.mount('side', MARKUP);
   const sc = $<HTMLSelectElement>('sim-scenario');
   for (const s of page.info.scenarios) sc.add(new Option(s, s, false, s === 'random-motion'));
+  const rate = $<HTMLInputElement>('sim-rate');
   $('sim-start').onclick = () =>
-    void page.act('simulated board', () => api.simulate(sc.value, Number($<HTMLInputElement>('sim-rate').value)));
+    void page.act('simulated board', () => api.simulate(sc.value, Number(rate.value), Number($<HTMLSelectElement>('sim-speed').value)));
   $('port-connect').onclick = () => {
     // A typed path (a pseudo-terminal, a port the OS does not list) wins over the list's choice.
     const typed = $<HTMLInputElement>('port-path').value.trim();
@@ -45,6 +48,13 @@ export function sourcePanel(page: Page): Panel {
       baud.innerHTML = '';
       for (const b of p.bauds) baud.add(new Option(String(b), String(b), false, b === 115200));
     },
-    status(s: Status) { $('source-desc').textContent = s.source.description; },
+    status(s: Status) {
+      $('source-desc').textContent = s.source.description;
+      // The rate box shows the running board's rate, unless the user is typing a new one.
+      if (s.source.kind === 'sim' && s.source.nominal_rate_hz && document.activeElement !== rate) {
+        const r = String(s.source.nominal_rate_hz);
+        if (rate.value !== r) rate.value = r;
+      }
+    },
   };
 }

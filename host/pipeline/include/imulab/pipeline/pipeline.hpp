@@ -112,6 +112,7 @@ struct PipelineStatus {
   // s since the last sample arrived, or since the source was attached when none has: a silent port,
   // a board that stopped, a paused replay.
   double idle_s = 0.0;
+  std::optional<double> nominal_rate_hz;  // Hz, the rate the source states (its setting, a log's)
   std::uint64_t samples = 0;
   double rate_hz = 0.0;  // measured over the last second
   std::uint64_t sequence_gaps = 0;
