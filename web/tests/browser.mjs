@@ -340,7 +340,17 @@ async function pageTests(browser) {
     // Steady-state gain of the scalar filter: P⁻ = (Q + √(Q² + 4QR))/2, K = P⁻/(P⁻ + R).
     const Pm = (0.1 + Math.sqrt(0.01 + 4 * 0.1 * 5)) / 2;
     check(Math.abs(k22.gain - Pm / (Pm + 5)) < 1e-6, `final gain ${k22.gain.toFixed(5)} = steady state ${(Pm / (Pm + 5)).toFixed(5)}`);
+    check(k22.rms.integ < k22.rms.kf, `without a gyro bias the integrated rate (${k22.rms.integ.toFixed(3)}°) beats the filter (${k22.rms.kf.toFixed(3)}°), as in the thesis' figure 22`);
+    check(k22.plots.err === 4 && k22.plots.gain === 3 && Math.abs(k22.firstGain - 1000 / 1005) < 1e-9,
+      `the error and gain plots are drawn (${k22.plots.err - 1} errors, K and P⁺); K starts at P₀/(P₀+R) = ${k22.firstGain.toFixed(4)}`);
     await shot(page, 'kalman-fig22');
+    // A 0.2 °/s gyro bias: integrating drifts 0.2 · 45 = 9° (± 2°: three times the integrated noise's
+    // √(0.1 · 45 · 0.1) = 0.67°); the filter's steady-state error is b·dt·(1 − K)/K ≈ 0.13°.
+    await page.locator('#kf-bias').fill('0.2');
+    const kb = await page.evaluate(() => window.__kalman);
+    check(Math.abs(kb.endError.integ - 9) < 2 && Math.abs(kb.endError.kf) < 2 && kb.rms.kf < kb.rms.integ,
+      `with a 0.2 °/s gyro bias the integration ends ${kb.endError.integ.toFixed(2)}° off (9 ± 2), the filter ${kb.endError.kf.toFixed(2)}° (RMS ${kb.rms.kf.toFixed(3)}° < ${kb.rms.integ.toFixed(3)}°)`);
+    await shot(page, 'kalman-bias');
     for (const fig of ['fig23', 'fig24', 'fig25']) {
       await page.selectOption('#kf-preset', fig);
       await shot(page, `kalman-${fig}`);
