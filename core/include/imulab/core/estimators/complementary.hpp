@@ -30,7 +30,7 @@ class Complementary {
     Scalar tau_s = Scalar(2);  // s, time constant of the accelerometer tilt low-pass (0 = tilt from acc)
     Scalar init_from_acc = Scalar(1);  // 1 = start from the first accelerometer tilt, 0 = from identity
     Scalar acc_sat_mps2 = Scalar(0);   // m/s², full scale: a sample at it is not used (0 = no check)
-    InputLimits<Scalar> limits{};      // dt bounds (not tunable by name)
+    InputLimits<Scalar> limits{};      // dt and physical ranges (host-set, not by name)
   };
   static constexpr std::array<ParamInfo<Params, Scalar>, 3> kParams{{
       {"tau_s", "s", "time constant of the accelerometer correction (gain dt/(tau_s+dt) per sample)",

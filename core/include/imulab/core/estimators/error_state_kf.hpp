@@ -92,7 +92,7 @@ class ErrorStateKf {
     Scalar latency_s = Scalar(0);     // s, the output is extrapolated this far with the last rate
     Scalar update_s =
         Scalar(0.02);  // s, interval of the covariance prediction and corrections (0: every sample)
-    InputLimits<Scalar> limits{};  // dt bounds (not tunable by name)
+    InputLimits<Scalar> limits{};  // dt and physical ranges (host-set, not by name)
   };
   static constexpr std::array<ParamInfo<Params, Scalar>, 21> kParams{{
       {"gyr_noise", "rad/s/sqrt(Hz)", "gyro noise density", &Params::gyr_noise, Scalar(1e-7), Scalar(10)},

@@ -21,6 +21,8 @@
 #include <span>
 #include <string_view>
 
+#include "imulab/core/conventions.hpp"
+#include "imulab/core/earth.hpp"
 #include "imulab/core/imu_sample.hpp"
 #include "imulab/core/quaternion.hpp"
 #include "imulab/core/types.hpp"
@@ -35,16 +37,25 @@ namespace imulab::est {
 
 // What update() did with a sample.
 enum class UpdateStatus : std::uint8_t {
-  Ok,                // predicted and (if the estimator corrects) corrected
-  AccRejected,       // predicted; the accelerometer correction was not applied (|a| far from g, saturated)
-  SkippedNonFinite,  // NaN/Inf in gyro or accel: the sample was not used, state unchanged
-  SkippedBadDt,      // dt <= 0, NaN, or above InputLimits::max_dt_s: a gap, not integrated over
+  Ok,                 // predicted and (if the estimator corrects) corrected
+  AccRejected,        // predicted; the accelerometer correction was not applied (|a| far from g, saturated)
+  SkippedNonFinite,   // NaN/Inf in gyro or accel: the sample was not used, state unchanged
+  SkippedBadDt,       // dt <= 0, NaN, or above InputLimits::max_dt_s: a gap, not integrated over
+  SkippedOutOfRange,  // a gyro or accel component beyond InputLimits (physically impossible): as NaN
 };
 
-// Limits applied at the input boundary, the same for every estimator.
+// Limits applied at the input boundary, the same for every estimator. A sample beyond the physical
+// limits is a corrupt one (a garbled line, a bad conversion), not a measurement: one gyro sample of
+// 1e20 rad/s integrated turns the estimate anywhere, and no later correction undoes it quickly. The
+// defaults are twice the largest ranges of today's consumer MEMS IMUs, ±4000 °/s and ±32 g: no such
+// chip can report more, even after a calibration's scale and bias corrections (a few %), so they
+// never reject a real sample of an unknown sensor. The host narrows them to a recording's own ranges
+// when its metadata states them. +Inf turns a limit off.
 template <typename Scalar>
 struct InputLimits {
   Scalar max_dt_s = Scalar(0.5);  // s; a longer step is a gap: skipped and counted, never integrated
+  Scalar max_gyr_radps = deg_to_rad(Scalar(8000));                    // rad/s, largest |ω_i| per component
+  Scalar max_acc_mps2 = Scalar(64.0 * earth::kStandardGravity_mps2);  // m/s², largest |a_i| per component
 };
 
 // Counters and last-sample values every estimator keeps; estimators may extend it by composition.
@@ -53,6 +64,7 @@ struct Diagnostics {
   std::uint64_t samples = 0;            // update() calls
   std::uint64_t skipped_nonfinite = 0;  // samples with NaN/Inf
   std::uint64_t skipped_dt = 0;         // samples with a bad or too long dt
+  std::uint64_t skipped_range = 0;      // samples beyond InputLimits' gyro or accel limit
   std::uint64_t acc_rejected = 0;       // samples whose accel correction was not applied
   UpdateStatus last_status = UpdateStatus::Ok;
   Scalar acc_norm_rel_error = Scalar(0);               // | |a| − g | / g of the last used sample
@@ -68,6 +80,10 @@ constexpr UpdateStatus check_input(const ImuSample<Scalar>& s, Scalar dt, const 
   // six (the bench: Mahony 30 → 27 ns).
   const Vec3<Scalar> z = (s.gyr_sensor_radps - s.gyr_sensor_radps) + (s.acc_sensor_mps2 - s.acc_sensor_mps2);
   if (!(z.x() + z.y() + z.z() == Scalar(0))) return UpdateStatus::SkippedNonFinite;
+  // Finite here, so the largest |component| is well defined; a NaN limit rejects, +Inf admits all.
+  if (!(s.gyr_sensor_radps.cwiseAbs().maxCoeff() <= lim.max_gyr_radps &&
+        s.acc_sensor_mps2.cwiseAbs().maxCoeff() <= lim.max_acc_mps2))
+    return UpdateStatus::SkippedOutOfRange;
   if (!(dt > Scalar(0)) || !(dt <= lim.max_dt_s)) return UpdateStatus::SkippedBadDt;  // NaN fails both
   return UpdateStatus::Ok;
 }
@@ -78,6 +94,7 @@ constexpr void count(Diagnostics<Scalar>& d, UpdateStatus st) {
   d.last_status = st;
   if (st == UpdateStatus::SkippedNonFinite) ++d.skipped_nonfinite;
   if (st == UpdateStatus::SkippedBadDt) ++d.skipped_dt;
+  if (st == UpdateStatus::SkippedOutOfRange) ++d.skipped_range;
   if (st == UpdateStatus::AccRejected) ++d.acc_rejected;
 }
 

@@ -171,7 +171,7 @@ class GyroIntegration {
   static constexpr std::string_view kSummary = "gyroscope integration only, q ← q ⊗ exp(ω·dt) (baseline)";
 
   struct Params {
-    InputLimits<Scalar> limits{};  // dt bounds (not tunable by name)
+    InputLimits<Scalar> limits{};  // dt and physical ranges (host-set, not by name)
   };
   static constexpr std::array<ParamInfo<Params, Scalar>, 0> kParams{};
 

@@ -42,6 +42,7 @@ class Kalman1D {
     Scalar p0 = Scalar(1e3);  // unit², initial variance: the start value 0 is "very unlikely" (ch. 4.1.2)
     Scalar acc_sat_mps2 = Scalar(
         19.6);  // m/s², full scale (the thesis' ±2 g range): a sample reaching it only predicts (0 = off)
+    InputLimits<Scalar> limits{};  // dt and physical ranges (host-set, not by name)
   };
   static constexpr std::array<ParamInfo<Params, Scalar>, 4> kParams{{
       {"q", "unit^2", "system variance Q per step (rad^2 for orientation use)", &Params::q, Scalar(0),
@@ -96,12 +97,13 @@ class Kalman1D {
   // --- OrientationEstimator (roll only) ---
   UpdateStatus update(const ImuSample<Scalar>& s, Scalar dt) {
     ++diag_.samples;
-    const UpdateStatus in = check_input(s, dt, limits_);
+    const UpdateStatus in = check_input(s, dt, params_.limits);
     if (in != UpdateStatus::Ok) {
       count(diag_, in);
       return in;
     }
     predict(s.gyr_sensor_radps.x(), dt);
+    st_.x = wrap_any(st_.x);
     const Vec3<Scalar>& a = s.acc_sensor_mps2;
     const Scalar amax = a.cwiseAbs().maxCoeff();  // below 1 % of g: no direction; at the range: saturated
     const bool saturated =
@@ -144,10 +146,16 @@ class Kalman1D {
   const Diagnostics<Scalar>& diagnostics() const { return diag_; }
 
  private:
+  // x in (−π, π] for any finite x: one step may turn by up to max_gyr_radps·max_dt_s (70 rad at the
+  // defaults), beyond the one turn wrap_pi takes back, and a larger x would stay out of range for good.
+  static Scalar wrap_any(Scalar x) {
+    if (!(std::fabs(x) < Scalar(3) * kPi<Scalar>)) x = std::remainder(x, Scalar(2) * kPi<Scalar>);
+    return wrap_pi(x);
+  }
+
   Params params_;
   State st_;
   Diagnostics<Scalar> diag_;
-  InputLimits<Scalar> limits_;
 };
 
 static_assert(OrientationEstimator<Kalman1D<double>>);

@@ -26,7 +26,7 @@ class Madgwick {
     Scalar beta = Scalar(0.1);         // rad/s, gradient step: the gyro error it cancels (report eq. 50)
     Scalar init_from_acc = Scalar(0);  // 1 = start from the first accelerometer tilt, 0 = from identity
     Scalar acc_sat_mps2 = Scalar(0);   // m/s², full scale: a sample at it is not used (0 = no check)
-    InputLimits<Scalar> limits{};      // dt bounds (not tunable by name)
+    InputLimits<Scalar> limits{};      // dt and physical ranges (host-set, not by name)
   };
   static constexpr std::array<ParamInfo<Params, Scalar>, 3> kParams{{
       {"beta", "rad/s", "gradient-descent gain: larger follows the accelerometer faster", &Params::beta,

@@ -30,7 +30,7 @@ class Mahony {
     Scalar ki = Scalar(0);    // rad/s² per unit error, integral: the gyro bias estimate
     Scalar init_from_acc = Scalar(0);  // 1 = start from the first accelerometer tilt, 0 = from identity
     Scalar acc_sat_mps2 = Scalar(0);   // m/s², full scale: a sample at it is not used (0 = no check)
-    InputLimits<Scalar> limits{};      // dt bounds (not tunable by name)
+    InputLimits<Scalar> limits{};      // dt and physical ranges (host-set, not by name)
   };
   static constexpr std::array<ParamInfo<Params, Scalar>, 4> kParams{{
       {"kp", "rad/s", "proportional gain on the tilt error a x v (paper's k_P)", &Params::kp, Scalar(0),

@@ -69,13 +69,14 @@ class OfflineSmoother {
   explicit OfflineSmoother(const Params& p) : forward_(p) {}
 
   // The whole log: q_out[i] = smoothed orientation at sample i. All spans have one entry per sample.
-  // Returns false (q_out untouched) when the sizes differ.
+  // Returns false (q_out untouched) when the sizes differ. The causal filter is then the forward pass'
+  // at its end: its diagnostics count the log's skipped samples.
   bool smooth(std::span<const ImuSample<Scalar>> samples, std::span<const Scalar> dt_s,
-              std::span<Quaternion<Scalar>> q_out, std::span<Pass> scratch) const {
+              std::span<Quaternion<Scalar>> q_out, std::span<Pass> scratch) {
     const std::size_t n = samples.size();
     if (dt_s.size() != n || q_out.size() != n || scratch.size() != n) return false;
     if (n == 0) return true;
-    const Params& p = forward_.params();
+    const Params p = forward_.params();  // a copy: forward_ is overwritten at the end
     Filter fwd(p);
     for (std::size_t i = 0; i < n; ++i) {
       fwd.update(samples[i], dt_s[i]);
@@ -92,6 +93,7 @@ class OfflineSmoother {
       bwd.update(s, j + 1 < n ? dt_s[j + 1] : dt_s[j]);
       q_out[j] = fuse(scratch[j], bwd.filtered_orientation(), bwd.attitude_covariance(), p.latency_s);
     }
+    forward_ = fwd;
     return true;
   }
 

@@ -59,6 +59,7 @@ class QuaternionEkf {
     Scalar gravity_mps2 = Scalar(earth::kStandardGravity_mps2);  // m/s², g
     Scalar acc_sat_mps2 = Scalar(
         19.6);  // m/s², full scale (the thesis' ±2 g range): a sample reaching it only predicts (0 = off)
+    InputLimits<Scalar> limits{};  // dt and physical ranges (host-set, not by name)
   };
   static constexpr std::array<ParamInfo<Params, Scalar>, 11> kParams{{
       {"gyr_noise", "rad/s/sqrt(Hz)", "gyro noise density (process noise)", &Params::gyr_noise, Scalar(1e-7),
@@ -112,7 +113,7 @@ class QuaternionEkf {
 
   UpdateStatus update(const ImuSample<Scalar>& s, Scalar dt) {
     ++diag_.samples;
-    const UpdateStatus in = check_input(s, dt, limits_);
+    const UpdateStatus in = check_input(s, dt, params_.limits);
     if (in != UpdateStatus::Ok) {
       count(diag_, in);
       return in;
@@ -233,7 +234,6 @@ class QuaternionEkf {
   Params params_;
   State st_;
   Diagnostics<Scalar> diag_;
-  InputLimits<Scalar> limits_;
   Scalar last_d2_ = Scalar(0);
 };
 

@@ -56,6 +56,7 @@ class ThesisEkf {
     Scalar gravity_mps2 = Scalar(earth::kStandardGravity_mps2);  // m/s², |G| in (5-3)
     Scalar acc_sat_mps2 = Scalar(
         19.6);  // m/s², full scale (the thesis' ±2 g range): a sample reaching it only predicts (0 = off)
+    InputLimits<Scalar> limits{};  // dt and physical ranges (host-set, not by name)
   };
   static constexpr std::array<ParamInfo<Params, Scalar>, 6> kParams{{
       {"q_diag", "1", "diagonal of Q (system covariance per step, quaternion components)", &Params::q_diag,
@@ -95,7 +96,7 @@ class ThesisEkf {
 
   UpdateStatus update(const ImuSample<Scalar>& s, Scalar dt) {
     ++diag_.samples;
-    const UpdateStatus in = check_input(s, dt, limits_);
+    const UpdateStatus in = check_input(s, dt, params_.limits);
     if (in != UpdateStatus::Ok) {
       count(diag_, in);
       return in;
@@ -182,7 +183,6 @@ class ThesisEkf {
   Params params_;
   State st_;
   Diagnostics<Scalar> diag_;
-  InputLimits<Scalar> limits_;
 };
 
 static_assert(OrientationEstimator<ThesisEkf<double>>);
