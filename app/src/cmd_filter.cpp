@@ -11,6 +11,7 @@
 #include "commands.hpp"
 #include "imulab/estimators/estimator_registry.hpp"
 #include "imulab/estimators/sensor_delay.hpp"
+#include "imulab/estimators/sensor_range.hpp"
 #include "imulab/io/output_file.hpp"
 #include "imulab/pipeline/sinks.hpp"
 #include "imulab/pipeline/source.hpp"
@@ -63,18 +64,23 @@ void add_filter_command(CLI::App& app) {
       std::fprintf(stderr, "imulab filter: %s\n", note.c_str());
       est = host::make_estimator(args->estimator, with_delay, precision);
     }
+    const std::string range_note = host::apply_sensor_range(*est, host::sensor_range(meta),
+                                                            host::follows_acc_range(args->estimator, params));
+    if (!range_note.empty()) std::fprintf(stderr, "imulab filter: %s\n", range_note.c_str());
     host::OrientationCsvSink out(args->out);
     host::AnyEstimator* estimators[] = {est.get()};
     host::SampleSink* sinks[] = {&out};
     const auto counters = host::run_to_end(source, stages, estimators, sinks);
     warn_correction(args->input.calibration, counters.calibration);
     const auto d = est->diagnostics();
-    if (d.skipped_nonfinite + d.skipped_dt > 0)
-      std::fprintf(stderr, "imulab filter: %llu samples skipped (%llu NaN/Inf, %llu bad dt)\n",
-                   static_cast<unsigned long long>(d.skipped_nonfinite) +
-                       static_cast<unsigned long long>(d.skipped_dt),
+    if (d.skipped_nonfinite + d.skipped_dt + d.skipped_range > 0)
+      std::fprintf(stderr,
+                   "imulab filter: %llu samples skipped (%llu NaN/Inf, %llu bad dt, %llu beyond the sensor's "
+                   "range)\n",
+                   static_cast<unsigned long long>(d.skipped_nonfinite + d.skipped_dt + d.skipped_range),
                    static_cast<unsigned long long>(d.skipped_nonfinite),
-                   static_cast<unsigned long long>(d.skipped_dt));
+                   static_cast<unsigned long long>(d.skipped_dt),
+                   static_cast<unsigned long long>(d.skipped_range));
   });
 }
 

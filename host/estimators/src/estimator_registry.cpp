@@ -114,6 +114,7 @@ est::Diagnostics<double> to_double(const est::Diagnostics<S>& d) {
   o.samples = d.samples;
   o.skipped_nonfinite = d.skipped_nonfinite;
   o.skipped_dt = d.skipped_dt;
+  o.skipped_range = d.skipped_range;
   o.acc_rejected = d.acc_rejected;
   o.last_status = d.last_status;
   o.acc_norm_rel_error = static_cast<double>(d.acc_norm_rel_error);
@@ -159,6 +160,20 @@ class Erased final : public AnyEstimator {
     }
     throw std::invalid_argument(fmt::format("estimator '{}': unknown parameter '{}'{} ({})", E::kName, key,
                                             renamed_hint(key), valid_keys(estimator_info(E::kName))));
+  }
+  est::InputLimits<double> input_limits() const override {
+    const auto& l = e_.params().limits;
+    return {static_cast<double>(l.max_dt_s), static_cast<double>(l.max_gyr_radps),
+            static_cast<double>(l.max_acc_mps2)};
+  }
+  void set_input_limits(const est::InputLimits<double>& l) override {
+    if (!(l.max_dt_s > 0.0 && l.max_gyr_radps > 0.0 && l.max_acc_mps2 > 0.0))
+      throw std::invalid_argument(fmt::format(
+          "estimator '{}': input limits must be > 0 (max_dt {} s, max_gyr {} rad/s, max_acc {} m/s^2)",
+          E::kName, l.max_dt_s, l.max_gyr_radps, l.max_acc_mps2));
+    typename E::Params p = e_.params();
+    p.limits = {static_cast<S>(l.max_dt_s), static_cast<S>(l.max_gyr_radps), static_cast<S>(l.max_acc_mps2)};
+    e_.set_params(p);
   }
   std::vector<ParamValue> params() const override {
     std::vector<ParamValue> out;

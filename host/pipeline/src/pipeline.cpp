@@ -12,6 +12,7 @@
 
 #include "imulab/core/rotation.hpp"
 #include "imulab/estimators/sensor_delay.hpp"
+#include "imulab/estimators/sensor_range.hpp"
 #include "imulab/pipeline/stream_contract.hpp"
 
 namespace imulab::host {
@@ -184,7 +185,13 @@ std::vector<EstimatorSlot> Pipeline::estimators() const {
 Pipeline::Slot Pipeline::make_slot(const EstimatorSpec& spec) {
   Slot s{0, make_estimator(spec.name, spec.params)};  // may throw
   s.auto_latency = follows_sensor_delay(spec.name, spec.params);
+  s.auto_acc_sat = follows_acc_range(spec.name, spec.params);
   return s;
+}
+
+// Every slot takes the source's input limits; an auto_acc_sat slot also its accelerometer full scale.
+void Pipeline::apply_sensor_range_locked(Slot& slot) const {
+  (void)apply_sensor_range(*slot.est, sensor_range_, slot.auto_acc_sat);
 }
 
 // An auto_latency slot gets the source's delay, or its estimator's default when none is known.
@@ -201,16 +208,22 @@ void Pipeline::apply_sensor_delay_locked(Slot& slot) const {
     if (p.name == "latency" && p.value != value) slot.est->set_param("latency", value);
 }
 
-// A live board's device info (with its DLPF setting) arrives after the connection, so the metadata
-// is looked at again twice a second; the estimators change only when the delay does.
+// A live board's device info (with its DLPF setting and ranges) arrives after the connection, so the
+// metadata is looked at again twice a second; the estimators change only when the delay or the
+// ranges do.
 void Pipeline::check_sensor_delay(const Source* src) {
   const auto now = Clock::now();
   if (now - delay_checked_ < std::chrono::milliseconds(500)) return;
   delay_checked_ = now;
   const auto d = src ? sensor_delay(src->metadata()) : std::nullopt;
   const std::optional<double> s = d ? std::optional(d->seconds) : std::nullopt;
+  SensorRange range = src ? sensor_range(src->metadata()) : SensorRange{};
   std::lock_guard lock(est_mutex_);
   sensor_delay_text_ = d ? fmt::format("{:g} ms, {}", d->seconds * 1e3, d->source) : "";
+  if (range != sensor_range_) {
+    sensor_range_ = std::move(range);
+    for (auto& slot : slots_) apply_sensor_range_locked(slot);
+  }
   if (s == sensor_delay_s_) return;
   sensor_delay_s_ = s;
   for (auto& slot : slots_) apply_sensor_delay_locked(slot);
@@ -223,6 +236,7 @@ int Pipeline::add_estimator(const EstimatorSpec& spec) {
     throw std::invalid_argument(fmt::format("at most {} estimators run at once", kMaxEstimators));
   const int id = slot.id = next_id_++;
   apply_sensor_delay_locked(slot);
+  apply_sensor_range_locked(slot);
   slots_.push_back(std::move(slot));
   return id;
 }
@@ -245,6 +259,7 @@ void Pipeline::replace_estimators(const std::vector<EstimatorSpec>& specs) {
   for (auto& s : fresh) {
     s.id = next_id_++;
     apply_sensor_delay_locked(s);
+    apply_sensor_range_locked(s);
   }
   slots_ = std::move(fresh);
 }
@@ -255,6 +270,7 @@ void Pipeline::set_estimator_param(int id, std::string_view key, double value) {
   if (it == slots_.end()) throw std::invalid_argument(fmt::format("no running estimator has id {}", id));
   it->est->set_param(key, value);
   if (key == "latency") it->auto_latency = false;  // the user's value stays, whatever the source
+  if (key == "acc_sat_mps2") it->auto_acc_sat = false;
 }
 
 void Pipeline::set_correction(std::shared_ptr<const SampleCorrection> correction) {

@@ -54,6 +54,11 @@ class AnyEstimator {
   // std::invalid_argument naming estimator, key, value and valid range.
   virtual void set_param(std::string_view key, double value) = 0;
   virtual std::vector<ParamValue> params() const = 0;  // current values, in kParams order
+  // The input limits (core estimator.hpp): the dt bound and the physical ranges a sample must stay
+  // within. Not parameters: the host sets them from the recording's ranges (sensor_range.hpp). The
+  // setter keeps the state; a limit that is not > 0 (or NaN) throws std::invalid_argument.
+  virtual est::InputLimits<double> input_limits() const = 0;
+  virtual void set_input_limits(const est::InputLimits<double>& limits) = 0;
   virtual std::unique_ptr<AnyEstimator> clone() const = 0;
   // A smoother (offline) gives its result from the whole stream at once through run(); update()
   // alone is its causal forward filter.

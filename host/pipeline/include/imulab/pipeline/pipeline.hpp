@@ -30,6 +30,7 @@
 #include "imulab/core/imu_sample.hpp"
 #include "imulab/core/types.hpp"
 #include "imulab/estimators/estimator_registry.hpp"
+#include "imulab/estimators/sensor_range.hpp"
 #include "imulab/io/recording.hpp"
 #include "imulab/pipeline/sinks.hpp"
 #include "imulab/pipeline/source.hpp"
@@ -182,9 +183,11 @@ class Pipeline {
     int id;
     std::unique_ptr<AnyEstimator> est;
     bool auto_latency = false;  // has `latency`, not set by the user: it follows the sensor's delay
+    bool auto_acc_sat = false;  // acc_sat_mps2 off by default, not set by the user: the accel's range
   };
   static Slot make_slot(const EstimatorSpec& spec);
   void apply_sensor_delay_locked(Slot& slot) const;
+  void apply_sensor_range_locked(Slot& slot) const;
   void check_sensor_delay(const Source* src);  // pipeline thread, under source_mutex_
   void loop();
   void process(std::span<const SourceSample> batch);
@@ -216,6 +219,7 @@ class Pipeline {
   std::uint64_t stopped_rows_ = 0;        // the rows it kept
   std::optional<double> sensor_delay_s_;  // the attached source's, applied to auto_latency slots
   std::string sensor_delay_text_;
+  SensorRange sensor_range_;  // the attached source's ranges (sensor_range.hpp), applied to every slot
   std::chrono::steady_clock::time_point delay_checked_;  // pipeline thread: last look at the metadata
 
   // Pipeline-thread state, read by status() under stats_mutex_.
