@@ -109,6 +109,17 @@ TEST_F(ServeContract, StatusAndFramesOnTheSimulatedBoard) {
   EXPECT_EQ(joined(schema_.errors(st, "Status")), "") << st.dump(2);
   EXPECT_EQ(st["source"]["kind"], "sim");
   EXPECT_EQ(st["source"]["nominal_rate_hz"], 200.0);  // --rate 200
+  // What the simulated board says of itself, in its order: the chip and its configured ranges.
+  const json meta = get("/api/source/metadata");
+  EXPECT_EQ(meta["kind"], "sim");
+  const auto has = [&](const std::string& k, const std::string& v) {
+    for (const auto& e : meta["entries"])
+      if (e.at(0) == k) return e.at(1) == v;
+    return false;
+  };
+  EXPECT_TRUE(has("sensor", "MPU6050")) << meta.dump();
+  EXPECT_TRUE(has("accel_range_g", "2")) << meta.dump();
+  EXPECT_TRUE(has("gyro_range_dps", "250")) << meta.dump();
   EXPECT_TRUE(st["replay"].is_null());
 
   const json f = frame();

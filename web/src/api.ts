@@ -40,6 +40,7 @@ export const api = {
     call<Status>('POST', '/api/estimators/add', { name, params }),
   switchEstimator: (id: number, name: string) => call<Status>('POST', '/api/estimators/switch', { id, name }),
   removeEstimator: (id: number) => call<Status>('POST', '/api/estimators/remove', { id }),
+  sourceMetadata: () => call<{ kind: string; entries: [string, string][] }>('GET', '/api/source/metadata'),
   setParam: (id: number, key: string, value: number) => call<Status>('POST', '/api/estimators/param', { id, key, value }),
   simulate: (scenario: string, rate_hz: number, speed = 1) =>
     call<Status>('POST', '/api/source', { kind: 'sim', scenario, rate_hz, speed }),

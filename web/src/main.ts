@@ -4,6 +4,7 @@ import './style.css';
 import { api } from './api';
 import { createPage } from './page';
 import { calibrationPanel } from './panels/calibration';
+import { devicePanel } from './panels/device';
 import { estimatorsPanel } from './panels/estimators';
 import { kalmanPanel } from './panels/kalman';
 import { linkPanel } from './panels/link';
@@ -35,6 +36,7 @@ async function main() {
     view3dPanel(page),
     sourcePanel(page),
     replayPanel(page),
+    devicePanel(page),
     estimatorsPanel(page),
     recordingPanel(page),
     calibrationPanel(page),

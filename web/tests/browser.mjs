@@ -575,6 +575,11 @@ async function viewTests(browser) {
       await firstLine(sim, 'simulate --pty');
       await post(srv.base, '/api/source', { kind: 'serial', port: boardLink });
       await page.waitForFunction(() => window.__imulab.last.status.source.kind === 'serial' && window.__imulab.last.status.rate_hz > 150, null, { timeout: 10000 });
+      // The device panel: the board's own device info (its firmware, ranges and rate) and the link.
+      await page.waitForFunction(() => document.getElementById('device-table')?.textContent.includes('firmware'), null, { timeout: 6000 }).catch(() => {});
+      const dev = await page.evaluate(() => Object.fromEntries([...document.querySelectorAll('#device-table tr')].map((r) => [r.cells[0].textContent, r.cells[1].textContent])));
+      check(dev.firmware && dev.rate === '200 Hz' && dev['accelerometer range'] === '±2 g' && dev['gyroscope range'] === '±250 °/s' && dev.port === boardLink,
+        `the device panel: firmware ${dev.firmware}, board ${dev.board}, rate ${dev.rate}, ${dev['accelerometer range']}, ${dev['gyroscope range']}, port ${dev.port}`);
       const truth = await page.evaluate(() => window.__imulab.board3d.truthShown);
       check(truth === false, `a board without a reference shows no reference wireframe in the 3-D view (${truth})`);
       sim.kill('SIGKILL');
@@ -655,6 +660,31 @@ async function viewTests(browser) {
         console.log(`  screenshot: ${file}`);
       }
       await page.setViewportSize({ width: 1400, height: 1000 });
+    });
+
+    await section('a picture of each panel (docs/images/ holds a copy)', async () => {
+      await post(srv.base, '/api/source', { kind: 'sim', rate_hz: 200 });
+      await post(srv.base, '/api/estimators', { estimators: [{ name: 'eskf' }, { name: 'madgwick' }] });
+      await page.check('#spectrum-open');
+      await page.selectOption('#spectrum-channel', 'gyr z');
+      await sleep(4000);
+      const panels = [['link', '#link'], ['plots', '#plot-grid'], ['toolbar', '.toolbar'], ['spectrum', '#spectrum-panel'],
+        ['numbers', '#numbers'], ['view3d', '#view3d-box'], ['source', '#source-panel'], ['device', '#device-panel'],
+        ['estimators', '#estimator-panel'], ['recording', '#record-panel'], ['calibration', '#cal-panel']];
+      for (const [name, sel] of panels) {
+        const el = page.locator(sel).first();
+        await el.scrollIntoViewIfNeeded();
+        const file = path.resolve(artefacts, `panel-${name}.png`);
+        await el.screenshot({ path: file });
+        console.log(`  screenshot: ${file}`);
+      }
+      await page.uncheck('#spectrum-open');
+      await page.click('button.tab[data-tab="kalman"]');
+      await page.selectOption('#kf-preset', 'fig22');
+      await page.locator('#kalman section').screenshot({ path: path.resolve(artefacts, 'panel-kalman.png') });
+      console.log(`  screenshot: ${path.resolve(artefacts, 'panel-kalman.png')}`);
+      await page.click('button.tab[data-tab="live"]');
+      check(true, `${panels.length + 1} panels pictured`);
     });
 
     check(missing.length === 0, `no request of the page got a 404 (${missing.join(', ') || 'none'})`);

@@ -151,6 +151,18 @@ void add_source_routes(Http& http, Dashboard& d) {
     d.pipeline.disconnect();
     return d.status();
   });
+  // What the source says of itself, in its own order: a board's device info (board, firmware, ranges,
+  // DLPF, rate), a log's header, the simulator's model. For the page's device panel.
+  http.get("/api/source/metadata", [&d](const auto&, auto&) {
+    json entries = json::array();
+    std::string kind;
+    d.pipeline.with_source([&](host::Source& s) {
+      kind = s.kind();
+      const host::Metadata meta = s.metadata();  // the loop must not run over a temporary's member
+      for (const auto& [key, value] : meta.entries()) entries.push_back(json::array({key, value}));
+    });
+    return json{{"kind", kind}, {"entries", entries}};
+  });
   http.get("/api/ports", [](const auto&, auto&) {
     // libserialport's list (USB, Bluetooth rfcomm, native); a pty is opened by its path.
     json ports = json::array();
