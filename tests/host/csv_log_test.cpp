@@ -928,6 +928,39 @@ TEST(CsvLogWriter, RowsReachTheFileWithinTheFlushIntervalWithoutClose) {
   EXPECT_THROW(CsvLogWriter(dir.file("x.csv"), {}, layout).append(sample(0), {}), std::invalid_argument);
 }
 
+// A live log's time is written to the µs a device's clock counts in: a time stamp a multiplication
+// left a bit off its µs (i · 0.001 gives 69.10000000000001 for i = 69100) is written as that µs and
+// reads back as the double nearest to it; negative and whole seconds too.
+TEST(CsvLogWriter, TimeIsWrittenToTheMicrosecondWithoutFloatNoise) {
+  TempDir dir;
+  const std::string path = dir.file("time.csv");
+  CsvLogWriter::Layout layout;
+  layout.columns = {};
+  CsvLogWriter w(path, {}, layout);
+  ASSERT_NE(69100 * 0.001, 69.1);  // the noise this is about
+  std::vector<double> times;
+  for (int i = 69095; i <= 69105; ++i) times.push_back(i * 0.001);
+  times.push_back(-0.0025);
+  times.push_back(12.0);
+  times.push_back(3.0000004);  // below the µs: 3 s
+  for (const double t : times) {
+    ImuSampled s;
+    s.time_s = t;
+    s.acc_sensor_mps2 = {0.0, 0.0, kG};
+    w.append(s);
+  }
+  w.close();
+  const std::string text = slurp(path);
+  EXPECT_NE(text.find("\n69.1,"), std::string::npos) << text;
+  EXPECT_EQ(text.find("0000000"), std::string::npos) << text;
+  EXPECT_NE(text.find("\n-0.0025,"), std::string::npos) << text;
+  EXPECT_NE(text.find("\n12,"), std::string::npos) << text;
+  const Recording r = read_csv(path);
+  ASSERT_EQ(r.size(), times.size());
+  for (int i = 69095; i <= 69105; ++i) EXPECT_EQ(r.samples[std::size_t(i - 69095)].time_s, i / 1000.0) << i;
+  EXPECT_EQ(r.samples[13].time_s, 3.0);
+}
+
 TEST(CsvLogWriter, KilledWriterLeavesAReadableFileUpToTheLastFlush) {
   TempDir dir;
   const std::string path = dir.file("killed.csv");

@@ -146,6 +146,26 @@ TEST(SimModel, NoiseDensityFromWelchPsdWithDlpf) {
 }
 
 // Every reading is a whole number of LSB of the chosen range: 1/65.5 °/s at ±500 °/s, 1/8192 g at ±4 g.
+// Sample k's time is k / rate, the double nearest to it (k · (1/rate) drifts off it: 69.10000000000001
+// for sample 69100 at 1 kHz, and a log wrote that).
+TEST(SimModel, SampleTimesAreTheNearestDoublesToKOverTheRate) {
+  ScenarioOptions so;
+  so.duration_s = 70.0;
+  SimConfig cfg;
+  cfg.rate_hz = 1000.0;
+  Simulator sim(builtin_scenario("static-tilt", so), named_model("ideal"), cfg);
+  std::size_t k = 0, off = 0;
+  while (auto s = sim.next()) {
+    if (s->measured.time_s != static_cast<double>(k) / 1000.0) ++off;
+    if (k == 69100) {
+      EXPECT_EQ(s->measured.time_s, 69.1);
+    }
+    ++k;
+  }
+  EXPECT_EQ(k, 70000U);
+  EXPECT_EQ(off, 0U);
+}
+
 TEST(SimModel, QuantisationStepIsTheRangeLsb) {
   SimConfig cfg;
   cfg.accel_range = mpu6050::AccelRange::G4;

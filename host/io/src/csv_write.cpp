@@ -1,12 +1,14 @@
 // Raw-log writers (csv_log.hpp): a recording chunk by chunk (CsvRecordingWriter; write_csv is its
 // one-chunk case) and the streaming, crash-safe writer of live recording (CsvLogWriter). Numbers in shortest
-// round-trip form.
+// round-trip form; the live log's time to the µs.
 #include <fcntl.h>
 #include <unistd.h>
 
+#include <array>
 #include <cerrno>
 #include <charconv>
 #include <cmath>
+#include <cstdint>
 #include <cstring>
 #include <stdexcept>
 
@@ -139,8 +141,38 @@ void append_truth(std::string& b, const Quatd* q, const Vec3d* pos) {
     }
 }
 
-void append_sample(std::string& b, const ImuSampled& s, bool seq, bool dev, bool temp) {
-  append_number(b, s.time_s);
+// A live log's time to the µs, the resolution of a device's clock (device_time_us): a time stamp
+// that arithmetic left a bit off the µs it stands for (69.10000000000001) is written as that µs
+// (69.1), which reads back as the double nearest to it. Beyond 2⁵³ µs (285 years) as it is.
+void append_time_us(std::string& b, double t) {
+  const double us = std::round(t * 1e6);
+  if (!(std::fabs(us) < 9e15)) {
+    append_number(b, t);
+    return;
+  }
+  auto n = static_cast<std::int64_t>(us);
+  if (n < 0) {
+    b += '-';
+    n = -n;
+  }
+  append_integer(b, n / 1000000);
+  std::int64_t frac = n % 1000000;
+  if (frac == 0) return;
+  std::array<char, 6> d{};
+  for (std::size_t i = d.size(); i-- > 0; frac /= 10) d[i] = static_cast<char>('0' + frac % 10);
+  std::size_t len = d.size();
+  while (d[len - 1] == '0') --len;
+  b += '.';
+  b.append(d.data(), len);
+}
+
+// `time_us`: time to the µs (the live log) rather than in shortest round-trip form.
+void append_sample(std::string& b, const ImuSampled& s, bool seq, bool dev, bool temp, bool time_us = false) {
+  if (time_us) {
+    append_time_us(b, s.time_s);
+  } else {
+    append_number(b, s.time_s);
+  }
   if (seq) {
     b += ',';
     append_integer(b, s.sequence);
@@ -337,7 +369,7 @@ void CsvLogWriter::append_with_truth(const ImuSampled& sample, const Truth& trut
                                             extra.size(), layout_.columns.extra.size()));
   const CsvRowColumns& c = layout_.columns;
   check_sample(sample, c.temperature, rows_);
-  append_sample(buffer_, sample, c.sequence, c.device_time, c.temperature);
+  append_sample(buffer_, sample, c.sequence, c.device_time, c.temperature, true);
   append_truth(buffer_, c.truth_q ? &truth.q_earth_sensor : nullptr, c.truth_pos ? &truth.pos_m : nullptr);
   for (double v : extra) {
     buffer_ += ',';

@@ -87,6 +87,7 @@ void Simulator::setup(const Scenario& sc) {
   dt_nominal_ = 1.0 / c.rate_hz;
   // The device clock runs fast by δ: its nominal step dt takes dt/(1 + δ) of true time.
   dt_true_ = dt_nominal_ / (1.0 + model_.clock_drift_ppm * 1e-6);
+  rate_true_hz_ = c.rate_hz * (1.0 + model_.clock_drift_ppm * 1e-6);
   n_ = static_cast<std::size_t>(std::llround(motion_.duration_s() / dt_true_));
   // Before t = 0 the motion model holds the start pose (Motion::at), so sample 0's rate is the rest's.
   prev_state_ = motion_.at(-dt_true_, hint_);
@@ -164,7 +165,9 @@ Vec3d Simulator::sense(const SensorChip& chip, const SensorErrorParams& p, const
 std::optional<SimSample> Simulator::next() {
   while (k_ < n_) {
     const std::size_t k = k_++;
-    const double t = static_cast<double>(k) * dt_true_;
+    // Divided, not multiplied by the step: k / rate is the double nearest to the sample's time
+    // (k·0.001 gives 69.10000000000001 for 69.1 s).
+    const double t = static_cast<double>(k) / rate_true_hz_;
     const MotionState before = prev_state_;
     prev_state_ = motion_.at(t, hint_);
     const MotionState& now = prev_state_;

@@ -118,7 +118,9 @@ class CsvRecordingWriter {
   std::string buffer_;
 };
 
-// Streaming raw-log writer for live recording. Rows go to the OS at the first flush_if_due() after
+// Streaming raw-log writer for live recording. time_s is written to the µs (a device's clock has no
+// finer step; 69.10000000000001 s is written 69.1), the other numbers in shortest round-trip form.
+// Rows go to the OS at the first flush_if_due() after
 // `flush_interval` of wall time, so a crash of the process loses about that much; the file is valid
 // CSV after every flush (a row is never split across flushes).
 class CsvLogWriter {

@@ -122,6 +122,7 @@ class Simulator {
   Vec3d earth_rate_enu_ = Vec3d::Zero();
   bool earth_rate_on_ = false;
   double dt_nominal_ = 0.0, dt_true_ = 0.0;
+  double rate_true_hz_ = 0.0;  // Hz, 1 / dt_true_
   std::size_t n_ = 0, k_ = 0, hint_ = 0;
   MotionState prev_state_;  // state at t_k−1 (before the first sample: the start, at rest)
   Coeffs gyr_c_, acc_c_;
