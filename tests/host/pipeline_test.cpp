@@ -13,6 +13,8 @@
 #include <thread>
 #include <vector>
 
+#include <fmt/format.h>
+
 #include "imulab/analysis/evaluation.hpp"
 #include "imulab/core/mpu6050.hpp"
 #include "imulab/core/quaternion.hpp"
@@ -117,6 +119,168 @@ TEST(Pipeline, RecordsEverySampleAsALogTheReaderAccepts) {
   EXPECT_NEAR(angle_deg(back.truth_q_earth_sensor[100], rec.truth_q_earth_sensor[100]), 0.0, 1e-6);
   EXPECT_EQ(back.meta.get("calibration_applied").value_or(""), "none");
   std::filesystem::remove(path);
+}
+
+// A recording made through the pipeline carries every running estimator's output as columns, and
+// they are what the estimator gives over the recorded raw samples: q bit for bit (doubles in shortest
+// round-trip form), the diagnostics to the float they are kept in (bit for bit as floats).
+TEST(Pipeline, RecordsTheEstimatorsOutputsAsColumnsEqualToARunOverTheRawSamples) {
+  const Recording rec = sim_recording(5.0);
+  const auto path = std::filesystem::temp_directory_path() / "imulab_pipeline_est_rec.csv";
+  Pipeline p(PipelineOptions{30.0, {{"madgwick", {}}, {"eskf", {}}}});
+  auto replay = std::make_unique<ReplaySource>(rec, 1000.0);
+  replay->set_paused(true);
+  p.set_source(std::move(replay));
+  p.start_recording(path.string());
+  p.start();
+  p.with_source([](Source& s) { s.playback()->set_paused(false); });
+  wait_for([&] { return p.status().samples >= rec.size(); });
+  const std::vector<EstimatorSlot> slots = p.estimators();
+  EXPECT_EQ(p.stop_recording(), path.string());
+  p.stop();
+  const Recording back = read_csv(path.string());
+  std::filesystem::remove(path);
+  ASSERT_EQ(back.size(), rec.size());
+  ASSERT_EQ(slots.size(), 2U);
+  const auto column = [&](const std::string& name) -> const std::vector<double>& {
+    for (const auto& e : back.extra)
+      if (e.name == name) return e.values;
+    throw std::runtime_error("the recording has no column " + name);
+  };
+  for (const auto& slot : slots) {
+    SCOPED_TRACE(slot.name);
+    // The parameters the pipeline ran it with (the sensor's delay among them), as the file says.
+    EXPECT_TRUE(back.meta.get(fmt::format("est{}_{}_params_at_start", slot.id, slot.name)).has_value());
+    auto est = make_estimator(slot.name, slot.params);
+    RecordingSource source(back);
+    Stages stages(source);
+    AnyEstimator* estimators[] = {est.get()};
+    std::vector<ProcessedSample> again;
+    CallbackSink keep(
+        [&](std::span<const ProcessedSample> s) { again.insert(again.end(), s.begin(), s.end()); });
+    SampleSink* sinks[] = {&keep};
+    run_to_end(source, stages, estimators, sinks);
+    ASSERT_EQ(again.size(), back.size());
+    const std::string pre = fmt::format("est{}_{}_", slot.id, slot.name);
+    const auto& qw = column(pre + "qw");
+    const auto& qz = column(pre + "qz");
+    const auto& bx = column(pre + "gyr_bias_x_radps");
+    const auto& rest = column(pre + "rest");
+    const auto& rejected = column(pre + "acc_rejected");
+    const auto& err = column(pre + "acc_norm_rel_error");
+    for (std::size_t i = 0; i < back.size(); ++i) {
+      const ProcessedSample& s = again[i];
+      ASSERT_EQ(qw[i], s.q_earth_sensor[0].w) << i;
+      ASSERT_EQ(qz[i], s.q_earth_sensor[0].z) << i;
+      ASSERT_EQ(static_cast<float>(bx[i]), s.diag[0].gyr_bias_radps[0]) << i;
+      ASSERT_EQ(rest[i], s.diag[0].rest ? 1.0 : 0.0) << i;
+      ASSERT_EQ(rejected[i], s.diag[0].acc_rejected() ? 1.0 : 0.0) << i;
+      ASSERT_EQ(static_cast<float>(err[i]), s.diag[0].acc_norm_rel_error) << i;
+    }
+  }
+  // The eskf estimates a bias, the madgwick none: the columns are not all zero by construction.
+  const auto& eskf_bx = column(fmt::format("est{}_eskf_gyr_bias_x_radps", slots[1].id));
+  EXPECT_NE(eskf_bx.back(), 0.0);
+}
+
+// The columns are those of the estimators running at the start: one removed during the recording
+// has empty fields from then on, one added is not written.
+TEST(Pipeline, ARecordedEstimatorRemovedLaterLeavesItsColumnsEmpty) {
+  const Recording rec = sim_recording(4.0);
+  const auto path = std::filesystem::temp_directory_path() / "imulab_pipeline_est_removed.csv";
+  Pipeline p(PipelineOptions{30.0, {{"madgwick", {}}, {"mahony", {}}}});
+  auto replay = std::make_unique<ReplaySource>(rec, 1.0);
+  p.set_source(std::move(replay));
+  p.start_recording(path.string());
+  p.start();
+  wait_for([&] { return p.status().samples >= 100; });
+  const int mahony = p.estimators()[1].id;
+  p.remove_estimator(mahony);
+  const int added = p.add_estimator({"eskf", {}});
+  wait_for([&] { return p.status().samples >= 300; });
+  p.stop_recording();
+  p.stop();
+  const Recording back = read_csv(path.string());
+  std::filesystem::remove(path);
+  std::size_t filled = 0, empty = 0;
+  bool madgwick_always = true;
+  for (const auto& e : back.extra) {
+    EXPECT_EQ(e.name.find(fmt::format("est{}_", added)), std::string::npos) << e.name;
+    if (e.name == fmt::format("est{}_mahony_qw", mahony))
+      for (double v : e.values) (std::isnan(v) ? empty : filled) += 1;
+    if (e.name == fmt::format("est{}_madgwick_qw", mahony - 1))
+      for (double v : e.values) madgwick_always = madgwick_always && !std::isnan(v);
+  }
+  EXPECT_GE(filled, 100U);
+  EXPECT_GT(empty, 0U);
+  EXPECT_EQ(filled + empty, back.size());
+  EXPECT_TRUE(madgwick_always);
+}
+
+// A looped replay starts the stream again at each loop: time goes back to the recording's start, the
+// estimators start afresh (the second pass gives bit for bit the first), and no gap or restart of
+// the device's counter is counted.
+TEST(Pipeline, ALoopedReplayStartsAgainWithoutAGap) {
+  const Recording rec = sim_recording(2.0);  // 400 samples at 200 Hz
+  Pipeline p;
+  auto sink = std::make_shared<Collect>();
+  p.add_sink(sink);
+  p.set_source(std::make_unique<ReplaySource>(rec, 200.0, true));
+  p.start();
+  wait_for([&] { return sink->size() >= 2 * rec.size() + 10; });
+  const PipelineStatus st = p.status();
+  p.stop();
+  ASSERT_GE(sink->size(), 2 * rec.size());
+  const std::size_t n = rec.size();
+  for (std::size_t i = 0; i < n; ++i) {
+    const auto& a = sink->samples[i];
+    const auto& b = sink->samples[n + i];
+    ASSERT_EQ(b.raw.imu.time_s, a.raw.imu.time_s) << i;
+    ASSERT_EQ(b.dt_s, a.dt_s) << i;
+    ASSERT_EQ(b.q_earth_sensor[0].w, a.q_earth_sensor[0].w) << i;
+    ASSERT_EQ(b.q_earth_sensor[0].x, a.q_earth_sensor[0].x) << i;
+    ASSERT_EQ(b.q_earth_sensor[0].z, a.q_earth_sensor[0].z) << i;
+  }
+  EXPECT_EQ(st.time_gaps, 0U);
+  EXPECT_EQ(st.sequence_gaps, 0U);
+  EXPECT_EQ(st.lost_samples, 0U);
+  EXPECT_EQ(st.sequence_restarts, 0U);
+  EXPECT_GE(st.samples, 2 * n);  // the samples go on counting
+}
+
+// A seek starts the stream again where it lands: what follows is what the batch path gives over the
+// recording from that sample on, as a stream of its own.
+TEST(Pipeline, ASeekStartsTheStreamAgainWhereItLands) {
+  const Recording rec = sim_recording(4.0);
+  auto replay = std::make_unique<ReplaySource>(rec, 1000.0);
+  replay->set_paused(true);
+  Pipeline p;
+  auto sink = std::make_shared<Collect>();
+  p.add_sink(sink);
+  p.set_source(std::move(replay));
+  p.start();
+  p.with_source([](Source& s) {
+    s.playback()->set_position_s(2.5);
+    s.playback()->set_paused(false);
+  });
+  const std::size_t from = 500;  // 2.5 s at 200 Hz from t = 0
+  ASSERT_EQ(rec.samples[from].time_s - rec.samples[0].time_s, 2.5);
+  wait_for([&] { return sink->size() >= rec.size() - from && !p.status().running; });
+  p.stop();
+  Recording tail = rec;
+  tail.samples.erase(tail.samples.begin(), tail.samples.begin() + from);
+  tail.truth_q_earth_sensor.clear();
+  tail.truth_pos_m.clear();
+  tail.extra.clear();
+  auto est = make_estimator(kDefaultEstimator);
+  const std::vector<Quatd> expected = run_estimator(*est, tail);
+  ASSERT_EQ(sink->size(), tail.size());
+  for (std::size_t i = 0; i < tail.size(); ++i) {
+    ASSERT_EQ(sink->samples[i].raw.imu.sequence, tail.samples[i].sequence) << i;
+    ASSERT_EQ(sink->samples[i].q_earth_sensor[0].w, expected[i].w) << i;
+    ASSERT_EQ(sink->samples[i].q_earth_sensor[0].y, expected[i].y) << i;
+  }
+  EXPECT_EQ(p.status().time_gaps, 0U);
 }
 
 TEST(Pipeline, LiveParameterChangeDoesNotJump) {
@@ -393,6 +557,34 @@ TEST(ReplaySource, AReaderFarBehindGetsEverySampleInOrder) {
   ASSERT_EQ(out.size(), rec.size());
   for (std::size_t i = 0; i < out.size(); ++i) ASSERT_EQ(out[i].imu.sequence, rec.samples[i].sequence) << i;
   EXPECT_EQ(r.counters().dropped_backlog, 0U);
+}
+
+// A seek goes to the first sample at or after the position and marks it as a new stream's first;
+// a position that is not finite or outside the recording is refused, naming it.
+TEST(ReplaySource, SeeksToAPositionWithinTheRecording) {
+  const Recording rec = sim_recording(2.0);  // 200 Hz: a sample every 5 ms
+  ReplaySource r(rec, 1000.0);
+  const double d = r.duration_s();
+  for (const double bad : {-0.001, d + 0.001, double(NAN), double(INFINITY)}) {
+    try {
+      r.set_position_s(bad);
+      ADD_FAILURE() << bad << " accepted";
+    } catch (const std::invalid_argument& e) {
+      EXPECT_NE(std::string(e.what()).find(fmt::format("{}", bad)), std::string::npos) << e.what();
+    }
+  }
+  r.set_position_s(1.2371);  // between two samples: the next one, 1.24 s
+  EXPECT_NEAR(r.position_s(), 1.24, 1e-9);
+  std::vector<SourceSample> out;
+  r.read(out, 10ms);
+  ASSERT_FALSE(out.empty());
+  EXPECT_TRUE(out[0].restart);
+  EXPECT_NEAR(out[0].imu.time_s - rec.samples[0].time_s, 1.24, 1e-9);
+  for (std::size_t i = 1; i < out.size(); ++i) ASSERT_FALSE(out[i].restart) << i;
+  r.set_position_s(d);  // the last sample
+  EXPECT_NEAR(r.position_s(), d, 1e-12);
+  r.set_position_s(0.0);
+  EXPECT_EQ(r.position_s(), 0.0);
 }
 
 // A replay offers its playback controls through the Source interface, a live source offers none.

@@ -11,6 +11,8 @@
 #include <string>
 #include <vector>
 
+#include <fmt/format.h>
+
 #include "imulab/analysis/evaluation.hpp"
 #include "imulab/estimators/estimator_registry.hpp"
 #include "imulab/io/csv_chunks.hpp"
@@ -95,6 +97,113 @@ TEST(Stages, TheBatchRoadEqualsThePlainLoopBitForBit) {
     ASSERT_EQ(q.orientations()[i].y, expected[i].y) << i;
     ASSERT_EQ(q.orientations()[i].z, expected[i].z) << i;
   }
+}
+
+// Every processed sample carries what each estimator said about it: the update's status (an
+// accelerometer sample that cannot be gravity rejected, a NaN skipped), the acceleration's relative
+// error from g, and the counters after it.
+TEST(Stages, EachSampleCarriesItsEstimatorsDiagnostics) {
+  constexpr double g = 9.80665;
+  std::vector<SourceSample> in(6);
+  for (std::size_t i = 0; i < in.size(); ++i) {
+    in[i].imu.time_s = 0.005 * static_cast<double>(i);
+    in[i].imu.sequence = static_cast<std::uint32_t>(i);
+    in[i].imu.acc_sensor_mps2 = {0.0, 0.0, g};
+  }
+  in[2].imu.acc_sensor_mps2 = {0.0, 0.0, 0.0};  // free fall: no direction of gravity
+  in[3].imu.acc_sensor_mps2 = {0.0, 0.0, 1.25 * g};
+  in[4].imu.gyr_sensor_radps = {NAN, 0.0, 0.0};
+  Stages stages(200.0);
+  auto madgwick = make_estimator("madgwick");
+  auto eskf = make_estimator("eskf");
+  AnyEstimator* estimators[] = {madgwick.get(), eskf.get()};
+  std::vector<ProcessedSample> out;
+  stages.process(in, estimators, out);
+  ASSERT_EQ(out.size(), in.size());
+  for (std::size_t k = 0; k < 2; ++k) {
+    SCOPED_TRACE(k);
+    EXPECT_FALSE(out[1].diag[k].acc_rejected());
+    EXPECT_TRUE(out[2].diag[k].acc_rejected());
+    EXPECT_EQ(out[2].diag[k].acc_norm_rel_error, 1.0F);  // | 0 − g | / g
+    EXPECT_FALSE(out[3].diag[k].acc_rejected());
+    EXPECT_NEAR(out[3].diag[k].acc_norm_rel_error, 0.25F, 1e-6F);  // float: 2⁻²⁴ relative
+    EXPECT_EQ(out[4].diag[k].status, est::UpdateStatus::SkippedNonFinite);
+    EXPECT_EQ(out[5].diag[k].status, est::UpdateStatus::Ok);
+    EXPECT_EQ(out[5].diag[k].acc_norm_rel_error, 0.0F);
+    const EstimatorCounters c = counters_of(*estimators[k]);
+    EXPECT_EQ(c.samples, 6U);
+    EXPECT_EQ(c.acc_rejected, 1U);
+    EXPECT_EQ(c.skipped_nonfinite, 1U);
+    EXPECT_EQ(c.skipped_dt, 0U);
+  }
+}
+
+// On a board at rest the error-state filter's bias estimate, carried sample by sample, goes to the
+// simulated chip's gyro offset (the mean of the measured rate less the true one: bias, its
+// temperature part and the g-sensitivity, all of what the filter can see), and its rest flag is set
+// once the conditions have held for rest_min.
+TEST(Stages, AtRestTheEskfsBiasGoesToTheChipsAndItsRestFlagIsSet) {
+  sim::ScenarioOptions so;
+  so.duration_s = 30.0;
+  sim::SimConfig cfg;
+  cfg.rate_hz = 200.0;
+  cfg.seed = 5;
+  cfg.earth_rate = false;
+  const Recording rec =
+      sim::simulate(sim::builtin_scenario("static-tilt", so), sim::named_model("mpu6050"), cfg);
+  const auto column = [&](const std::string& name) -> const std::vector<double>& {
+    for (const auto& e : rec.extra)
+      if (e.name == name) return e.values;
+    throw std::runtime_error("no column " + name);
+  };
+  Vec3d offset = Vec3d::Zero();
+  for (int a = 0; a < 3; ++a) {
+    const auto& truth = column(fmt::format("true_gyr_{}_radps", "xyz"[a]));
+    for (std::size_t i = 0; i < rec.size(); ++i) offset[a] += rec.samples[i].gyr_sensor_radps[a] - truth[i];
+  }
+  offset /= static_cast<double>(rec.size());
+
+  RecordingSource source(rec);
+  Stages stages(source);
+  // The MPU6050's zero-rate offset (up to ±20 °/s) is above the rest detector's default threshold:
+  // a board that was never calibrated is only still "at rest" with a threshold above its offset.
+  const double th = 4.0 * offset.norm();
+  auto eskf = make_estimator("eskf", std::vector<ParamValue>{{"rest_th_gyr", th}});
+  AnyEstimator* estimators[] = {eskf.get()};
+  std::vector<ProcessedSample> all;
+  CallbackSink keep([&](std::span<const ProcessedSample> s) { all.insert(all.end(), s.begin(), s.end()); });
+  SampleSink* sinks[] = {&keep};
+  run_to_end(source, stages, estimators, sinks);
+  ASSERT_EQ(all.size(), rec.size());
+
+  // One LSB of the ±250 °/s range (1/131 °/s): the sensor's resolution, far below the offset itself.
+  const double lsb = 1.0 / 131.0 * M_PI / 180.0;
+  ASSERT_GT(offset.norm(), 10.0 * lsb);
+  ASSERT_LE(offset.norm(), 0.25 * th);
+  const auto bias = [&](std::size_t i) {
+    const auto& b = all[i].diag[0].gyr_bias_radps;
+    return Vec3d(static_cast<double>(b[0]), static_cast<double>(b[1]), static_cast<double>(b[2]));
+  };
+  EXPECT_EQ(bias(0), Vec3d::Zero());  // it starts without one
+  // From all of the offset at the start to within 1 % of it after 28 s of rest (the filter is still
+  // converging: 0.45 % here), and in every axis on the right side.
+  const Vec3d last = bias(all.size() - 1);
+  EXPECT_LT((last - offset).norm(), 0.01 * offset.norm()) << last.transpose() << " vs " << offset.transpose();
+  EXPECT_LT((last - offset).norm(), 0.1 * (bias(all.size() / 4) - offset).norm() + 5.0 * lsb);
+
+  double rest_min = 0.0;
+  for (const auto& p : eskf->params())
+    if (p.name == "rest_min") rest_min = p.value;
+  ASSERT_GT(rest_min, 0.0);
+  std::size_t first_rest = all.size();
+  for (std::size_t i = 0; i < all.size() && first_rest == all.size(); ++i)
+    if (all[i].diag[0].rest) first_rest = i;
+  ASSERT_LT(first_rest, all.size()) << "no rest detected on a board at rest";
+  // The conditions hold from the first sample on (the detector's low-passes start at it), so rest
+  // begins rest_min after it, to one step; and stays.
+  EXPECT_NEAR(all[first_rest].raw.imu.time_s - all[0].raw.imu.time_s, rest_min, 1.5 / cfg.rate_hz);
+  for (std::size_t i = first_rest; i < all.size(); ++i) ASSERT_TRUE(all[i].diag[0].rest) << i;
+  for (std::size_t i = 0; i < all.size(); ++i) ASSERT_FALSE(all[i].diag[0].acc_rejected()) << i;
 }
 
 TEST(Stages, TheStreamedErrorMetricsAreTheBenchmarksOnTheWholeTrial) {

@@ -123,6 +123,10 @@ ProcessedSample sample(double t, std::uint32_t seq, const Quatd& q, bool truth) 
   if (truth) p.raw.truth_q_earth_sensor = q;
   p.q_earth_sensor[0] = q;
   p.q_earth_sensor[1] = Quatd::identity();
+  p.diag[0].gyr_bias_radps = {0.01F, -0.02F, 0.0F};
+  p.diag[0].acc_norm_rel_error = 0.125F;
+  p.diag[0].rest = seq % 2 == 1;
+  p.diag[1].status = seq % 2 == 0 ? est::UpdateStatus::AccRejected : est::UpdateStatus::Ok;
   p.estimators = 2;
   return p;
 }
@@ -134,7 +138,8 @@ TEST(StreamContract, FrameFollowsTheSchema) {
                                                 sample(18000.002234, 18000002, about(1, 0, 0, 20), false),
                                                 sample(18000.003234, 4000000000U, about(0, 1, 0, 10), true)};
   const std::vector<std::pair<int, std::string>> est = {{3, "madgwick"}, {4, "vqf"}};
-  FrameContent f{7, samples, est, 1.7e12, 4.5};
+  const std::vector<EstimatorCounters> counters = {{3000, 1, 2, 3}, {3000, 0, 0, 40}};
+  FrameContent f{7, samples, est, 1.7e12, 4.5, counters};
   const json j = json::parse(frame_json(f, example_status(true)));
   EXPECT_EQ(joined(schema().errors(j, "Frame")), "") << j.dump(2).substr(0, 2000);
   EXPECT_EQ(j["frame"], 7);
@@ -161,14 +166,30 @@ TEST(StreamContract, FrameFollowsTheSchema) {
   EXPECT_NEAR(j["truth"]["yaw"][0].get<double>(), 30.0, 1e-4);
   EXPECT_TRUE(j["truth"]["roll"][1].is_null());
   EXPECT_NEAR(j["truth"]["q"][2].get<double>(), std::sin(5.0 * M_PI / 180.0), 1e-6);
+
+  // The diagnostics: per sample the bias (rad/s, x y z), |a|'s relative error, the rest and
+  // rejection flags as 0/1; the counters once.
+  EXPECT_EQ(m["gyr_bias"].size(), 3u);
+  EXPECT_NEAR(m["gyr_bias"][0][2].get<double>(), 0.01, 1e-8);
+  EXPECT_NEAR(m["gyr_bias"][1][0].get<double>(), -0.02, 1e-8);
+  EXPECT_EQ(m["gyr_bias"][2], json({0, 0, 0}));
+  EXPECT_EQ(m["acc_norm_rel_error"], json({0.125, 0.125, 0.125}));
+  EXPECT_EQ(m["rest"], json({1, 0, 0}));  // sequence 18000001 odd, the others even
+  EXPECT_EQ(m["acc_rejected"], json({0, 0, 0}));
+  EXPECT_EQ(j["est"][1]["acc_rejected"], json({0, 1, 1}));
+  EXPECT_EQ(m["counters"],
+            json({{"samples", 3000}, {"skipped_nonfinite", 1}, {"skipped_dt", 2}, {"acc_rejected", 3}}));
+  EXPECT_EQ(j["est"][1]["counters"]["acc_rejected"], 40);
 }
 
 TEST(StreamContract, AnEmptyFrameFollowsTheSchema) {
   const std::vector<std::pair<int, std::string>> est = {{1, "madgwick"}};
-  FrameContent f{1, {}, est, 1.7e12, 0.0};
+  FrameContent f{1, {}, est, 1.7e12, 0.0, {}};
   const json j = json::parse(frame_json(f, example_status(false)));
   EXPECT_EQ(joined(schema().errors(j, "Frame")), "") << j.dump(2);
-  EXPECT_FALSE(j["est"][0].contains("q"));  // no sample: no orientation after it
+  EXPECT_FALSE(j["est"][0].contains("q"));         // no sample: no orientation after it
+  EXPECT_TRUE(j["est"][0]["counters"].is_null());  // none given: unknown, not zero
+  EXPECT_EQ(j["est"][0]["rest"], json::array());
   EXPECT_FALSE(j.contains("truth"));
 }
 

@@ -294,6 +294,15 @@ void Pipeline::start_recording(const std::string& path) {
   if (rate) meta.set("sample_rate_hz", fmt::format("{}", *rate));
   RecorderSink::Options o;
   o.layout.columns.truth_q = true;
+  // The estimators' columns are those running now, for the whole file (a file's columns cannot
+  // change): one removed or switched later leaves its columns empty, one added later is not written.
+  for (const auto& s : slots_) {
+    o.estimators.emplace_back(s.id, std::string(s.est->name()));
+    std::string params;
+    for (const auto& p : s.est->params())
+      params += fmt::format("{}{}={}", params.empty() ? "" : " ", p.name, p.value);
+    meta.set(fmt::format("est{}_{}_params_at_start", s.id, s.est->name()), params);
+  }
   recorder_ = std::make_shared<RecorderSink>(path, meta, o);
   sinks_.push_back(recorder_);
   recording_path_ = path;
@@ -466,6 +475,11 @@ void Pipeline::process(std::span<const SourceSample> batch) {
   }
   std::array<AnyEstimator*, kMaxEstimators> estimators{};
   for (std::size_t k = 0; k < slots_.size(); ++k) estimators[k] = slots_[k].est.get();
+  if (recorder_) {
+    std::array<int, kMaxEstimators> ids{};
+    for (std::size_t k = 0; k < slots_.size(); ++k) ids[k] = slots_[k].id;
+    recorder_->follow_estimators(std::span(ids.data(), slots_.size()));
+  }
   stages_.set_correction(correction_);
   processed_.clear();
   stages_.process(batch, std::span(estimators.data(), slots_.size()), processed_);
@@ -479,6 +493,8 @@ void Pipeline::process(std::span<const SourceSample> batch) {
       it = sinks_.erase(it);
     }
   }
+  frame_counters_.resize(slots_.size());
+  for (std::size_t k = 0; k < slots_.size(); ++k) frame_counters_[k] = counters_of(*slots_[k].est);
   if (frame_samples_.empty() && !processed_.empty()) frame_first_arrival_ = now;
   frame_samples_.insert(frame_samples_.end(), processed_.begin(), processed_.end());
   if (frame_samples_.size() > kMaxFrameSamples)
@@ -521,16 +537,18 @@ void Pipeline::publish_frame() {
   }
   std::vector<ProcessedSample> samples;
   std::vector<std::pair<int, std::string>> slots;
+  std::vector<EstimatorCounters> counters;
   Clock::time_point first_arrival;
   {
     std::lock_guard lock(est_mutex_);
     first_arrival = frame_first_arrival_;
     samples.swap(frame_samples_);
     slots = frame_slots_;
+    counters = frame_counters_;
   }
   // For latency measurements: wall clock at sending (ms since the epoch) and how long the frame's
   // oldest sample waited in the pipeline.
-  FrameContent frame{frame_no_, samples, slots};
+  FrameContent frame{frame_no_, samples, slots, 0.0, 0.0, counters};
   frame.sent_ms =
       std::chrono::duration<double, std::milli>(std::chrono::system_clock::now().time_since_epoch()).count();
   frame.oldest_age_ms =

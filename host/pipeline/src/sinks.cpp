@@ -1,5 +1,9 @@
 #include "imulab/pipeline/sinks.hpp"
 
+#include <algorithm>
+#include <array>
+#include <charconv>
+#include <cmath>
 #include <iterator>
 #include <limits>
 #include <numbers>
@@ -27,19 +31,87 @@ RecorderSink::Options RecorderSink::options_for(const Source& source, bool truth
   return o;
 }
 
+std::vector<std::string> RecorderSink::estimator_columns(int id, const std::string& name) {
+  const std::string p = fmt::format("est{}_{}_", id, name);
+  return {p + "qw",
+          p + "qx",
+          p + "qy",
+          p + "qz",
+          p + "gyr_bias_x_radps",
+          p + "gyr_bias_y_radps",
+          p + "gyr_bias_z_radps",
+          p + "rest",
+          p + "acc_rejected",
+          p + "acc_norm_rel_error"};
+}
+
+namespace {
+CsvLogWriter::Layout with_estimator_columns(CsvLogWriter::Layout layout,
+                                            const std::vector<std::pair<int, std::string>>& estimators) {
+  if (estimators.size() > kMaxEstimators)
+    throw std::invalid_argument(
+        fmt::format("recorder: at most {} estimators, not {}", kMaxEstimators, estimators.size()));
+  for (const auto& [id, name] : estimators)
+    for (auto& c : RecorderSink::estimator_columns(id, name)) layout.columns.extra.push_back(std::move(c));
+  return layout;
+}
+
+// A float as the double its shortest decimal form reads as: 0.0012F is written 0.0012, not
+// 0.0012000000569969416 (the float's exact value), and reads back as the same float.
+double as_printed(float v) {
+  if (!std::isfinite(v)) return static_cast<double>(v);
+  std::array<char, 32> text{};
+  const auto end = std::to_chars(text.data(), text.data() + text.size(), v).ptr;
+  double d = 0.0;
+  std::from_chars(text.data(), end, d);
+  return d;
+}
+}  // namespace
+
 RecorderSink::RecorderSink(const std::string& path, const Metadata& meta, Options options)
-    : options_(std::move(options)), writer_(path, meta, options_.layout, options_.flush_interval) {}
+    : options_(std::move(options)),
+      writer_(path, meta, with_estimator_columns(options_.layout, options_.estimators),
+              options_.flush_interval) {
+  for (std::size_t k = 0; k < kMaxEstimators; ++k)
+    where_[k] = k < options_.estimators.size() ? k : kNotRunning;
+  row_.resize(options_.layout.columns.extra.size() + kColumnsPerEstimator * options_.estimators.size());
+}
+
+void RecorderSink::follow_estimators(std::span<const int> running_ids) {
+  for (std::size_t k = 0; k < options_.estimators.size(); ++k) {
+    where_[k] = kNotRunning;
+    for (std::size_t j = 0; j < running_ids.size() && j < kMaxEstimators; ++j)
+      if (running_ids[j] == options_.estimators[k].first) where_[k] = j;
+  }
+}
 
 void RecorderSink::on_samples(std::span<const ProcessedSample> samples) {
   const CsvRowColumns& c = options_.layout.columns;
   const std::size_t n_extra = c.extra.size();
   const bool truth = c.truth_q || c.truth_pos;
+  constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
   for (const ProcessedSample& p : samples) {
     const ImuSampled& s = options_.corrected ? p.corrected : p.raw.imu;
-    const std::span<const double> extra(p.raw.extra.data(), std::min<std::size_t>(n_extra, p.raw.n_extra));
-    if (extra.size() != n_extra)
+    if (std::min<std::size_t>(n_extra, p.raw.n_extra) != n_extra)
       throw std::invalid_argument(
-          fmt::format("recorder: a sample carries {} of the {} extra columns", extra.size(), n_extra));
+          fmt::format("recorder: a sample carries {} of the {} extra columns", p.raw.n_extra, n_extra));
+    std::copy_n(p.raw.extra.begin(), n_extra, row_.begin());
+    double* e = row_.data() + n_extra;
+    for (std::size_t k = 0; k < options_.estimators.size(); ++k, e += kColumnsPerEstimator) {
+      const std::size_t j = where_[k];
+      if (j >= p.estimators) {  // no longer running: empty fields
+        std::fill_n(e, kColumnsPerEstimator, kNaN);
+        continue;
+      }
+      const Quatd& q = p.q_earth_sensor[j];
+      const SampleDiagnostics& d = p.diag[j];
+      e[0] = q.w, e[1] = q.x, e[2] = q.y, e[3] = q.z;
+      for (std::size_t a = 0; a < 3; ++a) e[4 + a] = as_printed(d.gyr_bias_radps[a]);
+      e[7] = d.rest ? 1.0 : 0.0;
+      e[8] = d.acc_rejected() ? 1.0 : 0.0;
+      e[9] = as_printed(d.acc_norm_rel_error);
+    }
+    const std::span<const double> extra(row_);
     if (truth) {
       writer_.append_with_truth(s, {p.raw.truth_q_earth_sensor, p.raw.truth_pos_m}, extra);
     } else {

@@ -222,6 +222,20 @@ void ReplaySource::set_paused(bool paused) {
   anchor_wall_.reset();
 }
 
+void ReplaySource::set_position_s(double position_s) {
+  const double duration = duration_s();
+  if (!(position_s >= 0.0 && position_s <= duration))
+    throw std::invalid_argument(fmt::format(
+        "replay position {} s is outside [0, {}] s, the recording's duration", position_s, duration));
+  std::lock_guard lock(mutex_);
+  const double t0 = rec_.samples.front().time_s;
+  const auto at = std::partition_point(rec_.samples.begin(), rec_.samples.end(),
+                                       [&](const ImuSampled& s) { return s.time_s - t0 < position_s; });
+  next_ = std::min(static_cast<std::size_t>(at - rec_.samples.begin()), rec_.samples.size() - 1);
+  restart_ = true;
+  anchor_wall_.reset();
+}
+
 double ReplaySource::speed() const {
   std::lock_guard lock(mutex_);
   return speed_;
@@ -247,8 +261,8 @@ ReadStatus ReplaySource::read(std::vector<SourceSample>& out, std::chrono::milli
   for (;;) {
     if (next_ >= rec_.samples.size()) {
       if (!loop_) return out.size() == before ? ReadStatus::End : ReadStatus::Ok;
-      time_offset_ += duration_s() + (nominal_rate_hz() ? 1.0 / *nominal_rate_hz() : 0.0);
       next_ = 0;
+      restart_ = true;
       anchor_wall_.reset();
     }
     const auto now = Clock::now();
@@ -277,7 +291,7 @@ ReadStatus ReplaySource::read(std::vector<SourceSample>& out, std::chrono::milli
                                  std::chrono::duration<double>(double(kMaxBacklogSamples) / *rate_ / speed_));
       }
       SourceSample& o = out.emplace_back(source_sample(rec_, next_));
-      o.imu.time_s += time_offset_;
+      o.restart = std::exchange(restart_, false);
       ++next_;
       if (out.size() - before >= kMaxBacklogSamples) return ReadStatus::Ok;
       continue;

@@ -9,6 +9,11 @@
 
 namespace imulab::host {
 
+EstimatorCounters counters_of(const AnyEstimator& estimator) {
+  const est::Diagnostics<double> d = estimator.diagnostics();
+  return {d.samples, d.skipped_nonfinite, d.skipped_dt, d.acc_rejected};
+}
+
 void Stages::restart(std::optional<double> nominal_rate_hz, bool has_sequence) {
   clock_ = StepClock(nominal_rate_hz);
   has_sequence_ = has_sequence;
@@ -27,13 +32,25 @@ void Stages::process(std::span<const SourceSample> in, std::span<AnyEstimator* c
     p.raw = s;
     p.corrected = s.imu;
     if (correction) counters_.calibration.add(correction->apply(p.corrected), s.imu.temperature_c);
+    if (s.restart) {
+      clock_.restart();
+      sequence_.restart();
+      for (AnyEstimator* e : estimators)
+        if (e != nullptr) e->reset();
+    }
     p.dt_s = clock_.step(s.imu.time_s);
     if (has_sequence_) sequence_.add(s.imu.sequence);
     p.estimators = estimators.size();
     for (std::size_t k = 0; k < estimators.size(); ++k) {
       if (estimators[k] == nullptr) continue;  // a smoother's slot, filled by run_to_end
-      estimators[k]->update(p.corrected, p.dt_s);
+      const est::UpdateStatus st = estimators[k]->update(p.corrected, p.dt_s);
       p.q_earth_sensor[k] = estimators[k]->orientation();
+      const est::Diagnostics<double> d = estimators[k]->diagnostics();
+      SampleDiagnostics& o = p.diag[k];
+      for (int a = 0; a < 3; ++a) o.gyr_bias_radps[std::size_t(a)] = static_cast<float>(d.gyr_bias_radps[a]);
+      o.acc_norm_rel_error = static_cast<float>(d.acc_norm_rel_error);
+      o.status = st;
+      o.rest = d.rest;
     }
   }
   counters_.samples += in.size();

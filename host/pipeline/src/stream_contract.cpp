@@ -41,6 +41,16 @@ void append_array(std::string& out, std::size_t n, const std::function<double(st
   out.push_back(']');
 }
 
+// 0/1 per sample: a flag column (a third of the bytes of true/false, and plotted as it is).
+void append_flags(std::string& out, std::size_t n, const std::function<bool(std::size_t)>& value) {
+  out.push_back('[');
+  for (std::size_t i = 0; i < n; ++i) {
+    if (i) out.push_back(',');
+    out.push_back(value(i) ? '1' : '0');
+  }
+  out.push_back(']');
+}
+
 void append_quat(std::string& out, const Quatd& q) {
   fmt::format_to(std::back_inserter(out), "[{:.6g},{:.6g},{:.6g},{:.6g}]", q.w, q.x, q.y, q.z);
 }
@@ -134,14 +144,19 @@ std::string frame_json(const FrameContent& frame, const DashboardStatus& status)
   m += "],\"temp\":";
   append_array(m, n, [&](std::size_t i) { return samples[i].corrected.temperature_c; });
   m += ",\"est\":[";
+  std::vector<const ProcessedSample*> ran;  // the samples estimator k ran on
+  ran.reserve(n);
   for (std::size_t k = 0; k < frame.estimators.size(); ++k) {
     if (k) m.push_back(',');
-    std::vector<Quatd> q;
-    q.reserve(n);
+    ran.clear();
     for (const auto& s : samples)
-      if (k < s.estimators) q.push_back(s.q_earth_sensor[k]);
-    std::vector<EulerZyxDeg<double>> e(q.size());
-    for (std::size_t i = 0; i < q.size(); ++i) e[i] = to_deg(to_euler_zyx(q[i]));
+      if (k < s.estimators) ran.push_back(&s);
+    std::vector<Quatd> q(ran.size());
+    std::vector<EulerZyxDeg<double>> e(ran.size());
+    for (std::size_t i = 0; i < ran.size(); ++i) {
+      q[i] = ran[i]->q_earth_sensor[k];
+      e[i] = to_deg(to_euler_zyx(q[i]));
+    }
     fmt::format_to(std::back_inserter(m), "{{\"id\":{},\"name\":{},\"roll\":", frame.estimators[k].first,
                    dump(frame.estimators[k].second));
     append_array(m, e.size(), [&](std::size_t i) { return e[i].roll_deg; });
@@ -149,6 +164,28 @@ std::string frame_json(const FrameContent& frame, const DashboardStatus& status)
     append_array(m, e.size(), [&](std::size_t i) { return e[i].pitch_deg; });
     m += ",\"yaw\":";
     append_array(m, e.size(), [&](std::size_t i) { return e[i].yaw_deg; });
+    m += ",\"gyr_bias\":[";
+    for (std::size_t a = 0; a < 3; ++a) {
+      if (a) m.push_back(',');
+      append_array(m, ran.size(),
+                   [&](std::size_t i) { return static_cast<double>(ran[i]->diag[k].gyr_bias_radps[a]); });
+    }
+    m += "],\"acc_norm_rel_error\":";
+    append_array(m, ran.size(),
+                 [&](std::size_t i) { return static_cast<double>(ran[i]->diag[k].acc_norm_rel_error); });
+    m += ",\"rest\":";
+    append_flags(m, ran.size(), [&](std::size_t i) { return ran[i]->diag[k].rest; });
+    m += ",\"acc_rejected\":";
+    append_flags(m, ran.size(), [&](std::size_t i) { return ran[i]->diag[k].acc_rejected(); });
+    m += ",\"counters\":";
+    if (k < frame.counters.size()) {
+      const EstimatorCounters& c = frame.counters[k];
+      fmt::format_to(std::back_inserter(m),
+                     "{{\"samples\":{},\"skipped_nonfinite\":{},\"skipped_dt\":{},\"acc_rejected\":{}}}",
+                     c.samples, c.skipped_nonfinite, c.skipped_dt, c.acc_rejected);
+    } else {
+      m += "null";
+    }
     if (!q.empty()) {
       m += ",\"q\":";
       append_quat(m, q.back());

@@ -29,6 +29,9 @@ class StepClock {
  public:
   explicit StepClock(std::optional<double> nominal_rate_hz = std::nullopt);
   double step(double time_s);  // s, this sample's dt; counts time gaps
+  // The stream starts again (a replay looped or sought): the next sample is a first one, with the
+  // nominal step and no gap; the gaps counted so far are kept.
+  void restart() { prev_time_s_.reset(); }
   std::uint64_t time_gaps() const { return time_gaps_; }
   std::optional<double> nominal_step_s() const { return nominal_dt_; }
   std::optional<double> last_time_s() const { return prev_time_s_; }  // s, of the last sample stepped
@@ -46,6 +49,9 @@ class StepClock {
 class SequenceCounter {
  public:
   void add(std::uint32_t sequence);
+  // The stream starts again: the next number is a first one (no gap, no restart of the device's
+  // counter); the counts so far are kept.
+  void restart() { prev_.reset(); }
   std::uint64_t gaps() const { return gaps_; }
   std::uint64_t lost() const { return lost_; }
   std::uint64_t restarts() const { return restarts_; }

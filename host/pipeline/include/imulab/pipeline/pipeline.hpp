@@ -237,6 +237,7 @@ class Pipeline {
   // The frame being assembled for the stream (pipeline thread only): at most kMaxFrameSamples.
   std::vector<ProcessedSample> frame_samples_;
   std::vector<std::pair<int, std::string>> frame_slots_;
+  std::vector<EstimatorCounters> frame_counters_;  // of frame_slots_, after the last sample processed
   std::chrono::steady_clock::time_point last_frame_;
   std::chrono::steady_clock::time_point frame_first_arrival_;
   std::uint64_t frame_no_ = 0;

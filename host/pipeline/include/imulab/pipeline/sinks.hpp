@@ -2,6 +2,7 @@
 // batch verb's memory stays that of one chunk.
 #pragma once
 
+#include <array>
 #include <chrono>
 #include <cstddef>
 #include <cstdint>
@@ -25,7 +26,8 @@ namespace imulab::host {
 
 // The recorder: an imulab raw log of the samples (CsvLogWriter: flushed at the end of the first batch
 // after `flush_interval`, so a crash loses about that much). The layout follows what the source knows
-// (sequence, device time, temperature, truth, extra columns).
+// (sequence, device time, temperature, truth, extra columns), and the estimators' outputs follow as
+// more extra columns, estimator_columns() per recorded estimator.
 class RecorderSink final : public SampleSink {
  public:
   struct Options {
@@ -33,7 +35,15 @@ class RecorderSink final : public SampleSink {
     // The file's columns (extra columns: the samples' extra values) and live metadata.
     CsvLogWriter::Layout layout;
     std::chrono::milliseconds flush_interval{100};
+    // Estimators whose outputs are written (id, registry name), fixed for the file: in the samples'
+    // order until follow_estimators() says otherwise.
+    std::vector<std::pair<int, std::string>> estimators;
   };
+  // The columns of one estimator, after the source's extra columns: its orientation q (w x y z,
+  // sensor to earth), the gyro bias estimate (rad/s), the rest and accelerometer-rejected flags (0/1)
+  // and | |a| − g | / g, each named est<ID>_<NAME>_...
+  static std::vector<std::string> estimator_columns(int id, const std::string& name);
+  static constexpr std::size_t kColumnsPerEstimator = 10;
   // The options a source's samples fill: its sequence, device time, temperature and extra columns;
   // truth columns when `truth` (the source knows a reference).
   static Options options_for(const Source& source, bool truth_q, bool truth_pos);
@@ -42,10 +52,16 @@ class RecorderSink final : public SampleSink {
   void finish() override { writer_.close(); }
   CsvLogWriter& writer() { return writer_; }
   std::size_t rows() const { return writer_.rows(); }
+  // The ids of the estimators running now, in the samples' order (the live pipeline's set changes):
+  // a recorded estimator no longer among them has its columns left empty from the next sample on.
+  void follow_estimators(std::span<const int> running_ids);
 
  private:
+  static constexpr std::size_t kNotRunning = kMaxEstimators;
   Options options_;
   CsvLogWriter writer_;
+  std::array<std::size_t, kMaxEstimators> where_{};  // recorded estimator → its place in the samples
+  std::vector<double> row_;                          // one row's extra values (no allocation per row)
 };
 
 // The orientation of one estimator per sample: time_s,qw,qx,qy,qz,roll_deg,pitch_deg,yaw_deg (ZYX,

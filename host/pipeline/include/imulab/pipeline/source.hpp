@@ -39,6 +39,9 @@ struct SourceSample {
   // The source's extra columns (Source::extra_columns()), in order; the first n_extra are set.
   std::array<double, kMaxSourceExtra> extra{};
   std::uint8_t n_extra = 0;
+  // The first sample of the stream starting again from the same source (a replay looped or sought):
+  // the stages start their clock and sequence afresh (no gap counted) and reset the estimators.
+  bool restart = false;
   bool has_truth() const { return !std::isnan(truth_q_earth_sensor.w); }
   bool has_truth_pos() const { return !std::isnan(truth_pos_m.x()); }
 };
@@ -75,6 +78,10 @@ class PlaybackControl {
  public:
   virtual void set_speed(double speed) = 0;  // × real time, > 0 and ≤ 1000; throws std::invalid_argument
   virtual void set_paused(bool paused) = 0;
+  // Goes to recorded time `position_s` (s from the first sample; the first sample at or after it),
+  // where the stream starts again (SourceSample::restart). Throws std::invalid_argument naming the
+  // value when it is not finite or outside [0, duration_s()].
+  virtual void set_position_s(double position_s) = 0;
   virtual double speed() const = 0;  // × real time
   virtual bool paused() const = 0;
   virtual double position_s() const = 0;  // s, recorded time of the next sample, relative to the first
@@ -210,9 +217,10 @@ class LogFileSource final : public Source {
 };
 
 // A recording played back at `speed` times real time (pause, resume, speed changes while playing,
-// loop at the end if asked). Samples keep their recorded time stamps. When the processing falls
-// more than kMaxBacklogSamples behind, the replay plays on from where it is (every sample is kept;
-// it runs slower than asked).
+// seek, loop at the end if asked). Samples keep their recorded time stamps: after a loop or a seek
+// time goes back (or jumps) and the stream starts again (SourceSample::restart), never a gap. When the
+// processing falls more than kMaxBacklogSamples behind, the replay plays on from where it is (every sample is
+// kept; it runs slower than asked).
 class ReplaySource final : public Source, public PlaybackControl {
  public:
   ReplaySource(Recording recording, double speed = 1.0, bool loop = false);
@@ -227,6 +235,7 @@ class ReplaySource final : public Source, public PlaybackControl {
 
   void set_speed(double speed) override;
   void set_paused(bool paused) override;
+  void set_position_s(double position_s) override;
   double speed() const override;
   bool paused() const override;
   double position_s() const override;
@@ -240,7 +249,7 @@ class ReplaySource final : public Source, public PlaybackControl {
   double speed_;
   bool paused_ = false;
   std::size_t next_ = 0;
-  double time_offset_ = 0.0;  // added to time_s after each loop, so time keeps increasing
+  bool restart_ = false;  // the next sample handed over starts the stream again (a loop, a seek)
   // Wall time at which recorded time `anchor_rec_t_` is due (re-anchored on pause and speed changes).
   std::optional<std::chrono::steady_clock::time_point> anchor_wall_;
   double anchor_rec_t_ = 0.0;

@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "imulab/core/calibration.hpp"
+#include "imulab/core/estimators/estimator.hpp"
 #include "imulab/core/imu_sample.hpp"
 #include "imulab/core/types.hpp"
 #include "imulab/estimators/estimator_registry.hpp"
@@ -35,13 +36,33 @@ struct StreamCounters {
   ApplyReport calibration;      // what the correction did (samples outside its temperature range, ...)
 };
 
+// What one estimator said about one sample, the part of its diagnostics (est::Diagnostics) worth a
+// plot. Floats: 20 bytes a sample and estimator (doubles would take 40, for digits no sensor has).
+struct SampleDiagnostics {
+  std::array<float, 3> gyr_bias_radps{};             // rad/s, the bias estimate after this sample (0: none)
+  float acc_norm_rel_error = 0.0F;                   // | |a| − g | / g of the last sample it used
+  est::UpdateStatus status = est::UpdateStatus::Ok;  // what update() did with this sample
+  bool rest = false;                                 // rest detected (estimators that detect it)
+  bool acc_rejected() const { return status == est::UpdateStatus::AccRejected; }
+};
+
+// An estimator's counters since its start or reset (est::Diagnostics): sent once per stream frame.
+struct EstimatorCounters {
+  std::uint64_t samples = 0;            // update() calls
+  std::uint64_t skipped_nonfinite = 0;  // samples with NaN/Inf, not used
+  std::uint64_t skipped_dt = 0;         // samples with a bad or too long step, not integrated
+  std::uint64_t acc_rejected = 0;       // samples whose accelerometer correction was not applied
+};
+EstimatorCounters counters_of(const AnyEstimator& estimator);
+
 // A processed sample: raw from the source, corrected, and one orientation per running estimator.
 inline constexpr std::size_t kMaxEstimators = 8;  // running at once
 struct ProcessedSample {
   SourceSample raw;
   ImuSampled corrected;
-  double dt_s = 0.0;                                   // s, the step the estimators were given
-  std::array<Quatd, kMaxEstimators> q_earth_sensor{};  // after this sample, in the order of the estimators
+  double dt_s = 0.0;                                     // s, the step the estimators were given
+  std::array<Quatd, kMaxEstimators> q_earth_sensor{};    // after this sample, in the order of the estimators
+  std::array<SampleDiagnostics, kMaxEstimators> diag{};  // the same order
   std::size_t estimators = 0;
 };
 
@@ -71,6 +92,8 @@ class Stages {
   }
   const std::shared_ptr<const SampleCorrection>& correction() const { return correction_; }
   // Appends one ProcessedSample per input sample to `out`; a null estimator's slot is left as it is.
+  // At a sample that starts the stream again (SourceSample::restart) the clock and the sequence
+  // start afresh and the estimators are reset, as for a new source; the counts go on.
   void process(std::span<const SourceSample> in, std::span<AnyEstimator* const> estimators,
                std::vector<ProcessedSample>& out);
   const StreamCounters& counters() const { return counters_; }

@@ -49,6 +49,9 @@ struct FrameContent {
   std::span<const std::pair<int, std::string>> estimators;  // id and name, in the samples' order
   double sent_ms = 0.0;                                     // ms since the Unix epoch (wall clock) at sending
   double oldest_age_ms = 0.0;  // ms the oldest sample waited in the pipeline; 0 without samples
+  // Each estimator's counters after the frame's last sample, in the order of `estimators`; one left
+  // out is sent as null.
+  std::span<const EstimatorCounters> counters;
 };
 
 // The frame as a JSON object (schema: $defs/Frame), the status included.
