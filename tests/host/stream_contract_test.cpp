@@ -138,7 +138,7 @@ TEST(StreamContract, FrameFollowsTheSchema) {
                                                 sample(18000.002234, 18000002, about(1, 0, 0, 20), false),
                                                 sample(18000.003234, 4000000000U, about(0, 1, 0, 10), true)};
   const std::vector<std::pair<int, std::string>> est = {{3, "madgwick"}, {4, "vqf"}};
-  const std::vector<EstimatorCounters> counters = {{3000, 1, 2, 3}, {3000, 0, 0, 40}};
+  const std::vector<EstimatorCounters> counters = {{3000, 1, 2, 4, 3}, {3000, 0, 0, 0, 40}};
   FrameContent f{7, samples, est, 1.7e12, 4.5, counters};
   const json j = json::parse(frame_json(f, example_status(true)));
   EXPECT_EQ(joined(schema().errors(j, "Frame")), "") << j.dump(2).substr(0, 2000);
@@ -177,8 +177,11 @@ TEST(StreamContract, FrameFollowsTheSchema) {
   EXPECT_EQ(m["rest"], json({1, 0, 0}));  // sequence 18000001 odd, the others even
   EXPECT_EQ(m["acc_rejected"], json({0, 0, 0}));
   EXPECT_EQ(j["est"][1]["acc_rejected"], json({0, 1, 1}));
-  EXPECT_EQ(m["counters"],
-            json({{"samples", 3000}, {"skipped_nonfinite", 1}, {"skipped_dt", 2}, {"acc_rejected", 3}}));
+  EXPECT_EQ(m["counters"], json({{"samples", 3000},
+                                 {"skipped_nonfinite", 1},
+                                 {"skipped_dt", 2},
+                                 {"skipped_range", 4},
+                                 {"acc_rejected", 3}}));
   EXPECT_EQ(j["est"][1]["counters"]["acc_rejected"], 40);
 }
 

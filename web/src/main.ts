@@ -5,6 +5,7 @@ import { api } from './api';
 import { createPage } from './page';
 import { calibrationPanel } from './panels/calibration';
 import { devicePanel } from './panels/device';
+import { diagnosticsPanel } from './panels/diagnostics';
 import { estimatorsPanel } from './panels/estimators';
 import { kalmanPanel } from './panels/kalman';
 import { linkPanel } from './panels/link';
@@ -32,6 +33,7 @@ async function main() {
     linkPanel(page),
     plotsPanel(page),
     spectrumPanel(page),
+    diagnosticsPanel(page),
     numbersPanel(page),
     view3dPanel(page),
     sourcePanel(page),

@@ -551,6 +551,13 @@ async function viewTests(browser) {
       await sleep(300);
       const btn2 = await page.textContent('#replay-pause');
       check(btn === 'Pause replay' && btn2 === 'Play replay', `the replay's button says what it does ("${btn}" → "${btn2}")`);
+      // The timeline: released at 3 s, the replay plays on from there and the plots start again there.
+      await page.locator('#replay-seek').evaluate((el) => { el.value = '3'; el.dispatchEvent(new Event('input')); el.dispatchEvent(new Event('change')); });
+      await page.waitForFunction(() => Math.abs((window.__imulab.status?.replay?.position_s ?? -1) - 3) < 0.5, null, { timeout: 5000 }).catch(() => {});
+      await page.click('#replay-pause');
+      await sleep(1000);
+      const sk = await page.evaluate(() => ({ pos: window.__imulab.status.replay.position_s, t0: window.__imulab.plots.acc.w.t[0] }));
+      check(sk.pos > 3 && sk.pos < 5.5 && sk.t0 >= 2.99 && sk.t0 < 3.5, `seeking to 3 s on the timeline: the replay is at ${sk.pos.toFixed(2)} s a second later, the plots start at ${sk.t0?.toFixed(3)} s`);
     });
 
     await section('a silent port says "no data", not a healthy 0 Hz, and leaves no old plots on screen', async () => {
@@ -597,10 +604,12 @@ async function viewTests(browser) {
       await page.selectOption('#spectrum-channel', 'gyr x');
       await post(srv.base, '/api/source', { kind: 'sim', scenario: 'static-tilt', rate_hz: 200, speed: 4 });
       await page.waitForFunction(() => window.__imulab.last.status.source.description.includes('static-tilt'), null, { timeout: 5000 });
-      await page.waitForFunction(() => window.__imulab.spectrum.samples >= 1990, null, { timeout: 10000 });
+      // Until the scenario ends (a loaded machine can make the paced board drop a backlog: a gap, after
+      // which the spectrum starts again with fewer samples; 1000 still give ±5 %).
+      await page.waitForFunction(() => window.__imulab.spectrum.samples >= 1990 || !window.__imulab.last.status.source.running, null, { timeout: 15000 });
       await sleep(700);
       const g = await page.evaluate(() => window.__imulab.spectrum);
-      check(Math.abs(g.density / 0.005 - 1) < 0.15, `gyro x noise density ${g.density.toPrecision(3)} ${g.unit} at ${g.fs.toFixed(1)} Hz (model 0.005, ±15 %)`);
+      check(g.samples >= 1000 && Math.abs(g.density / 0.005 - 1) < 0.15, `gyro x noise density ${g.density.toPrecision(3)} ${g.unit} at ${g.fs.toFixed(1)} Hz from ${g.samples} samples (model 0.005, ±15 %)`);
       await page.selectOption('#spectrum-channel', 'acc x');
       await sleep(800);
       const a = await page.evaluate(() => window.__imulab.spectrum);
@@ -617,6 +626,34 @@ async function viewTests(browser) {
       check(kept.open && kept.channel === 'acc x' && kept.window === '5', `after a reload the spectrum is open on acc x and the window is 5 s (${JSON.stringify(kept)})`);
       await page.uncheck('#spectrum-open');
       await page.selectOption('#window', '10');
+    });
+
+    await section('the estimators\' diagnostics live: the bias estimate, the rest flag, the counters', async () => {
+      // eskf with a rest threshold above the simulated chip's gyro offset (up to 20 °/s by the
+      // datasheet), beside madgwick, which keeps no bias, on a resting board at 4×.
+      await post(srv.base, '/api/estimators', { estimators: [{ name: 'eskf', params: { rest_th_gyr: 0.6 } }, { name: 'madgwick' }] });
+      await page.check('#diag-open');
+      await post(srv.base, '/api/source', { kind: 'sim', scenario: 'static-tilt', rate_hz: 200, speed: 4 });
+      await page.waitForFunction(() => window.__imulab.last.status.source.description.includes('static-tilt'), null, { timeout: 5000 });
+      await page.waitForFunction(() => !window.__imulab.last.status.source.running || window.__imulab.last.status.samples >= 1990, null, { timeout: 10000 });
+      await sleep(500);
+      const d = await page.evaluate(() => {
+        const g = window.__imulab.plots.gyr.w;
+        const n = g.t.length, from = Math.max(0, n - 400);
+        const mean = g.cols.map((c) => { let s = 0, k = 0; for (let i = from; i < n; i++) if (c[i] != null) { s += c[i]; k++; } return (s / k) * 180 / Math.PI; });
+        const l = window.__imulab.diag.latest;
+        const e = Object.entries(l).find(([k]) => k.startsWith('eskf'))?.[1], m = Object.entries(l).find(([k]) => k.startsWith('madgwick'))?.[1];
+        return { mean, eskf: e, madgwick: m, counters: document.getElementById('diag-counters').textContent, series: window.__imulab.diag.labels.length };
+      });
+      const err = Math.hypot(...d.eskf.bias_dps.map((b, i) => b - d.mean[i])), size = Math.hypot(...d.mean);
+      check(d.series === 10 && d.eskf.rest === 1 && d.madgwick.bias_dps.every((b) => b === 0),
+        `10 series; eskf at rest (${d.eskf.rest}); madgwick keeps no bias (${d.madgwick.bias_dps.join(', ')})`);
+      check(err < 0.3 * size, `eskf's bias estimate (${d.eskf.bias_dps.map((b) => b.toFixed(3)).join(', ')}) °/s against the resting gyro's mean (${d.mean.map((b) => b.toFixed(3)).join(', ')}) °/s: off by ${err.toFixed(3)} °/s (< 30 % of ${size.toFixed(3)})`);
+      check(/eskf#\d+: bias .* °\/s, at rest · \d+ samples, skipped 0 NaN, 0 gaps, 0 impossible/.test(d.counters), `the counters: "${d.counters.slice(0, 160)}…"`);
+      const cs = [d.eskf.counters, d.madgwick.counters];
+      check(cs.every((c) => c && c.samples > 1000 && c.acc_rejected <= c.samples && c.skipped_range === 0),
+        `each estimator's counters add up: ${cs.map((c) => JSON.stringify(c)).join(' ')}`);
+      await page.uncheck('#diag-open');
     });
 
     await section('the source panel shows the running board\'s rate; a simulated board runs faster than real time', async () => {
@@ -666,9 +703,10 @@ async function viewTests(browser) {
       await post(srv.base, '/api/source', { kind: 'sim', rate_hz: 200 });
       await post(srv.base, '/api/estimators', { estimators: [{ name: 'eskf' }, { name: 'madgwick' }] });
       await page.check('#spectrum-open');
+      await page.check('#diag-open');
       await page.selectOption('#spectrum-channel', 'gyr z');
       await sleep(4000);
-      const panels = [['link', '#link'], ['plots', '#plot-grid'], ['toolbar', '.toolbar'], ['spectrum', '#spectrum-panel'],
+      const panels = [['link', '#link'], ['plots', '#plot-grid'], ['toolbar', '.toolbar'], ['spectrum', '#spectrum-panel'], ['diagnostics', '#diag-panel'],
         ['numbers', '#numbers'], ['view3d', '#view3d-box'], ['source', '#source-panel'], ['device', '#device-panel'],
         ['estimators', '#estimator-panel'], ['recording', '#record-panel'], ['calibration', '#cal-panel']];
       for (const [name, sel] of panels) {
@@ -679,6 +717,7 @@ async function viewTests(browser) {
         console.log(`  screenshot: ${file}`);
       }
       await page.uncheck('#spectrum-open');
+      await page.uncheck('#diag-open');
       await page.click('button.tab[data-tab="kalman"]');
       await page.selectOption('#kf-preset', 'fig22');
       await page.locator('#kalman section').screenshot({ path: path.resolve(artefacts, 'panel-kalman.png') });

@@ -256,6 +256,7 @@ int Pipeline::replace_estimator(int id, const EstimatorSpec& spec) {
   if (it == slots_.end()) throw std::invalid_argument(fmt::format("no running estimator has id {}", id));
   slot.id = next_id_++;
   apply_sensor_delay_locked(slot);
+  apply_sensor_range_locked(slot);
   *it = std::move(slot);
   return it->id;
 }

@@ -11,7 +11,7 @@ namespace imulab::host {
 
 EstimatorCounters counters_of(const AnyEstimator& estimator) {
   const est::Diagnostics<double> d = estimator.diagnostics();
-  return {d.samples, d.skipped_nonfinite, d.skipped_dt, d.acc_rejected};
+  return {d.samples, d.skipped_nonfinite, d.skipped_dt, d.skipped_range, d.acc_rejected};
 }
 
 void Stages::restart(std::optional<double> nominal_rate_hz, bool has_sequence) {

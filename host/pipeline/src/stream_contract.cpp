@@ -182,8 +182,9 @@ std::string frame_json(const FrameContent& frame, const DashboardStatus& status)
     if (k < frame.counters.size()) {
       const EstimatorCounters& c = frame.counters[k];
       fmt::format_to(std::back_inserter(m),
-                     "{{\"samples\":{},\"skipped_nonfinite\":{},\"skipped_dt\":{},\"acc_rejected\":{}}}",
-                     c.samples, c.skipped_nonfinite, c.skipped_dt, c.acc_rejected);
+                     "{{\"samples\":{},\"skipped_nonfinite\":{},\"skipped_dt\":{},\"skipped_range\":{},"
+                     "\"acc_rejected\":{}}}",
+                     c.samples, c.skipped_nonfinite, c.skipped_dt, c.skipped_range, c.acc_rejected);
     } else {
       m += "null";
     }

@@ -9,6 +9,7 @@ const MARKUP = `
   <label>speed <input id="replay-speed" type="number" min="0.01" max="1000" step="0.1" value="1" />×</label>
   <button id="replay-start">Replay</button>
   <button id="replay-pause" disabled>Pause replay</button>
+  <input id="replay-seek" type="range" min="0" max="1" step="0.01" value="0" disabled title="seek" />
   <div id="replay-pos" class="muted"></div>`;
 
 export function replayPanel(page: Page): Panel {
@@ -21,6 +22,16 @@ export function replayPanel(page: Page): Panel {
     if (!st.replay) { page.message('the source is not a replay', true); return; }
     const paused = st.replay.paused;
     const r = await page.act(paused ? 'play' : 'pause', () => api.replayControl({ paused: !paused }));
+    if (r) page.setStatus(r);
+  };
+  // The timeline: it follows the replay, except while the user drags it; a release seeks there (the
+  // estimators start afresh at that point).
+  const seek = $<HTMLInputElement>('replay-seek');
+  let dragging = false;
+  seek.oninput = () => { dragging = true; };
+  seek.onchange = async () => {
+    dragging = false;
+    const r = await page.act(`seek to ${Number(seek.value).toFixed(1)} s`, () => api.replayControl({ position_s: Number(seek.value) }));
     if (r) page.setStatus(r);
   };
   speed.onchange = async () => {
@@ -39,6 +50,11 @@ export function replayPanel(page: Page): Panel {
       const btn = $<HTMLButtonElement>('replay-pause');
       btn.disabled = !r;
       btn.textContent = r?.paused ? 'Play replay' : 'Pause replay';
+      seek.disabled = !r;
+      if (r && !dragging) {
+        seek.max = String(r.duration_s);
+        seek.value = String(Math.min(r.position_s, r.duration_s));
+      }
       $('replay-pos').textContent = r
         ? `${r.paused ? 'paused' : 'playing'} at ${r.speed}× — ${r.position_s.toFixed(1)} / ${r.duration_s.toFixed(1)} s`
         : '';

@@ -51,6 +51,7 @@ struct EstimatorCounters {
   std::uint64_t samples = 0;            // update() calls
   std::uint64_t skipped_nonfinite = 0;  // samples with NaN/Inf, not used
   std::uint64_t skipped_dt = 0;         // samples with a bad or too long step, not integrated
+  std::uint64_t skipped_range = 0;      // samples beyond the physically possible (InputLimits), not used
   std::uint64_t acc_rejected = 0;       // samples whose accelerometer correction was not applied
 };
 EstimatorCounters counters_of(const AnyEstimator& estimator);
