@@ -1,5 +1,6 @@
 // imulab filter --in LOG --estimator NAME [--param KEY=VALUE ...] --out ORIENT.csv — one estimator over
 // a recording, the orientation per sample (time_s,qw,qx,qy,qz,roll_deg,pitch_deg,yaw_deg).
+#include <cstdint>
 #include <cstdio>
 #include <memory>
 #include <stdexcept>
@@ -73,14 +74,14 @@ void add_filter_command(CLI::App& app) {
     const auto counters = host::run_to_end(source, stages, estimators, sinks);
     warn_correction(args->input.calibration, counters.calibration);
     const auto d = est->diagnostics();
-    if (d.skipped_nonfinite + d.skipped_dt + d.skipped_range > 0)
-      std::fprintf(stderr,
-                   "imulab filter: %llu samples skipped (%llu NaN/Inf, %llu bad dt, %llu beyond the sensor's "
-                   "range)\n",
-                   static_cast<unsigned long long>(d.skipped_nonfinite + d.skipped_dt + d.skipped_range),
-                   static_cast<unsigned long long>(d.skipped_nonfinite),
-                   static_cast<unsigned long long>(d.skipped_dt),
-                   static_cast<unsigned long long>(d.skipped_range));
+    const std::uint64_t skipped = d.skipped_nonfinite + d.skipped_dt + d.skipped_range;
+    if (skipped > 0)
+      std::fprintf(
+          stderr,
+          "imulab filter: %llu samples skipped (%llu NaN/Inf, %llu bad dt, %llu beyond the sensor's "
+          "range)\n",
+          static_cast<unsigned long long>(skipped), static_cast<unsigned long long>(d.skipped_nonfinite),
+          static_cast<unsigned long long>(d.skipped_dt), static_cast<unsigned long long>(d.skipped_range));
   });
 }
 
