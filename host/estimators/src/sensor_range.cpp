@@ -2,10 +2,10 @@
 
 #include <algorithm>
 #include <cmath>
-#include <numbers>
 
 #include <fmt/format.h>
 
+#include "imulab/core/conventions.hpp"
 #include "imulab/core/earth.hpp"
 
 namespace imulab::host {
@@ -35,7 +35,7 @@ SensorRange sensor_range(const Metadata& meta) {
     known = fmt::format("accel ±{:g} g", *acc_g);
   }
   if (gyr_dps) {
-    r.gyr_full_scale_radps = *gyr_dps * std::numbers::pi / 180.0;
+    r.gyr_full_scale_radps = deg_to_rad(*gyr_dps);
     known += fmt::format("{}gyro ±{:g} °/s", known.empty() ? "" : ", ", *gyr_dps);
   }
   r.source = known.empty() ? why : why.empty() ? known : known + "; " + why;

@@ -215,9 +215,10 @@ void Pipeline::check_sensor_delay(const Source* src) {
   const auto now = Clock::now();
   if (now - delay_checked_ < std::chrono::milliseconds(500)) return;
   delay_checked_ = now;
-  const auto d = src ? sensor_delay(src->metadata()) : std::nullopt;
+  const Metadata meta = src ? src->metadata() : Metadata{};  // built once: a simulator's holds its model
+  const auto d = src ? sensor_delay(meta) : std::nullopt;
   const std::optional<double> s = d ? std::optional(d->seconds) : std::nullopt;
-  SensorRange range = src ? sensor_range(src->metadata()) : SensorRange{};
+  SensorRange range = src ? sensor_range(meta) : SensorRange{};
   std::lock_guard lock(est_mutex_);
   sensor_delay_text_ = d ? fmt::format("{:g} ms, {}", d->seconds * 1e3, d->source) : "";
   if (range != sensor_range_) {
