@@ -8,7 +8,9 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 
 option(IMULAB_BUILD_TESTS "Build the unit and end-to-end tests" ON)
 option(IMULAB_BUILD_BENCH "Build the Google Benchmark programs" ON)
-option(IMULAB_WERROR "Treat warnings as errors in the project's own targets" ON)
+# Off by default: a packager's build with a newer compiler must not stop on a new warning. The presets
+# (and so the README's commands and CI) turn it on.
+option(IMULAB_WERROR "Treat warnings as errors in the project's own targets" OFF)
 # The libFuzzer targets of fuzz/ (scripts/fuzz configures a clang build with it): every library is then
 # compiled with the fuzzer's coverage instrumentation, ASan and UBSan.
 option(IMULAB_FUZZ "Build the libFuzzer targets (clang only; instruments every library)" OFF)
