@@ -85,8 +85,8 @@ add_test(NAME architecture.link_and_include_boundaries
           -P ${CMAKE_CURRENT_SOURCE_DIR}/architecture/check_architecture.cmake)
 set_tests_properties(architecture.link_and_include_boundaries PROPERTIES LABELS lint TIMEOUT 300)
 
-# A packager's plain `cmake -DCMAKE_BUILD_TYPE=Release`: no -Werror by default, and the sources GCC 12
-# at -O3 flagged compile there cleanly with it.
+# A packager's plain `cmake -DCMAKE_BUILD_TYPE=Release`: no -Werror by default, so GCC 12's -O3 false
+# positives are warnings there.
 add_test(NAME packaging.plain_release_build
   COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR} -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/plain_release
           -P ${CMAKE_CURRENT_SOURCE_DIR}/packaging/plain_release_build.cmake)

@@ -24,7 +24,7 @@ using test::FakeMpu6050;
 struct BufferPort {
   std::size_t room() const { return capacity - pending; }
   void write(const std::uint8_t* b, std::size_t n) {
-    for (std::size_t i = 0; i < n; ++i) bytes.push_back(b[i]);
+    bytes.insert(bytes.end(), b, b + n);
     pending += n;
   }
   std::size_t capacity = 1U << 20U;

@@ -506,7 +506,7 @@ struct BroadHdf5Writer::Impl {
       for (const auto& e : r.extra) {
         std::string name = e.name;
         std::replace(name.begin(), name.end(), '/', '_');
-        if (name.empty() || name == ".") name.assign(1, '_');
+        if (name.empty() || name == ".") name = "_";
         extra.emplace_back(w, extra_group.get(), name, H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 1);
         extra_names.push_back(e.name);
       }
