@@ -17,6 +17,7 @@ class BoardView {
   private truth = new THREE.Group();
   readonly ok: boolean;
   antialiased = false;  // false where WebGL runs without a GPU
+  resizes = 0;  // drawing-buffer resizes so far (the page's checks read it)
 
   constructor(private el: HTMLElement) {
     // Antialiasing only on a GPU: a software WebGL (SwiftShader, llvmpipe: no GPU, a VM, headless
@@ -70,10 +71,15 @@ class BoardView {
     new ResizeObserver(() => this.resize()).observe(el);
   }
 
+  // The canvas fills its box by CSS, so its drawing buffer's size never changes the box's: a resize
+  // that set the canvas' style would feed the observer back, once per frame.
   private resize() {
     if (!this.renderer) return;
     const w = this.el.clientWidth || 300, h = this.el.clientHeight || 240;
-    this.renderer.setSize(w, h);
+    const size = this.renderer.getSize(new THREE.Vector2());
+    if (size.x === w && size.y === h) return;
+    this.resizes++;
+    this.renderer.setSize(w, h, false);
     this.camera.aspect = w / h;
     this.camera.updateProjectionMatrix();
   }
@@ -96,7 +102,7 @@ export function view3dPanel(page: Page): Panel {
   const legend = $('view3d-legend');
   let lastDraw = 0;  // performance.now() of the last draw (ms)
   let said = '';
-  page.expose('board3d', () => ({ ok: board.ok, antialiased: board.antialiased, truthShown: board.truthShown }));
+  page.expose('board3d', () => ({ ok: board.ok, antialiased: board.antialiased, truthShown: board.truthShown, resizes: board.resizes }));
   return {
     draw(now: number, f: Frame) {
       // (4 ms early is on time: animation frames come every ~16.7 ms.)
