@@ -75,12 +75,7 @@ host::LiveOptions live_options(const RecordArgs& a) {
     if (a.accel_range_g && mpu6050::full_scale_g(r) == *a.accel_range_g) ov.accel_range = r;
   for (auto r : mpu6050::kGyroRanges)
     if (a.gyro_range_dps && mpu6050::full_scale_dps(r) == *a.gyro_range_dps) ov.gyro_range = r;
-  // A named dialect as the options change it; without one, any line dialect, line by line, unless
-  // options describe the sketch's numbers (then the generic "text" dialect with them).
-  if (!a.dialect.empty())
-    o.text = {host::text_format(host::dialect_named(a.dialect), ov)};
-  else if (!ov.empty())
-    o.text = {host::text_format(host::dialect_named("text"), ov)};
+  o.text = host::live_text_formats(a.dialect, ov);
   return o;
 }
 

@@ -1,10 +1,10 @@
 // The server's HTTP API (docs/dashboard.md). Every call returns the parsed JSON or throws an Error
 // carrying the server's message.
-import type { Status } from './generated/contract';
+import type { Console, ConsoleEntry, Status } from './generated/contract';
 
 // The status and the stream frame are generated from contract.schema.json, the schema the server is
 // tested against (npm run build makes src/generated/contract.ts first); the rest is typed here.
-export type { Column, Frame, Quaternion, RunningEstimator, Status } from './generated/contract';
+export type { Column, Console, ConsoleEntry, Frame, Quaternion, RunningEstimator, Status } from './generated/contract';
 export interface ParamDesc { name: string; unit: string; meaning: string; default: number; min: number; max: number; flag: boolean }
 export interface EstimatorDesc { name: string; summary: string; params: ParamDesc[] }
 export interface Info {
@@ -14,6 +14,9 @@ export interface Info {
   scenarios: string[];
   max_estimators: number;
 }
+// A sketch's text lines: how the server reads them (POST /api/source, kind serial); empty: detected.
+export interface SerialText { mode?: 'auto' | 'binary' | 'text'; dialect?: string; accel_range_g?: number; gyro_range_dps?: number }
+export interface LineDialect { name: string; description: string; acc_unit: string; gyr_unit: string; detected: boolean }
 export interface Recordings { directory: string; recordings: { name: string; bytes: number }[] }
 
 async function call<T>(method: string, path: string, body?: unknown): Promise<T> {
@@ -45,7 +48,10 @@ export const api = {
   simulate: (scenario: string, rate_hz: number, speed = 1) =>
     call<Status>('POST', '/api/source', { kind: 'sim', scenario, rate_hz, speed }),
   replay: (file: string, speed: number) => call<Status>('POST', '/api/source', { kind: 'replay', file, speed, loop: true }),
-  serial: (port: string, baud: number) => call<Status>('POST', '/api/source', { kind: 'serial', port, baud }),
+  serial: (port: string, baud: number, text: SerialText = {}) => call<Status>('POST', '/api/source', { kind: 'serial', port, baud, ...text }),
+  dialects: () => call<{ dialects: LineDialect[] }>('GET', '/api/dialects'),
+  console: (after: number) => call<Console>('GET', `/api/source/console?after=${after}`),
+  consoleSend: (line: string) => call<ConsoleEntry>('POST', '/api/source/console', { line }),
   disconnect: () => call<Status>('POST', '/api/source/disconnect', {}),
   replayControl: (c: { paused?: boolean; speed?: number; position_s?: number }) => call<Status>('POST', '/api/replay', c),
   ports: () => call<{ ports: { path: string; description: string }[]; bauds: number[] }>('GET', '/api/ports'),

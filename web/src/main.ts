@@ -4,6 +4,7 @@ import './style.css';
 import { api } from './api';
 import { createPage } from './page';
 import { calibrationPanel } from './panels/calibration';
+import { consolePanel } from './panels/console';
 import { devicePanel } from './panels/device';
 import { diagnosticsPanel } from './panels/diagnostics';
 import { estimatorsPanel } from './panels/estimators';
@@ -34,6 +35,7 @@ async function main() {
     plotsPanel(page),
     spectrumPanel(page),
     diagnosticsPanel(page),
+    consolePanel(page),
     numbersPanel(page),
     view3dPanel(page),
     sourcePanel(page),

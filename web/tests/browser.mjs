@@ -379,7 +379,7 @@ function firstLine(child, what) {
 // defect users hit, checked through the page's controls.
 async function viewTests(browser) {
   const boardLink = path.join(mkdtempSync(path.join(os.tmpdir(), 'imulab-board-')), 'board');
-  const srv = await startServer(['--rate', '200', '--allow-port', boardLink]);
+  const srv = await startServer(['--rate', '200', '--allow-port', boardLink, '--allow-port', `${boardLink}-sketch`]);
   const page = await browser.newPage({ viewport: { width: 1400, height: 1000 }, acceptDownloads: true });
   const errors = [], missing = [];
   page.on('pageerror', (e) => errors.push(String(e)));
@@ -593,6 +593,95 @@ async function viewTests(browser) {
       await sleep(2500);
       const link = await page.textContent('#link');
       check(link.includes('board lost, reconnecting') && !/\b(1\d\d|200) Hz/.test(link), `the link line: "${link}"`);
+    });
+
+    await section('the serial console: a binary board\'s frames and commands, a sketch\'s lines in the dialect chosen in the page', async () => {
+      const sim = spawn(bin, ['simulate', '--pty', '--link', boardLink, '--rate', '200', '--scenario', 'random-motion'], { stdio: ['ignore', 'pipe', 'pipe'] });
+      board.push(sim);
+      await firstLine(sim, 'simulate --pty');
+      await post(srv.base, '/api/source', { kind: 'serial', port: boardLink });
+      await page.waitForFunction(() => window.__imulab.last.status.source.kind === 'serial' && window.__imulab.last.status.rate_hz > 150, null, { timeout: 10000 });
+      await page.check('#console-open');
+      // Polled from here (not on the page's animation frames, which a loaded machine slows down).
+      const consoleHas = async (re, what, timeout = 5000) => {
+        let text = '';
+        for (const t0 = Date.now(); Date.now() - t0 < timeout; await sleep(200)) {
+          text = await page.evaluate(() => window.__imulab.console.text);
+          if (re.test(text)) return true;
+        }
+        check(false, `the console shows ${what} (it ends: ${JSON.stringify(text.slice(-300))})`);
+        return false;
+      };
+      // The board's status frame, once a second; raw samples only when asked for.
+      if (await consoleHas(/status #\d+: flags 0x[0-9a-f]{2}, I2C errors \d+/, "the board's status frame")) check(true, 'the console shows the board\'s status frames');
+      check(!/raw #/.test(await page.evaluate(() => window.__imulab.console.text)), 'the raw sample frames stay out of it until asked for');
+      await page.check('#console-samples');
+      if (await consoleHas(/raw #\d+ t \d+ µs {2}acc -?\d+ -?\d+ -?\d+/, 'the raw sample frames')) check(true, 'asked for, the raw sample frames show with their words');
+      await page.uncheck('#console-samples');
+      // A command typed in the console: sent, acknowledged, and the device info it asks for.
+      await page.fill('#console-line', 'rate 100');
+      await page.click('#console-send');
+      if (await consoleHas(/> rate 100[\s\S]*ack of command #\d+ \(rate\): ok[\s\S]*info #\d+: .*100\.000 Hz/, "'rate 100', its ack and the device info at 100 Hz"))
+        check(true, 'a command typed in the console is sent, acknowledged, and the board answers with its device info at the new rate');
+      await page.waitForFunction(() => Math.abs(window.__imulab.last.status.rate_hz - 100) < 15, null, { timeout: 5000 }).catch(() => {});
+      const hz = await page.evaluate(() => window.__imulab.last.status.rate_hz);
+      check(Math.abs(hz - 100) < 15, `the board streams at the rate set from the console: ${hz.toFixed(1)} Hz`);
+      await page.fill('#console-line', 'rate fast');
+      await page.click('#console-send');
+      await page.waitForFunction(() => /whole number of Hz/.test(document.getElementById('message').textContent), null, { timeout: 3000 }).catch(() => {});
+      const msg = await page.textContent('#message');
+      check(/400: .*rate 'fast': expected a whole number of Hz/.test(msg), `a line that is no command is refused, saying what is accepted: "${msg}"`);
+      await shot(page, 'dashboard-console-binary');
+      sim.kill('SIGTERM');
+      rmSync(boardLink, { force: true });
+
+      // A sketch that prints I2Cdev's raw lines at ±4 g and ±500 °/s, a banner now and then, and answers
+      // what it is sent: chosen in the page as dialect i2cdev with those ranges, 8192 LSB is 1 g and
+      // 131 LSB is 2 °/s (the datasheet's 8192 LSB/g and 65.5 LSB/(°/s)).
+      const sketch = [
+        'import os, pty, select, time',
+        'm, s = pty.openpty()',
+        'import tty; tty.setraw(s)',
+        'print(os.ttyname(s), flush=True)',
+        'got = b""; k = 0; t0 = time.time()',
+        'while time.time() - t0 < 120:',
+        '    if k % 50 == 0: os.write(m, b"MPU6050 connection successful\\r\\n")',
+        '    os.write(m, b"a/g:\\t8192\\t0\\t0\\t0\\t0\\t131\\r\\n"); k += 1',
+        '    r, _, _ = select.select([m], [], [], 0.02)',
+        '    if r:',
+        '        got += os.read(m, 256)',
+        '        while b"\\n" in got:',
+        '            line, got = got.split(b"\\n", 1); os.write(m, b"got " + line.strip() + b"\\r\\n")',
+      ].join('\n');
+      const py = spawn('python3', ['-c', sketch], { stdio: ['ignore', 'pipe', 'inherit'] });
+      board.push(py);
+      // At a path of its own: the binary board's source, still attached, reopens the board's path.
+      const sketchLink = `${boardLink}-sketch`;
+      symlinkSync(await firstLine(py, 'the text sketch pty'), sketchLink);
+      await page.click('#serial-text summary');
+      await page.selectOption('#link-mode', 'text');
+      await page.selectOption('#text-dialect', 'i2cdev');
+      await page.selectOption('#text-acc-range', '4');
+      await page.selectOption('#text-gyr-range', '500');
+      await page.fill('#port-path', sketchLink);
+      await page.click('#port-connect');
+      await page.waitForFunction(() => window.__imulab.last.status.source.kind === 'serial' && window.__imulab.last.n > 0 && window.__imulab.last.status.samples > 20, null, { timeout: 10000 });
+      const v = await page.waitForFunction(() => { const f = window.__imulab.last; return f.n > 0 && { ax: f.acc[0][f.n - 1], gz: f.gyr[2][f.n - 1] }; }, null, { timeout: 5000 }).then((h) => h.jsonValue());
+      check(Math.abs(v.ax - 9.80665) < 1e-3 && Math.abs(v.gz - (2 * Math.PI) / 180) < 1e-4,
+        `the sketch's raw words read at the ranges chosen in the page: acc x ${v.ax.toFixed(4)} m/s² (1 g), gyro z ${(v.gz * 180 / Math.PI).toFixed(3)} °/s (2)`);
+      if (await consoleHas(/< a\/g:\\x098192\\x090\\x090\\x090\\x090\\x09131/, "the sketch's lines (tabs as \\x09)", 5000) && await consoleHas(/· MPU6050 connection successful/, 'the banner, marked as no sample'))
+        check(true, "the console shows the sketch's lines as they came, the banner marked as no sample");
+      await page.fill('#console-line', 'hello board');
+      await page.click('#console-send');
+      if (await consoleHas(/> hello board[\s\S]*got hello board/, "the line sent and the sketch's answer"))
+        check(true, 'a line typed in the console reaches the sketch (it answers "got hello board")');
+      await shot(page, 'dashboard-console-text');
+      const consolePicture = path.resolve(artefacts, 'panel-console.png');
+      await page.locator('#console-panel').screenshot({ path: consolePicture });
+      console.log(`  screenshot: ${consolePicture}`);
+      await page.uncheck('#console-open');
+      py.kill('SIGTERM');
+      rmSync(sketchLink, { force: true });
     });
 
     await section('the spectrum reads the simulated chip\'s noise density; the page keeps its settings across a reload', async () => {

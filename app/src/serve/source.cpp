@@ -1,5 +1,6 @@
 // The source: the simulated board, a replay of a recording, a serial port; the ports there are.
 #include <algorithm>
+#include <charconv>
 #include <cmath>
 #include <filesystem>
 #include <memory>
@@ -10,6 +11,8 @@
 #include <fmt/format.h>
 #include <fmt/ranges.h>
 
+#include "imulab/io/dialects.hpp"
+#include "imulab/io/text_stream.hpp"
 #include "imulab/live/serial.hpp"
 #include "imulab/live/serial_source.hpp"
 #include "imulab/sim/scenario.hpp"
@@ -24,12 +27,57 @@ namespace {
 
 namespace fs = std::filesystem;
 
-std::unique_ptr<host::Source> serial_source(const std::string& port, unsigned baud, host::LinkMode mode) {
+std::unique_ptr<host::Source> serial_source(const std::string& port, unsigned baud, host::LinkMode mode,
+                                            std::vector<host::TextFormat> text = host::auto_text_formats()) {
   host::LiveOptions o;
   o.port = port;
   o.baud = baud;
   o.mode = mode;
+  o.text = std::move(text);
   return std::make_unique<host::SerialSource>(o);
+}
+
+// A sketch's lines as the page describes them: a line dialect (GET /api/dialects), the column map and
+// units it changes, the ranges of raw words; none of them: any line dialect, line by line.
+std::vector<host::TextFormat> requested_text(const json& j) {
+  host::TextOverrides ov;
+  const auto text = [&](const char* key, std::string& to) {
+    if (j.contains(key)) to = string_field(j, key);
+  };
+  std::string dialect;
+  text("dialect", dialect);
+  text("columns", ov.columns);
+  text("acc_unit", ov.acc_unit);
+  text("gyr_unit", ov.gyr_unit);
+  text("temp_unit", ov.temp_unit);
+  text("time_unit", ov.time_unit);
+  if (j.contains("accel_range_g")) {
+    const auto g = integer_field(j, "accel_range_g", 2, 16);
+    for (auto r : mpu6050::kAccelRanges)
+      if (mpu6050::full_scale_g(r) == double(g)) ov.accel_range = r;
+    if (!ov.accel_range)
+      throw HttpError(400, fmt::format("field 'accel_range_g' = {}: expected 2, 4, 8 or 16", g));
+  }
+  if (j.contains("gyro_range_dps")) {
+    const auto dps = integer_field(j, "gyro_range_dps", 250, 2000);
+    for (auto r : mpu6050::kGyroRanges)
+      if (mpu6050::full_scale_dps(r) == double(dps)) ov.gyro_range = r;
+    if (!ov.gyro_range)
+      throw HttpError(400, fmt::format("field 'gyro_range_dps' = {}: expected 250, 500, 1000 or 2000", dps));
+  }
+  if (!dialect.empty()) {
+    const host::Dialect* d = nullptr;
+    for (const host::Dialect& x : host::dialects())
+      if (x.name == dialect) d = &x;
+    if (d == nullptr || d->kind != host::DialectKind::Lines)
+      throw HttpError(400,
+                      fmt::format("field 'dialect' = '{}': not a line dialect (see /api/dialects)", dialect));
+  }
+  try {
+    return host::live_text_formats(dialect, ov);
+  } catch (const std::invalid_argument& e) {
+    throw HttpError(400, e.what());
+  }
 }
 
 std::unique_ptr<host::Source> sim_source(double rate_hz, std::uint64_t seed, const std::string& scenario,
@@ -80,7 +128,8 @@ bool port_allowed(const ServeArgs& a, const std::string& port) {
 }
 
 std::unique_ptr<host::Source> requested_serial(const json& j, const ServeArgs& a) {
-  only_keys(j, {"kind", "port", "baud", "mode"});
+  only_keys(j, {"kind", "port", "baud", "mode", "dialect", "columns", "acc_unit", "gyr_unit", "temp_unit",
+                "time_unit", "accel_range_g", "gyro_range_dps"});
   const std::string port = string_field(j, "port");
   // A device node only: a real port (/dev/ttyACM0, /dev/rfcomm0) or a pseudo-terminal, or a path
   // the command line named.
@@ -101,6 +150,7 @@ std::unique_ptr<host::Source> requested_serial(const json& j, const ServeArgs& a
       throw HttpError(400, std::string("field 'mode': ") + e.what());
     }
   }
+  auto text = requested_text(j);
   // Only a serial port (what `imulab ports` lists) or a path named on the command line: any other
   // character device (another user's terminal, a pty of another program) is not the page's to open,
   // set raw and write to.
@@ -109,10 +159,26 @@ std::unique_ptr<host::Source> requested_serial(const json& j, const ServeArgs& a
                                      "named with --port or --allow-port",
                                      port));
   try {
-    return serial_source(port, static_cast<unsigned>(baud), mode);
+    return serial_source(port, static_cast<unsigned>(baud), mode, std::move(text));
   } catch (const std::runtime_error& e) {
     throw HttpError(409, e.what());  // exists but cannot be opened (busy, permissions)
   }
+}
+
+const char* console_kind(host::ConsoleEntry::Kind k) {
+  switch (k) {
+    case host::ConsoleEntry::Kind::Line:
+      return "line";
+    case host::ConsoleEntry::Kind::Skipped:
+      return "skipped";
+    case host::ConsoleEntry::Kind::Frame:
+      return "frame";
+    case host::ConsoleEntry::Kind::Damaged:
+      return "damaged";
+    case host::ConsoleEntry::Kind::Sent:
+      return "sent";
+  }
+  return "line";
 }
 
 }  // namespace
@@ -162,6 +228,62 @@ void add_source_routes(Http& http, Dashboard& d) {
       for (const auto& [key, value] : meta.entries()) entries.push_back(json::array({key, value}));
     });
     return json{{"kind", kind}, {"entries", entries}};
+  });
+  // The line dialects a sketch's text may be read in (docs/formats.md), for the page's source panel.
+  http.get("/api/dialects", [](const auto&, auto&) {
+    json list = json::array();
+    for (const host::Dialect& x : host::dialects()) {
+      if (x.kind != host::DialectKind::Lines) continue;
+      list.push_back({{"name", x.name},
+                      {"description", x.description},
+                      {"acc_unit", x.acc_unit},
+                      {"gyr_unit", x.gyr_unit},
+                      {"detected", x.detected}});
+    }
+    return json{{"dialects", list}};
+  });
+  // The serial link's raw console: what its bytes became after entry `after`, and lines sent to it.
+  http.get("/api/source/console", [&d](const httplib::Request& req, auto&) {
+    std::uint64_t after = 0;
+    if (req.has_param("after")) {
+      const std::string v = req.get_param_value("after");
+      const auto r = std::from_chars(v.data(), v.data() + v.size(), after);
+      if (r.ec != std::errc() || r.ptr != v.data() + v.size())
+        throw HttpError(400, fmt::format("parameter 'after' = '{}': expected an entry index (0 or more)", v));
+    }
+    json out;
+    d.pipeline.with_source([&](host::Source& s) {
+      host::LinkConsole* c = s.console();
+      if (c == nullptr) return;
+      const host::ConsoleView v = c->console_after(after);
+      json entries = json::array();
+      for (const auto& e : v.entries)
+        entries.push_back(
+            {{"index", e.index}, {"time_s", e.time_s}, {"kind", console_kind(e.kind)}, {"text", e.text}});
+      out = {{"mode", v.mode}, {"next", v.next}, {"missed", v.missed}, {"entries", entries}};
+    });
+    if (out.is_null()) throw HttpError(409, "the source is not a serial link: it has no console");
+    return out;
+  });
+  http.post("/api/source/console", [&d](const httplib::Request& req, auto&) {
+    const json j = body_object(req);
+    only_keys(j, {"line"});
+    const std::string line = string_field(j, "line");
+    json out;
+    d.pipeline.with_source([&](host::Source& s) {
+      host::LinkConsole* c = s.console();
+      if (c == nullptr) return;
+      try {
+        const host::ConsoleEntry e = c->send_line(line);
+        out = {{"index", e.index}, {"time_s", e.time_s}, {"kind", console_kind(e.kind)}, {"text", e.text}};
+      } catch (const std::invalid_argument& e) {
+        throw HttpError(400, fmt::format("field 'line': {}", e.what()));
+      } catch (const std::runtime_error& e) {
+        throw HttpError(409, e.what());
+      }
+    });
+    if (out.is_null()) throw HttpError(409, "the source is not a serial link: it has no console");
+    return out;
   });
   http.get("/api/ports", [](const auto&, auto&) {
     // libserialport's list (USB, Bluetooth rfcomm, native); a pty is opened by its path.

@@ -181,6 +181,12 @@ std::vector<TextFormat> auto_text_formats() {
   return out;
 }
 
+std::vector<TextFormat> live_text_formats(std::string_view dialect, const TextOverrides& o) {
+  if (!dialect.empty()) return {text_format(dialect_named(dialect), o)};
+  if (!o.empty()) return {text_format(dialect_named("text"), o)};
+  return auto_text_formats();
+}
+
 TextLineParser::TextLineParser(std::vector<TextFormat> formats) : formats_(std::move(formats)) {
   if (formats_.empty()) throw std::invalid_argument("a text-line parser needs at least one line format");
 }

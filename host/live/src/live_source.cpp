@@ -3,6 +3,7 @@
 
 #include <array>
 #include <cmath>
+#include <stdexcept>
 #include <thread>
 
 #include <fmt/format.h>
@@ -31,6 +32,7 @@ LiveSource::LiveSource(LiveOptions options) : opt_(std::move(options)), mode_(op
 
 void LiveSource::open() {
   port_.open(opt_.port, opt_.baud);
+  link_up_ = true;
   start_ = std::chrono::steady_clock::now();
   connect_commands();
 }
@@ -57,6 +59,81 @@ void LiveSource::send(const protocol::Command& command) {
   protocol::FrameBuffer f{};
   const std::size_t n = protocol::encode(m, f);
   port_.write(std::span<const std::uint8_t>(f.data(), n));
+  if (tapping_) note(ConsoleEntry::Kind::Sent, command_text(command));
+}
+
+double LiveSource::host_time_s() const {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+}
+
+void LiveSource::note(ConsoleEntry::Kind kind, std::string_view text) {
+  const std::lock_guard lock(console_mutex_);
+  console_.add(kind, text, host_time_s());
+}
+
+ConsoleView LiveSource::console_after(std::uint64_t after) {
+  ConsoleView v;
+  {
+    const std::lock_guard lock(console_mutex_);
+    v = console_.after(after, std::chrono::steady_clock::now());
+  }
+  const LinkMode m = mode_;
+  v.mode = m == LinkMode::Text ? "text" : m == LinkMode::Binary ? "binary" : "detecting";
+  return v;
+}
+
+ConsoleEntry LiveSource::send_line(std::string_view line) {
+  if (!link_up_) throw std::runtime_error("the device is away: nothing can be sent until it is back");
+  const LinkMode m = mode_;
+  if (m == LinkMode::Auto)
+    throw std::runtime_error("the link is still telling binary from text: send again once it has");
+  Outgoing out;
+  std::string shown;
+  if (m == LinkMode::Binary) {
+    std::string why;
+    const auto c = console_command(line, why);
+    if (!c) throw std::invalid_argument(why);
+    out.command = *c;
+    shown = command_text(*c);
+  } else {
+    if (line.size() > kMaxConsoleText)
+      throw std::invalid_argument(
+          fmt::format("a line of {} bytes: at most {}", line.size(), kMaxConsoleText));
+    for (char c : line)
+      if (static_cast<unsigned char>(c) < 0x20 || c == 0x7F)
+        throw std::invalid_argument(
+            fmt::format("a control character (0x{:02x}) in the line: send printable text",
+                        unsigned(static_cast<unsigned char>(c))));
+    out.text = std::string(line) + '\n';
+    shown = line;
+  }
+  const std::lock_guard lock(console_mutex_);
+  if (outbox_.size() >= kMaxOutbox)
+    throw std::runtime_error("the link is still sending the lines before: try again");
+  outbox_.push_back(std::move(out));
+  console_.hold(std::chrono::steady_clock::now());  // what the line brings back shows too
+  return console_.add(ConsoleEntry::Kind::Sent, shown, host_time_s());
+}
+
+// The console's lines, written on the reading thread (the port is not shared between threads).
+void LiveSource::flush_outbox() {
+  std::deque<Outgoing> todo;
+  {
+    const std::lock_guard lock(console_mutex_);
+    if (outbox_.empty()) return;
+    todo.swap(outbox_);
+  }
+  for (const Outgoing& o : todo) {
+    if (o.command) {
+      const bool was = tapping_;
+      tapping_ = false;  // the entry was made when the line was taken
+      send(*o.command);
+      tapping_ = was;
+    } else {
+      port_.write(
+          std::span<const std::uint8_t>(reinterpret_cast<const std::uint8_t*>(o.text.data()), o.text.size()));
+    }
+  }
 }
 
 void LiveSource::close() {
@@ -66,10 +143,19 @@ void LiveSource::close() {
   } catch (const LinkLost&) {  // gone already: nothing to stop
   }
   port_.close();
+  link_up_ = false;
 }
 
 void LiveSource::lose_link() {
   port_.close();
+  link_up_ = false;
+  {
+    const std::lock_guard lock(console_mutex_);
+    if (!outbox_.empty())
+      console_.add(ConsoleEntry::Kind::Damaged,
+                   fmt::format("{} line(s) not sent: the device went away", outbox_.size()), host_time_s());
+    outbox_.clear();
+  }
   if (!lost_) {
     lost_ = true;
     lost_at_ = std::chrono::steady_clock::now();
@@ -85,6 +171,10 @@ std::size_t LiveSource::poll(std::chrono::milliseconds timeout, std::vector<ImuS
   const std::size_t before = out.size();
   const auto deadline = std::chrono::steady_clock::now() + timeout;
   std::array<std::uint8_t, 4096> buf{};
+  {
+    const std::lock_guard lock(console_mutex_);
+    tapping_ = console_.on(std::chrono::steady_clock::now());
+  }
   while (true) {
     const auto now = std::chrono::steady_clock::now();
     if (lost_) {
@@ -93,6 +183,7 @@ std::size_t LiveSource::poll(std::chrono::milliseconds timeout, std::vector<ImuS
         try {
           port_.open(opt_.port, opt_.baud);
           lost_ = false;
+          link_up_ = true;
           ++stats_.reconnects;
           connect_commands();
         } catch (const std::runtime_error&) {  // not back yet
@@ -108,6 +199,7 @@ std::size_t LiveSource::poll(std::chrono::milliseconds timeout, std::vector<ImuS
     const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - now);
     std::size_t n = 0;
     try {
+      flush_outbox();
       n = port_.read(buf, std::max(left, std::chrono::milliseconds(0)));
     } catch (const LinkLost&) {
       lose_link();
@@ -160,12 +252,27 @@ void LiveSource::on_bytes(std::span<const std::uint8_t> bytes, std::vector<ImuSa
     }
     return;
   }
-  decoder_.feed(bytes, [&](const protocol::Message& m) { on_message(m, out); });
+  if (!tapping_) {
+    decoder_.feed(bytes, [&](const protocol::Message& m) { on_message(m, out); });
+    return;
+  }
+  const protocol::DecoderCounters before = decoder_.counters();
+  decoder_.feed(bytes, [&](const protocol::Message& m) {
+    note(ConsoleEntry::Kind::Frame, describe_message(m));
+    on_message(m, out);
+  });
+  const protocol::DecoderCounters& after = decoder_.counters();
+  if (after.bytes_dropped > before.bytes_dropped)
+    note(ConsoleEntry::Kind::Damaged,
+         fmt::format("{} bytes dropped ({} CRC errors, {} COBS errors, {} too short)",
+                     after.bytes_dropped - before.bytes_dropped, after.crc_errors - before.crc_errors,
+                     after.cobs_errors - before.cobs_errors, after.too_short - before.too_short));
 }
 
 void LiveSource::on_text_line(std::string_view line, std::vector<ImuSampled>& out) {
   ++stats_.text_lines;
   auto parsed = text_->parse(line);
+  if (tapping_) note(parsed ? ConsoleEntry::Kind::Line : ConsoleEntry::Kind::Skipped, line);
   if (!parsed) {
     ++stats_.text_lines_skipped;
     return;

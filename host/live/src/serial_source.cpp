@@ -67,6 +67,11 @@ SourceCounters SerialSource::counters() const {
   return c;
 }
 
+// Without mutex_: read() holds it while it waits for bytes, and the console must not wait behind it.
+ConsoleView SerialSource::console_after(std::uint64_t after) { return live_.console_after(after); }
+
+ConsoleEntry SerialSource::send_line(std::string_view line) { return live_.send_line(line); }
+
 std::vector<std::pair<std::string, std::string>> SerialSource::counter_entries() const {
   const std::lock_guard lock(mutex_);
   return live_.counter_entries();

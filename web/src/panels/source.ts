@@ -1,6 +1,6 @@
 // The source: the simulated board (scenario, rate), a serial port (listed or typed, baud), disconnect;
 // the replay controls go into its slot (replay.ts).
-import { api, type Status } from '../api';
+import { api, type LineDialect, type SerialText, type Status } from '../api';
 import { $, type Page, type Panel } from '../page';
 
 const MARKUP = `
@@ -18,6 +18,14 @@ const MARKUP = `
     <label>Port <select id="port"></select></label>
     <label>or path <input id="port-path" type="text" placeholder="/dev/pts/3" spellcheck="false" /></label>
     <label>Baud <select id="baud"></select></label>
+    <details id="serial-text"><summary class="muted">link mode, a sketch's text dialect</summary>
+      <label>Link <select id="link-mode">
+        <option value="auto">detected (binary or text)</option><option value="binary">binary (imulab firmware)</option>
+        <option value="text">text lines (a sketch)</option></select></label>
+      <label>Dialect <select id="text-dialect"><option value="">any (detected line by line)</option></select></label>
+      <div id="text-dialect-desc" class="muted"></div>
+      <label id="text-ranges">raw words at <select id="text-acc-range"></select> <select id="text-gyr-range"></select></label>
+    </details>
     <button id="port-connect">Connect</button>
     <button id="disconnect">Disconnect</button>
   </section>`;
@@ -34,8 +42,33 @@ export function sourcePanel(page: Page): Panel {
     const typed = $<HTMLInputElement>('port-path').value.trim();
     const port = typed || $<HTMLSelectElement>('port').value;
     if (!port) { page.message('choose a port or type its path', true); return; }
-    void page.act(`connect ${port}`, () => api.serial(port, Number($<HTMLSelectElement>('baud').value)));
+    void page.act(`connect ${port}`, () => api.serial(port, Number($<HTMLSelectElement>('baud').value), textSettings()));
   };
+  // A sketch's lines: the dialect chosen, and for one that prints raw words the ranges they are at.
+  let dialects: LineDialect[] = [];
+  const mode = $<HTMLSelectElement>('link-mode');
+  const dialect = $<HTMLSelectElement>('text-dialect');
+  const accRange = $<HTMLSelectElement>('text-acc-range');
+  const gyrRange = $<HTMLSelectElement>('text-gyr-range');
+  for (const g of [2, 4, 8, 16]) accRange.add(new Option(`±${g} g`, String(g)));
+  for (const d of [250, 500, 1000, 2000]) gyrRange.add(new Option(`±${d} °/s`, String(d)));
+  const rawWords = () => dialects.find((d) => d.name === dialect.value)?.acc_unit.startsWith('lsb') ?? false;
+  function showDialect() {
+    const d = dialects.find((x) => x.name === dialect.value);
+    $('text-dialect-desc').textContent = d ? d.description : 'every dialect imulab knows, the first that fits each line';
+    $('text-ranges').classList.toggle('hidden', !rawWords());
+  }
+  function textSettings(): SerialText {
+    const t: SerialText = { mode: mode.value as SerialText['mode'] };
+    if (mode.value !== 'binary' && dialect.value) {
+      t.dialect = dialect.value;
+      if (rawWords()) { t.accel_range_g = Number(accRange.value); t.gyro_range_dps = Number(gyrRange.value); }
+    }
+    return t;
+  }
+  mode.value = page.pref('serial.mode', 'auto');
+  mode.onchange = () => page.setPref('serial.mode', mode.value);
+  dialect.onchange = () => { page.setPref('serial.dialect', dialect.value); showDialect(); };
   $('disconnect').onclick = () => void page.act('disconnect', () => api.disconnect());
   return {
     async start() {
@@ -47,6 +80,11 @@ export function sourcePanel(page: Page): Panel {
       const baud = $<HTMLSelectElement>('baud');
       baud.innerHTML = '';
       for (const b of p.bauds) baud.add(new Option(String(b), String(b), false, b === 115200));
+      dialects = (await api.dialects()).dialects;
+      for (const d of dialects) dialect.add(new Option(d.name, d.name));
+      dialect.value = page.pref('serial.dialect', '');
+      if (dialect.selectedIndex < 0) dialect.value = '';
+      showDialect();
     },
     status(s: Status) {
       $('source-desc').textContent = s.source.description;

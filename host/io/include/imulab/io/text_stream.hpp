@@ -68,6 +68,11 @@ std::vector<TextField> parse_text_columns(std::string_view spec);
 TextFormat text_format(const Dialect& d, const TextOverrides& o = {});
 // Every line dialect detection knows, in table order: what a live link reads when none was named.
 std::vector<TextFormat> auto_text_formats();
+// The line formats a live link reads: the dialect named, as the overrides change it; without a name,
+// the generic "text" dialect when overrides describe the sketch's numbers, else every detected line
+// dialect (auto_text_formats). Throws InputError for an unknown dialect, std::invalid_argument for a
+// CSV dialect or a bad override.
+std::vector<TextFormat> live_text_formats(std::string_view dialect, const TextOverrides& o = {});
 
 // One line's sample: time_s from the line's time field if it has one (else NaN: the caller stamps it).
 struct TextSample {

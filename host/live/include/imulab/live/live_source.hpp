@@ -3,8 +3,11 @@
 // device's sequence and clock unwrapped, and reconnects when the device goes away, recording the gap.
 #pragma once
 
+#include <atomic>
 #include <chrono>
 #include <cstdint>
+#include <deque>
+#include <mutex>
 #include <optional>
 #include <string>
 #include <vector>
@@ -12,6 +15,7 @@
 #include "imulab/core/protocol.hpp"
 #include "imulab/io/recording.hpp"
 #include "imulab/io/text_stream.hpp"
+#include "imulab/live/link_console.hpp"
 #include "imulab/live/serial.hpp"
 
 namespace imulab::host {
@@ -71,6 +75,14 @@ class LiveSource {
   Metadata metadata() const;
   // The counters as `link_*` / `device_*` metadata entries (for a log's live metadata).
   std::vector<std::pair<std::string, std::string>> counter_entries() const;
+  // The raw console (LinkConsole's contract): entries after `after`; a look keeps it on for a while.
+  // Safe from any thread while another polls: it never waits for the port.
+  ConsoleView console_after(std::uint64_t after);
+  // Takes a console line (LinkConsole's contract) for the polling thread to write within its next
+  // read slice; safe from any thread. Throws std::invalid_argument for a line that is not one,
+  // std::runtime_error while the device is away, the link's mode is still being detected, or
+  // kMaxOutbox lines wait.
+  ConsoleEntry send_line(std::string_view line);
 
  private:
   void connect_commands();
@@ -79,10 +91,19 @@ class LiveSource {
   void emit_raw(const protocol::Header& h, const mpu6050::RawWords& w, std::vector<ImuSampled>& out);
   void on_text_line(std::string_view line, std::vector<ImuSampled>& out);
   void lose_link();
+  double host_time_s() const;
+  void note(ConsoleEntry::Kind kind, std::string_view text);  // a console entry, now
+  void flush_outbox();                                        // on the polling thread
+
+  struct Outgoing {
+    std::optional<protocol::Command> command;  // to a binary board
+    std::string text;                          // else: a text line, its newline included
+  };
+  static constexpr std::size_t kMaxOutbox = 16;  // console lines waiting to be written
 
   LiveOptions opt_;
   SerialPort port_;
-  LinkMode mode_;
+  std::atomic<LinkMode> mode_;  // read by the console from other threads
   protocol::Decoder decoder_;
   protocol::DecoderCounters decoder_before_{};  // sums of earlier connections
   std::optional<TextLineParser> text_;
@@ -92,6 +113,11 @@ class LiveSource {
   std::vector<std::pair<protocol::Header, mpu6050::RawWords>> pending_;  // raw samples before device info
   LiveStats stats_;
   std::uint16_t command_seq_ = 0;
+  std::mutex console_mutex_;  // console_ and outbox_: the console's calls come from other threads
+  ConsoleRing console_;
+  std::deque<Outgoing> outbox_;
+  bool tapping_ = false;  // the console is on for this poll
+  std::atomic<bool> link_up_{false};
   // Unwrapping.
   bool have_last_ = false;
   std::uint16_t last_seq16_ = 0;

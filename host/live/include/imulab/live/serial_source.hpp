@@ -14,7 +14,7 @@
 
 namespace imulab::host {
 
-class SerialSource final : public Source {
+class SerialSource final : public Source, public LinkConsole {
  public:
   // Opens the port now; throws std::runtime_error naming it when it cannot.
   explicit SerialSource(LiveOptions options);
@@ -26,6 +26,9 @@ class SerialSource final : public Source {
   ReadStatus read(std::vector<SourceSample>& out, std::chrono::milliseconds timeout) override;
   void interrupt() override { interrupted_.store(true); }
   SourceCounters counters() const override;
+  LinkConsole* console() override { return this; }
+  ConsoleView console_after(std::uint64_t after) override;
+  ConsoleEntry send_line(std::string_view line) override;
   // The link's full counters (gaps, reconnects, losses), as `link_*` metadata entries.
   std::vector<std::pair<std::string, std::string>> counter_entries() const;
   LiveStats stats() const;

@@ -16,6 +16,7 @@
 #include <optional>
 #include <span>
 #include <string>
+#include <string_view>
 #include <utility>
 #include <vector>
 
@@ -91,6 +92,41 @@ class PlaybackControl {
   ~PlaybackControl() = default;
 };
 
+// One line of a link's raw console: a line a sketch printed, a binary frame summarised, bytes the
+// decoder dropped, or what was sent to the device.
+struct ConsoleEntry {
+  enum class Kind : std::uint8_t { Line, Skipped, Frame, Damaged, Sent };
+  std::uint64_t index = 0;  // running number, from 1, over the source's life
+  double time_s = 0.0;      // s, host time since the source was opened
+  Kind kind = Kind::Line;
+  std::string text;  // printable ASCII; other bytes as \xNN; at most kMaxConsoleText bytes
+};
+inline constexpr std::size_t kMaxConsoleText = 160;     // bytes of one entry's text
+inline constexpr std::size_t kMaxConsoleEntries = 400;  // entries a console keeps
+
+struct ConsoleView {
+  std::vector<ConsoleEntry> entries;  // after the index asked for, oldest first
+  std::uint64_t next = 0;             // the index to ask after next time
+  std::uint64_t missed = 0;  // entries after the one asked for that were overwritten before this look
+  std::string mode;          // "binary", "text" or "detecting"
+};
+
+// The raw side of a device link, for a console: what its bytes became, and lines sent to it. A source
+// that has one returns it from Source::console().
+class LinkConsole {
+ public:
+  // The entries after `after`. Looking keeps the console on for a few seconds: a link nobody watches
+  // keeps no entries (no formatting per sample).
+  virtual ConsoleView console_after(std::uint64_t after) = 0;
+  // Sends one line to the device: in text mode as typed, with a newline; to a binary board as a
+  // protocol command (start, stop, info, rate HZ, ranges G DPS, dlpf N). Returns the entry it made;
+  // throws std::invalid_argument saying what is accepted when the line is not one.
+  virtual ConsoleEntry send_line(std::string_view line) = 0;
+
+ protected:
+  ~LinkConsole() = default;
+};
+
 // Where samples come from. read() runs on the pipeline thread only; interrupt() and the const
 // accessors may be called from any thread.
 class Source {
@@ -116,6 +152,8 @@ class Source {
   virtual bool has_temperature() const { return true; }
   // Its playback controls, nullptr for a live source (a board, the simulator). Valid while the source is.
   virtual PlaybackControl* playback() { return nullptr; }
+  // Its raw console, nullptr for a source without a device link. Valid while the source is.
+  virtual LinkConsole* console() { return nullptr; }
 };
 
 // The simulated MPU6050 in real time: the simulator's samples released at the wall-clock pace of
