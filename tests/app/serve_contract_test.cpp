@@ -42,9 +42,11 @@ class ServeContract : public ::testing::Test {
   void SetUp() override {
     recordings_ = fs::temp_directory_path() / ("imulab-serve-contract-" + std::to_string(getpid()));
     fs::remove_all(recordings_);
-    server_.emplace(std::vector<std::string>{imulab::test::imulab_binary(), "serve", "--listen",
-                                             "127.0.0.1:0", "--rate", "200", "--recordings",
-                                             recordings_.string()});
+    std::vector<std::string> argv{
+        imulab::test::imulab_binary(), "serve", "--listen", "127.0.0.1:0", "--rate", "200", "--recordings",
+        recordings_.string()};
+    for (const auto& a : extra_args()) argv.push_back(a);
+    server_.emplace(argv);
     const auto line = server_->line_starting("imulab serve: http://127.0.0.1:", 15s);
     ASSERT_TRUE(line) << "serve did not say where it listens";
     const auto from = line->find("127.0.0.1:") + 10;
@@ -59,6 +61,8 @@ class ServeContract : public ::testing::Test {
     }
     fs::remove_all(recordings_);
   }
+
+  virtual std::vector<std::string> extra_args() { return {}; }
 
   json get(const std::string& path) {
     const auto r = client_->Get(path.c_str());
@@ -196,6 +200,63 @@ TEST_F(ServeContract, StatusAndFramesOnAReplay) {
   const auto refused = client_->Post("/api/replay", json{{"paused", true}}.dump(), "application/json");
   ASSERT_TRUE(refused);
   EXPECT_EQ(refused->status, 409);
+}
+
+// The serial console's replies on the simulated board's pty, against the contract's Console.
+class ServeConsole : public ServeContract {
+ protected:
+  void SetUp() override {
+    link_ = fs::temp_directory_path() / ("imulab-serve-console-" + std::to_string(getpid()));
+    fs::remove(link_);
+    board_.emplace(std::vector<std::string>{imulab::test::imulab_binary(), "simulate", "--pty", "--link",
+                                            link_.string(), "--rate", "200", "--scenario", "random-motion"});
+    ASSERT_TRUE(board_->line_starting("pty: ", 10s)) << "simulate --pty did not start";
+    ServeContract::SetUp();
+  }
+  void TearDown() override {
+    ServeContract::TearDown();
+    if (board_) {
+      board_->signal(SIGTERM);
+      board_->wait();
+    }
+    fs::remove(link_);
+  }
+  std::vector<std::string> extra_args() override { return {"--allow-port", link_.string()}; }
+  fs::path link_;
+  std::optional<Child> board_;
+};
+
+TEST_F(ServeConsole, RepliesFollowTheSchema) {
+  const auto none = client_->Get("/api/source/console");
+  ASSERT_TRUE(none);
+  EXPECT_EQ(none->status, 409) << none->body;  // the simulated board in the server has no link
+  post("/api/source", {{"kind", "serial"}, {"port", link_.string()}});
+  json c;
+  for (int i = 0; i < 50; ++i) {
+    c = get("/api/source/console");
+    if (c["mode"] == "binary") break;
+    std::this_thread::sleep_for(100ms);
+  }
+  EXPECT_EQ(joined(schema_.errors(c, "Console")), "") << c.dump(2);
+  const json sent = post("/api/source/console", {{"line", "info"}});
+  EXPECT_EQ(joined(schema_.errors(sent, "ConsoleEntry")), "") << sent.dump();
+  EXPECT_EQ(sent["kind"], "sent");
+  std::this_thread::sleep_for(300ms);
+  c = get("/api/source/console?after=" + std::to_string(sent["index"].get<std::uint64_t>() - 1));
+  EXPECT_EQ(joined(schema_.errors(c, "Console")), "") << c.dump(2).substr(0, 3000);
+  ASSERT_FALSE(c["entries"].empty());
+  EXPECT_EQ(c["entries"][0]["text"], "info");
+  bool info = false;
+  for (const auto& e : c["entries"]) info = info || e["text"].get<std::string>().starts_with("info #");
+  EXPECT_TRUE(info) << c.dump(2).substr(0, 3000);
+  for (const char* bad : {R"({"line":"reboot"})", R"({"line":7})", R"({"text":"info"})"}) {
+    const auto r = client_->Post("/api/source/console", bad, "application/json");
+    ASSERT_TRUE(r);
+    EXPECT_EQ(r->status, 400) << bad << ": " << r->body;
+  }
+  const auto r = client_->Get("/api/source/console?after=-1");
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 400) << r->body;
 }
 
 }  // namespace
