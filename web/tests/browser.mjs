@@ -717,6 +717,44 @@ async function viewTests(browser) {
       await page.selectOption('#window', '10');
     });
 
+    await section('a plot composed of the channels the user picks, kept across a reload', async () => {
+      await post(srv.base, '/api/estimators', { estimators: [{ name: 'eskf' }] });
+      await post(srv.base, '/api/source', { kind: 'sim', scenario: 'random-motion', rate_hz: 200 });
+      await page.waitForFunction(() => window.__imulab.last.status.source.description.includes('random-motion') && window.__imulab.last.est.length === 1 && window.__imulab.last.n > 0, null, { timeout: 5000 });
+      const est = await page.evaluate(() => { const e = window.__imulab.last.est[0]; return `${e.name}#${e.id}`; });
+      await page.click('#plot-add');
+      const box = page.locator('.plot.composed').last();
+      const offered = await box.locator('.composed-list input').evaluateAll((xs) => xs.map((x) => x.value));
+      check(['acc z', 'gyr z', 'temperature', `${est} yaw`, `${est} gyro bias z`, `${est} rest`].every((c) => offered.includes(c)),
+        `the new plot offers every channel of the stream (${offered.length}: ${offered.slice(0, 8).join(', ')}, …)`);
+      for (const c of ['gyr z', `${est} gyro bias z`, 'acc z']) await box.locator(`.composed-list input[value="${c}"]`).check();
+      await sleep(1500);
+      const r = await page.evaluate(() => {
+        const ps = window.__imulab.plots;
+        const key = window.__imulab.composed.at(-1).key;
+        const c = ps[key], g = ps.gyr, a = ps.acc;
+        // The same sample on both plots: the composed plot's last time, found on the gyroscope's.
+        const i = c.w.t.length - 1, t = c.w.t[i];
+        const gi = g.w.t.lastIndexOf(t), ai = a.w.t.lastIndexOf(t);
+        return { n: c.w.t.length, gz: c.w.cols[0][i], gzRef: g.w.cols[2][gi] * 180 / Math.PI, az: c.w.cols[2][i], azRef: a.w.cols[2][ai],
+          bias: c.w.cols[1][i], axes: c.u.axes.length, labels: c.labels };
+      });
+      check(r.n > 100 && Math.abs(r.gz - r.gzRef) < 1e-9 && Math.abs(r.az - r.azRef) < 1e-12 && Number.isFinite(r.bias),
+        `the composed plot holds ${r.n} samples of ${r.labels.join(', ')}: gyr z ${r.gz?.toFixed(4)} °/s as the gyroscope plot's, acc z ${r.az?.toFixed(4)} m/s² as the accelerometer's, the bias ${r.bias?.toFixed(4)} °/s`);
+      check(r.axes === 3, `one y axis per unit (°/s and m/s²) beside the time axis: ${r.axes} axes`);
+      await page.reload();
+      await page.waitForFunction(() => window.__imulab && window.__imulab.perf.samples > 10, null, { timeout: 15000 });
+      const back = await page.evaluate(() => window.__imulab.composed.map((c) => c.channels));
+      check(back.length === 1 && back[0].join('|') === ['gyr z', `${est} gyro bias z`, 'acc z'].join('|'), `after a reload the composed plot is back with its channels (${JSON.stringify(back)})`);
+      await shot(page, 'dashboard-composed');
+      const composedPicture = path.resolve(artefacts, 'panel-composed.png');
+      await page.locator('.plot.composed').last().screenshot({ path: composedPicture });
+      console.log(`  screenshot: ${composedPicture}`);
+      await page.locator('.plot.composed .composed-remove').click();
+      const gone = await page.evaluate(() => ({ n: window.__imulab.composed.length, dom: document.querySelectorAll('.plot.composed').length, stored: JSON.parse(localStorage.getItem('imulab.prefs')).composed }));
+      check(gone.n === 0 && gone.dom === 0, `removed: ${gone.n} composed plots, ${gone.dom} on the page`);
+    });
+
     await section('the estimators\' diagnostics live: the bias estimate, the rest flag, the counters', async () => {
       // eskf with a rest threshold above the simulated chip's gyro offset (up to 20 °/s by the
       // datasheet), beside madgwick, which keeps no bias, on a resting board at 4×.

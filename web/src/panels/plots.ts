@@ -179,6 +179,32 @@ export class Window {
 
 interface Plot { u: uPlot; w: Window; el: HTMLElement; labels: string[] }
 
+// A channel a composed plot may show: its values in a frame, and its unit (one y scale per unit).
+interface Channel { name: string; unit: string; get: (f: Frame) => ArrayLike<number | null | undefined> | undefined }
+
+// Every channel of a frame, by name: the sensor axes, the temperature, each running estimator's angles
+// and diagnostics, the reference's angles.
+function frameChannels(f: Frame): Channel[] {
+  const out: Channel[] = [];
+  const deg = (c: Column) => c.map((v) => (v == null ? null : v * RAD2DEG));
+  AXES.forEach((a, i) => out.push({ name: `acc ${a}`, unit: 'm/s²', get: (g) => g.acc[i] }));
+  AXES.forEach((a, i) => out.push({ name: `gyr ${a}`, unit: '°/s', get: (g) => deg(g.gyr[i]) }));
+  out.push({ name: 'temperature', unit: '°C', get: (g) => g.temp });
+  for (const e of f.est) {
+    const label = `${e.name}#${e.id}`;
+    const mine = (g: Frame) => g.est.find((x) => x.id === e.id && x.name === e.name);
+    for (const k of ['roll', 'pitch', 'yaw'] as const) out.push({ name: `${label} ${k}`, unit: '°', get: (g) => mine(g)?.[k] });
+    AXES.forEach((a, i) => out.push({ name: `${label} gyro bias ${a}`, unit: '°/s', get: (g) => { const m = mine(g); return m && deg(m.gyr_bias[i]); } }));
+    out.push({ name: `${label} |a| error`, unit: 'fraction', get: (g) => mine(g)?.acc_norm_rel_error });
+    out.push({ name: `${label} rest`, unit: '0/1', get: (g) => mine(g)?.rest });
+    out.push({ name: `${label} acc rejected`, unit: '0/1', get: (g) => mine(g)?.acc_rejected });
+  }
+  if (f.truth) for (const k of ['roll', 'pitch', 'yaw'] as const) out.push({ name: `truth ${k}`, unit: '°', get: (g) => g.truth?.[k] });
+  return out;
+}
+
+const COMPOSED_COLORS = ['#d62728', '#2ca02c', '#1f77b4', '#ff7f0e', '#9467bd', '#8c564b', '#e377c2', '#17becf'];
+
 const MARKUP = `
   <div class="toolbar">
     <button id="pause" title="space">Pause</button>
@@ -195,6 +221,7 @@ const MARKUP = `
     <label>orientation <select id="angle-mode">
       <option value="wrapped">roll/pitch/yaw</option><option value="unwrapped">unwrapped</option><option value="quat">quaternion</option>
     </select></label>
+    <button id="plot-add" title="a plot of the channels you choose">+ plot</button>
     <button id="plot-export" class="hidden" title="the samples of the held time range as CSV">Export CSV</button>
     <span id="plot-state" class="muted">drag on a plot to zoom every plot, double-click to go back live</span>
   </div>
@@ -219,7 +246,9 @@ export function plotsPanel(page: Page): Panel {
   let sourceKey = '';  // the source the plots show
   let stale = false;
   const plots: Record<string, Plot> = {};
-  const held = () => page.paused || zoom !== null;
+  // Samples are kept beyond the window while the plots stand still: paused, zoomed, or a zoom being
+  // dragged (a slow drag must not see its start trimmed away before the mouse is released).
+  const held = () => page.paused || zoom !== null || dragFrom !== null;
   page.expose('plots', () => plots);
   page.expose('plotZoom', () => zoom);
 
@@ -227,19 +256,27 @@ export function plotsPanel(page: Page): Panel {
   const axisColors = dark ? { stroke: '#ccd', grid: { stroke: '#2c3540' }, ticks: { stroke: '#2c3540' } } : {};
 
   function makePlot(el: HTMLElement, title: string, unit: string, labels: string[], colors: string[], dashed: boolean[] = [],
-    w = new Window(labels.length)): Plot {
+    w = new Window(labels.length), units: string[] = []): Plot {
     const series: uPlot.Series[] = [{ label: 't (s)', value: (_u, v) => (v == null ? '' : v.toFixed(3)) }];
     labels.forEach((l, i) =>
-      series.push({ label: l, stroke: colors[i], width: 1, dash: dashed[i] ? [6, 4] : undefined,
+      series.push({ label: l, stroke: colors[i], width: 1, dash: dashed[i] ? [6, 4] : undefined, scale: units[i] ?? 'y',
         value: (_u, v) => (v == null ? '—' : v.toFixed(3)) }),
     );
+    // A composed plot: one y scale per unit, the first axis on the left, the others on the right.
+    const scales: uPlot.Scales = { x: { time: false } };
+    const axes: uPlot.Axis[] = [{ label: 't (s)', ...axisColors }];
+    const distinct = units.length ? [...new Set(units)] : ['y'];
+    distinct.forEach((k, i) => {
+      scales[k] = {};
+      axes.push({ scale: k, label: units.length ? k : unit, size: 60, side: i === 0 ? 3 : 1, grid: { show: i === 0 }, ...axisColors });
+    });
     const opts: uPlot.Options = {
-      title: `${title} (${unit})`,
+      title: units.length ? title : `${title} (${unit})`,
       width: el.clientWidth || 500,
       height: 210,
-      scales: { x: { time: false } },
+      scales,
       series,
-      axes: [{ label: 't (s)', ...axisColors }, { label: unit, size: 60, ...axisColors }],
+      axes,
       // The cursor and its value readout follow the mouse on every plot at once.
       // A drag zooms through zoomTo (every plot at once), not uPlot's own zoom of one plot.
       cursor: { drag: { x: true, y: false, setScale: false }, sync: { key: 'imulab-time' } },
@@ -429,6 +466,86 @@ export function plotsPanel(page: Page): Panel {
   else windowS = 10;
   win.onchange = () => { windowS = Number(win.value); page.setPref('plots.window', windowS); page.redraw(); };
 
+  // Composed plots: the channels the user picks, from every channel the frames carry, kept across
+  // reloads (`plots.composed`: a list of channel-name lists).
+  let known: Channel[] = [];
+  let knownKey = '';
+  const composed: { key: string; channels: string[]; box: HTMLElement }[] = [];
+  let composedSeq = 0;
+  const channel = (name: string) => known.find((c) => c.name === name);
+  const saveComposed = () => page.setPref('plots.composed', composed.map((c) => c.channels));
+
+  function buildComposed(c: (typeof composed)[number]) {
+    const old = plots[c.key];
+    const el = c.box.querySelector<HTMLElement>('.composed-plot')!;
+    if (old) { old.u.destroy(); el.innerHTML = ''; }
+    const w = new Window(c.channels.length);
+    if (old) w.adopt(old.w, old.labels, c.channels);
+    const units = c.channels.map((n) => channel(n)?.unit ?? '?');
+    const title = c.channels.length ? 'composed' : 'composed: choose its channels';
+    plots[c.key] = makePlot(el, title, '', c.channels, c.channels.map((_, i) => COMPOSED_COLORS[i % COMPOSED_COLORS.length]), [], w, units);
+    if (zoom) { plots[c.key].u.setData(w.data(), false); plots[c.key].u.setScale('x', zoom); }
+  }
+
+  function pickerList(c: (typeof composed)[number]) {
+    const list = c.box.querySelector<HTMLElement>('.composed-list')!;
+    list.innerHTML = '';
+    const names = [...new Set([...known.map((k) => k.name), ...c.channels])];
+    for (const name of names) {
+      const label = document.createElement('label');
+      const box = document.createElement('input');
+      box.type = 'checkbox';
+      box.value = name;
+      box.checked = c.channels.includes(name);
+      box.onchange = () => {
+        c.channels = box.checked ? [...c.channels, name] : c.channels.filter((x) => x !== name);
+        saveComposed();
+        buildComposed(c);
+        page.redraw();
+      };
+      label.append(box, ` ${name}${channel(name) ? ` (${channel(name)!.unit})` : ' (not in the stream now)'}`);
+      list.appendChild(label);
+    }
+  }
+
+  function addComposed(channels: string[]) {
+    const key = `composed${++composedSeq}`;
+    $('plot-grid').insertAdjacentHTML('beforeend', `<div class="plot composed" id="box-${key}">
+      <div class="composed-head"><details><summary>channels</summary><div class="composed-list"></div></details>
+      <button class="composed-remove" title="remove this plot">×</button></div><div class="composed-plot" id="plot-${key}"></div></div>`);
+    const c = { key, channels, box: $(`box-${key}`) };
+    composed.push(c);
+    c.box.querySelector<HTMLButtonElement>('.composed-remove')!.onclick = () => {
+      plots[key]?.u.destroy();
+      delete plots[key];
+      c.box.remove();
+      composed.splice(composed.indexOf(c), 1);
+      saveComposed();
+    };
+    pickerList(c);
+    buildComposed(c);
+    return c;
+  }
+  $('plot-add').onclick = () => {
+    const c = addComposed([]);
+    c.box.querySelector('details')!.open = true;
+    saveComposed();
+  };
+  for (const chs of page.pref<unknown[]>('plots.composed', []))
+    if (Array.isArray(chs) && chs.every((x) => typeof x === 'string')) addComposed(chs as string[]);
+  page.expose('composed', () => composed.map((c) => ({ key: c.key, channels: c.channels })));
+
+  // The channels of this frame: a new estimator set renews the pickers (and the plots' units).
+  function composeFrame(f: Frame) {
+    const key = f.est.map((e) => `${e.name}#${e.id}`).join(',') + (f.truth ? ',truth' : '');
+    if (key !== knownKey) {
+      knownKey = key;
+      known = frameChannels(f);
+      for (const c of composed) { pickerList(c); buildComposed(c); }
+    }
+    for (const c of composed) plots[c.key].w.push(f.t, c.channels.map((n) => channel(n)?.get(f) as Column | undefined) as Column[]);
+  }
+
   return {
     frame(f: Frame) {
       const t = f.t;
@@ -443,6 +560,7 @@ export function plotsPanel(page: Page): Panel {
       if (f.truth) cols.push(f.truth.roll, f.truth.pitch, f.truth.yaw);
       angleRaw.push(t, cols);
       if (derive) plots.angle.w.push(t, derive.apply(cols, t.length));
+      composeFrame(f);
       const keep = held() ? windowS + HOLD_KEEP_S : windowS;
       for (const p of Object.values(plots)) p.w.trim(keep);
       if (derive) angleRaw.trim(keep);
