@@ -189,6 +189,20 @@ TEST_F(ServeContract, StatusAndFramesOnAReplay) {
   EXPECT_EQ(r["replay"]["speed"], 2.0);
   r = post("/api/replay", {{"paused", false}});
   EXPECT_EQ(r["replay"]["paused"], false);
+  // A seek within the recording is taken; one outside it, or not a number, is refused with the field
+  // named, and nothing of that request is applied (the speed stays 2).
+  const double duration = r["replay"]["duration_s"].get<double>();
+  ASSERT_GT(duration, 1.0) << r.dump(2);
+  r = post("/api/replay", {{"position_s", 0.5}});
+  EXPECT_NEAR(r["replay"]["position_s"].get<double>(), 0.5, 0.05) << r.dump(2);
+  for (const json& bad : {json{{"position_s", duration + 1.0}, {"speed", 4.0}}, json{{"position_s", -0.1}},
+                          json{{"position_s", "start"}}}) {
+    const auto res = client_->Post("/api/replay", bad.dump(), "application/json");
+    ASSERT_TRUE(res);
+    EXPECT_EQ(res->status, 400) << bad.dump() << ": " << res->body;
+    EXPECT_NE(res->body.find("position_s"), std::string::npos) << res->body;
+  }
+  EXPECT_EQ(get("/api/status")["replay"]["speed"], 2.0);
 
   const json f = frame([](const json& x) { return x["status"]["replay"].is_object(); });
   ASSERT_FALSE(f.is_null()) << "no stream frame of the replay within 10 s";
