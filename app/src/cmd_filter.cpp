@@ -1,5 +1,6 @@
 // imulab filter --in LOG --estimator NAME [--param KEY=VALUE ...] --out ORIENT.csv — one estimator over
-// a recording, the orientation per sample (time_s,qw,qx,qy,qz,roll_deg,pitch_deg,yaw_deg).
+// a recording, the orientation per sample (time_s,qw,qx,qy,qz,roll_deg,pitch_deg,yaw_deg, or a TUM or
+// EuRoC trajectory with --trajectory-format).
 #include <cstdint>
 #include <cstdio>
 #include <memory>
@@ -14,6 +15,7 @@
 #include "imulab/estimators/sensor_delay.hpp"
 #include "imulab/estimators/sensor_range.hpp"
 #include "imulab/io/output_file.hpp"
+#include "imulab/io/trajectory.hpp"
 #include "imulab/pipeline/sinks.hpp"
 #include "imulab/pipeline/source.hpp"
 #include "imulab/pipeline/stages.hpp"
@@ -27,6 +29,7 @@ struct FilterArgs {
   std::string estimator{host::kDefaultEstimator};
   std::vector<std::string> params;
   std::string precision = "double";
+  std::string trajectory_format = "csv";
   InputOptions input;
 };
 
@@ -47,11 +50,13 @@ void add_filter_command(CLI::App& app) {
   cmd->add_option("--param", args->params, "Estimator parameter KEY=VALUE (repeatable)");
   cmd->add_option("--precision", args->precision, "Arithmetic of the estimator: double or float")
       ->check(CLI::IsMember({"double", "float"}));
+  add_trajectory_format_option(*cmd, args->trajectory_format, "orientation only: positions and velocities 0");
   args->input.add_to(*cmd);
   cmd->callback([args] {
     host::check_output_path(args->out, {args->in, args->input.calibration});
     const auto params = host::parse_param_assignments(args->params);
     const auto precision = parse_precision(args->precision);
+    const auto format = host::parse_trajectory_format(args->trajectory_format);
     auto est = host::make_estimator(args->estimator, params, precision);  // a bad name or value fails first
     // The one road: the log streamed in chunks → calibration → the estimator → the orientation CSV.
     host::LogFileSource source(args->in, args->input.csv());
@@ -68,7 +73,7 @@ void add_filter_command(CLI::App& app) {
     const std::string range_note = host::apply_sensor_range(*est, host::sensor_range(meta),
                                                             host::follows_acc_range(args->estimator, params));
     if (!range_note.empty()) std::fprintf(stderr, "imulab filter: %s\n", range_note.c_str());
-    host::OrientationCsvSink out(args->out);
+    host::OrientationCsvSink out(args->out, 0, format);
     host::AnyEstimator* estimators[] = {est.get()};
     host::SampleSink* sinks[] = {&out};
     const auto counters = host::run_to_end(source, stages, estimators, sinks);

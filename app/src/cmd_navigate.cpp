@@ -20,6 +20,7 @@
 #include "imulab/hdf5/log_io.hpp"
 #include "imulab/io/output_file.hpp"
 #include "imulab/io/progress.hpp"
+#include "imulab/io/trajectory.hpp"
 
 namespace imulab::app {
 namespace {
@@ -46,6 +47,7 @@ struct NavigateArgs {
   double bias = 0.1, tilt_deg = 1.0, duration_s = 10.0, step_s = 1.0;
   bool drop = false;
   bool json = false;
+  std::string trajectory_format = "csv";
   InputOptions input;
 };
 
@@ -172,6 +174,7 @@ void run(const NavigateArgs& a) {
   std::unique_ptr<host::AnyEstimator> est;
   if (!a.truth_orientation && !a.drop) est = navigation_estimator(a);
   if (a.out.empty() && !a.drop) throw std::invalid_argument("--out NAV.csv is required");
+  const auto format = host::parse_trajectory_format(a.trajectory_format);
   host::check_output_path(a.out, {a.in, a.input.calibration});
   if (a.drop) {
     host::Progress progress("reading " + a.in);
@@ -226,7 +229,7 @@ void run(const NavigateArgs& a) {
           fmt::format("{}: --truth-orientation, but the recording has no truth", a.in));
     return chunk.truth_q_earth_sensor[j];
   };
-  host::nav::NavCsvWriter writer(a.out);
+  host::nav::NavCsvWriter writer(a.out, format);
   host::nav::NavState last;
   host::Progress progress("navigating " + a.in);
   const host::nav::NavReport rep =
@@ -317,6 +320,7 @@ void add_navigate_command(CLI::App& app) {
       ->check(CLI::PositiveNumber);
   cmd->add_flag("--drop", a->drop, "Drop test: find the free fall, print its time and height");
   cmd->add_flag("--json", a->json, "--error-growth / --drop: JSON output");
+  add_trajectory_format_option(*cmd, a->trajectory_format, "EuRoC's biases: those navigation removed");
   a->input.add_to(*cmd);
   cmd->callback([a] { run(*a); });
 }

@@ -36,6 +36,10 @@ struct InputOptions {
   std::shared_ptr<const host::SampleCorrection> correction() const;
 };
 
+// --trajectory-format csv|tum|euroc of the verbs that write a trajectory (io/trajectory.hpp); `note`
+// says what the verb puts in the fields it does not estimate.
+void add_trajectory_format_option(CLI::App& cmd, std::string& format, const std::string& note);
+
 // After a run through the pipeline: the correction's warning (temperature range), if any, to stderr.
 void warn_correction(const std::string& calibration, const host::ApplyReport& report);
 

@@ -1,4 +1,5 @@
 // The input options every verb that reads samples shares (commands.hpp).
+#include <iterator>
 #include <string>
 #include <vector>
 
@@ -9,8 +10,20 @@
 #include "imulab/io/calibration_file.hpp"
 #include "imulab/io/dialects.hpp"
 #include "imulab/io/recording.hpp"
+#include "imulab/io/trajectory.hpp"
 
 namespace imulab::app {
+
+void add_trajectory_format_option(CLI::App& cmd, std::string& format, const std::string& note) {
+  std::vector<std::string> names(std::begin(host::kTrajectoryFormatNames),
+                                 std::end(host::kTrajectoryFormatNames));
+  cmd.add_option("--trajectory-format", format,
+                 "Output layout: csv (imulab's), tum (timestamp tx ty tz qx qy qz qw, seconds) or euroc "
+                 "(EuRoC ground-truth CSV, ns); " +
+                     note + " (docs/formats.md)")
+      ->capture_default_str()
+      ->check(CLI::IsMember(names));
+}
 
 void InputOptions::add_to(CLI::App& cmd) {
   cmd.add_option("--dialect", dialect,

@@ -139,6 +139,7 @@ struct NavInput {
   double time_s = 0.0;
   Quatd q;
   Vec3d acc, gyr;
+  Vec3d gyr_bias;  // rad/s, removed from gyr
 };
 
 // The rest flags of RestParams from a stream of navigation-frame accelerations (gravity removed) and
@@ -238,6 +239,8 @@ class Integrator {
     st.time_s = in.time_s;
     st.q_earth_sensor = in.q;
     st.rest = at_rest;
+    st.gyr_bias_radps = in.gyr_bias;
+    st.acc_bias_mps2 = report_.acc_bias_mps2;
     report_.rest_samples += rest_[i];
     double stepped = 0.0;  // the step integrated into this sample (0: a start, skip or gap)
     Vec3d a = rotate(in.q, in.acc) + g_enu_;           // C·f + g_E
@@ -339,7 +342,7 @@ std::size_t estimator_pass(Reader& rd, AnyEstimator& estimator, const Alignment&
     const Vec3d earth_s = p.earth_rate ? rotate_inverse(before, omega_e) : Vec3d::Zero();
     s.gyr_sensor_radps -= earth_s;
     estimator.update(s, dt);
-    out({i, s.time_s, estimator.orientation(), s.acc_sensor_mps2, s.gyr_sensor_radps});
+    out({i, s.time_s, estimator.orientation(), s.acc_sensor_mps2, s.gyr_sensor_radps, gyr_bias});
     if (rest == nullptr || i >= rest->size()) return true;
     const bool at_rest = (*rest)[i] != 0;
     if (at_rest && finite(s.acc_sensor_mps2) && finite(raw_w)) {
@@ -376,7 +379,7 @@ void given_pass(Reader& rd, const GivenOrientation& q_of, const Alignment& al, c
     const Vec3d acc = s.acc_sensor_mps2 - al.acc_bias;
     Vec3d gyr = s.gyr_sensor_radps - al.gyr_bias;
     if (p.earth_rate && finite(gyr)) gyr -= rotate_inverse(q, omega_e);
-    out({i, s.time_s, q, acc, gyr});
+    out({i, s.time_s, q, acc, gyr, al.gyr_bias});
     return true;
   });
 }
@@ -630,17 +633,25 @@ double white_noise_density(std::span<const double> x, double rate_hz) {
   return std::sqrt(std::max(0.0, var) / rate_hz);
 }
 
-NavCsvWriter::NavCsvWriter(const std::string& path)
+NavCsvWriter::NavCsvWriter(const std::string& path, TrajectoryFormat format)
     : out_(std::make_unique<OutputFile>(path)),
-      buf_("time_s,pos_x_m,pos_y_m,pos_z_m,vel_x_mps,vel_y_mps,vel_z_mps,qw,qx,qy,qz\n") {}
+      format_(format),
+      buf_(format == TrajectoryFormat::Csv
+               ? "time_s,pos_x_m,pos_y_m,pos_z_m,vel_x_mps,vel_y_mps,vel_z_mps,qw,qx,qy,qz\n"
+               : std::string(trajectory_header(format))) {}
 
 NavCsvWriter::~NavCsvWriter() = default;
 
 void NavCsvWriter::add(const NavState& s) {
-  // {} is the shortest representation that reads back to the same double.
-  fmt::format_to(std::back_inserter(buf_), "{},{},{},{},{},{},{},{},{},{},{}\n", s.time_s, s.pos_m.x(),
-                 s.pos_m.y(), s.pos_m.z(), s.vel_mps.x(), s.vel_mps.y(), s.vel_mps.z(), s.q_earth_sensor.w,
-                 s.q_earth_sensor.x, s.q_earth_sensor.y, s.q_earth_sensor.z);
+  if (format_ != TrajectoryFormat::Csv) {
+    append_trajectory_row(
+        buf_, format_, {s.time_s, s.pos_m, s.vel_mps, s.q_earth_sensor, s.gyr_bias_radps, s.acc_bias_mps2});
+  } else {
+    // {} is the shortest representation that reads back to the same double.
+    fmt::format_to(std::back_inserter(buf_), "{},{},{},{},{},{},{},{},{},{},{}\n", s.time_s, s.pos_m.x(),
+                   s.pos_m.y(), s.pos_m.z(), s.vel_mps.x(), s.vel_mps.y(), s.vel_mps.z(), s.q_earth_sensor.w,
+                   s.q_earth_sensor.x, s.q_earth_sensor.y, s.q_earth_sensor.z);
+  }
   ++rows_;
   if (buf_.size() > (1U << 20U)) {
     out_->write(buf_);

@@ -124,9 +124,11 @@ void RecorderSink::on_samples(std::span<const ProcessedSample> samples) {
 // ---------------------------------------------------------------------------------------------
 // OrientationCsvSink
 
-OrientationCsvSink::OrientationCsvSink(const std::string& path, std::size_t estimator)
-    : estimator_(estimator), file_(std::make_unique<OutputFile>(path)) {
-  buffer_ = "time_s,qw,qx,qy,qz,roll_deg,pitch_deg,yaw_deg\n";
+OrientationCsvSink::OrientationCsvSink(const std::string& path, std::size_t estimator,
+                                       TrajectoryFormat format)
+    : estimator_(estimator), format_(format), file_(std::make_unique<OutputFile>(path)) {
+  buffer_ = format == TrajectoryFormat::Csv ? "time_s,qw,qx,qy,qz,roll_deg,pitch_deg,yaw_deg\n"
+                                            : std::string(trajectory_header(format));
 }
 
 OrientationCsvSink::~OrientationCsvSink() = default;
@@ -134,6 +136,15 @@ OrientationCsvSink::~OrientationCsvSink() = default;
 void OrientationCsvSink::on_samples(std::span<const ProcessedSample> samples) {
   for (const ProcessedSample& p : samples) {
     const Quatd& q = p.q_earth_sensor[estimator_];
+    if (format_ != TrajectoryFormat::Csv) {
+      const auto& b = p.diag[estimator_].gyr_bias_radps;
+      TrajectoryRow row;
+      row.time_s = p.raw.imu.time_s;
+      row.q_earth_sensor = q;
+      row.gyr_bias_radps = Vec3d(b[0], b[1], b[2]);
+      append_trajectory_row(buffer_, format_, row);
+      continue;
+    }
     const auto e = to_deg(to_euler_zyx(q));
     // {} is the shortest representation that reads back to the same double.
     fmt::format_to(std::back_inserter(buffer_), "{},{},{},{},{},{},{},{}\n", p.raw.imu.time_s, q.w, q.x, q.y,

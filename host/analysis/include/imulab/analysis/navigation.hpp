@@ -22,6 +22,7 @@
 #include "imulab/estimators/estimator_registry.hpp"
 #include "imulab/io/output_file.hpp"
 #include "imulab/io/recording.hpp"
+#include "imulab/io/trajectory.hpp"
 
 namespace imulab::host::nav {
 
@@ -94,6 +95,8 @@ struct NavState {
   Vec3d vel_mps = Vec3d::Zero();
   Quatd q_earth_sensor = Quatd::identity();
   bool rest = false;
+  Vec3d gyr_bias_radps = Vec3d::Zero();  // rad/s, removed from this sample's rate (alignment, rests)
+  Vec3d acc_bias_mps2 = Vec3d::Zero();   // m/s², removed from this sample's specific force (alignment)
 };
 
 struct NavResult {
@@ -182,10 +185,11 @@ double white_noise_density(std::span<const double> x, double rate_hz);
 double gravity_for(const NavParams& params);
 
 // time_s,pos_x_m,pos_y_m,pos_z_m,vel_x_mps,vel_y_mps,vel_z_mps,qw,qx,qy,qz, row by row, numbers in
-// shortest round-trip form; the file appears whole at commit() (OutputFile).
+// shortest round-trip form, or a TUM or EuRoC trajectory (io/trajectory.hpp; EuRoC with the biases
+// navigation removed); the file appears whole at commit() (OutputFile).
 class NavCsvWriter {
  public:
-  explicit NavCsvWriter(const std::string& path);
+  explicit NavCsvWriter(const std::string& path, TrajectoryFormat format = TrajectoryFormat::Csv);
   ~NavCsvWriter();
   NavCsvWriter(const NavCsvWriter&) = delete;
   NavCsvWriter& operator=(const NavCsvWriter&) = delete;
@@ -195,6 +199,7 @@ class NavCsvWriter {
 
  private:
   std::unique_ptr<OutputFile> out_;
+  TrajectoryFormat format_;
   std::string buf_;
   std::size_t rows_ = 0;
 };

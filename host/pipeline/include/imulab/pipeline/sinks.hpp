@@ -19,6 +19,7 @@
 #include "imulab/io/csv_log.hpp"
 #include "imulab/io/output_file.hpp"
 #include "imulab/io/recording.hpp"
+#include "imulab/io/trajectory.hpp"
 #include "imulab/pipeline/source.hpp"
 #include "imulab/pipeline/stages.hpp"
 
@@ -65,16 +66,20 @@ class RecorderSink final : public SampleSink {
 };
 
 // The orientation of one estimator per sample: time_s,qw,qx,qy,qz,roll_deg,pitch_deg,yaw_deg (ZYX,
-// degrees), numbers in shortest round-trip form.
+// degrees), numbers in shortest round-trip form. As a TUM or EuRoC trajectory (io/trajectory.hpp)
+// the position and velocity are zero (an orientation has none), the gyro bias is the estimator's
+// estimate (zero for those without one) and the accelerometer bias zero.
 class OrientationCsvSink final : public SampleSink {
  public:
-  OrientationCsvSink(const std::string& path, std::size_t estimator = 0);
+  OrientationCsvSink(const std::string& path, std::size_t estimator = 0,
+                     TrajectoryFormat format = TrajectoryFormat::Csv);
   ~OrientationCsvSink() override;
   void on_samples(std::span<const ProcessedSample> samples) override;
   void finish() override;
 
  private:
   std::size_t estimator_;
+  TrajectoryFormat format_;
   std::unique_ptr<OutputFile> file_;  // the file appears at finish(), whole
   std::string buffer_;
 };
