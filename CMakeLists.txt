@@ -53,13 +53,31 @@ if(IMULAB_BUILD_BENCH)
   add_subdirectory(bench)
 endif()
 
-# install + export so another project can find_package(imulab) and link imulab::core, imulab::io, ...
-# (or imulab::host for every host library)
+# install + export so another project can find_package(imulab) and link imulab::core (Eigen only), or,
+# with COMPONENTS host, imulab::io, imulab::pipeline, ... and imulab::host (fmt, nlohmann_json, HDF5,
+# Boost, libserialport). Two export sets, so that a core-only project needs none of the host's packages.
 include(CMakePackageConfigHelpers)
-install(EXPORT imulabTargets NAMESPACE imulab:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/imulab)
+set(IMULAB_CMAKE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/imulab)
+install(EXPORT imulabCoreTargets NAMESPACE imulab:: DESTINATION ${IMULAB_CMAKE_DIR})
+install(EXPORT imulabHostTargets NAMESPACE imulab:: DESTINATION ${IMULAB_CMAKE_DIR})
 configure_package_config_file(cmake/imulabConfig.cmake.in ${CMAKE_CURRENT_BINARY_DIR}/imulabConfig.cmake
-  INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/imulab)
+  INSTALL_DESTINATION ${IMULAB_CMAKE_DIR})
 write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/imulabConfigVersion.cmake
   COMPATIBILITY SameMajorVersion)
 install(FILES ${CMAKE_CURRENT_BINARY_DIR}/imulabConfig.cmake ${CMAKE_CURRENT_BINARY_DIR}/imulabConfigVersion.cmake
-  DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/imulab)
+  DESTINATION ${IMULAB_CMAKE_DIR})
+
+# `cpack -G DEB` in the build tree: one package with the command, the page (when web/dist is built), the
+# headers, the static host libraries and the CMake package. Depends: the shared libraries the command
+# links (dpkg-shlibdeps) and Eigen for the headers; the host libraries' own packages are suggested.
+set(CPACK_PACKAGE_NAME imulab)
+set(CPACK_PACKAGE_VENDOR imulab)
+set(CPACK_PACKAGE_DESCRIPTION_SUMMARY "Test bench for low-cost MEMS IMUs (MPU6050): logging, calibration, orientation filters, dashboard")
+set(CPACK_PACKAGE_CONTACT "imulab developers <imulab@invalid>")
+set(CPACK_PACKAGING_INSTALL_PREFIX /usr)
+set(CPACK_DEBIAN_FILE_NAME DEB-DEFAULT)
+set(CPACK_DEBIAN_PACKAGE_SECTION science)
+set(CPACK_DEBIAN_PACKAGE_SHLIBDEPS ON)
+set(CPACK_DEBIAN_PACKAGE_DEPENDS "libeigen3-dev (>= 3.3)")
+set(CPACK_DEBIAN_PACKAGE_SUGGESTS "libfmt-dev, nlohmann-json3-dev, libhdf5-dev, libboost-dev, libserialport-dev")
+include(CPack)

@@ -27,11 +27,17 @@ target_link_libraries(imulab_live_verbs
           PkgConfig::HTTPLIB nlohmann_json::nlohmann_json fmt::fmt)
 # Where the built page lives (web/dist, made by scripts/setup.sh; `imulab serve --web DIR` overrides).
 # On the one file that reads it, so that the other files compile alike in any clone (ccache).
+# An installed command finds the page installed beside it first (IMULAB_INSTALLED_WEB_DIR, relative to
+# its own folder).
+cmake_path(RELATIVE_PATH CMAKE_INSTALL_FULL_DATADIR BASE_DIRECTORY ${CMAKE_INSTALL_FULL_BINDIR}
+  OUTPUT_VARIABLE installed_web_dir)
 set_source_files_properties(${verb_dir}/cmd_serve.cpp PROPERTIES
-  COMPILE_DEFINITIONS IMULAB_WEB_DIR="${PROJECT_SOURCE_DIR}/web/dist")
+  COMPILE_DEFINITIONS "IMULAB_WEB_DIR=\"${PROJECT_SOURCE_DIR}/web/dist\";IMULAB_INSTALLED_WEB_DIR=\"${installed_web_dir}/imulab/web\"")
 imulab_warnings(imulab_live_verbs)
 
 add_executable(imulab ${verb_dir}/main.cpp)
 target_link_libraries(imulab PRIVATE imulab_verbs imulab_live_verbs fmt::fmt)
 imulab_warnings(imulab)
-install(TARGETS imulab EXPORT imulabTargets)
+install(TARGETS imulab)
+# The page, when it has been built (scripts/setup.sh builds web/dist).
+install(DIRECTORY ${PROJECT_SOURCE_DIR}/web/dist/ DESTINATION ${CMAKE_INSTALL_DATADIR}/imulab/web OPTIONAL)

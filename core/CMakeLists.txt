@@ -7,5 +7,5 @@ target_include_directories(imulab_core INTERFACE
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_link_libraries(imulab_core INTERFACE Eigen3::Eigen)
 target_compile_features(imulab_core INTERFACE cxx_std_20)
-install(TARGETS imulab_core EXPORT imulabTargets)
+install(TARGETS imulab_core EXPORT imulabCoreTargets)
 install(DIRECTORY include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})

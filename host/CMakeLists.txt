@@ -17,4 +17,4 @@ add_library(imulab::host ALIAS imulab_host)
 set_target_properties(imulab_host PROPERTIES EXPORT_NAME host)
 target_link_libraries(imulab_host INTERFACE imulab::io imulab::hdf5 imulab::estimators imulab::sim
   imulab::calib imulab::analysis imulab::pipeline imulab::live)
-install(TARGETS imulab_host EXPORT imulabTargets)
+install(TARGETS imulab_host EXPORT imulabHostTargets)

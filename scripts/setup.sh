@@ -119,9 +119,9 @@ case "$MODE" in
     # samples through eskf and its smoother) are release-only: under the sanitizers they take longer
     # than CI's budget, and the same estimator code runs under ASan in core_tests. So are the checks
     # that do not run the sanitized code (formatting, the include/link boundaries, the fuzzer's own
-    # clang build, the AVR and Cortex-M3 cross builds).
+    # clang build, the AVR and Cortex-M3 cross builds, the install and the .deb).
     say "tests (debug, AddressSanitizer + UndefinedBehaviorSanitizer; the long soak, the BROAD Kalman evaluations and the build-independent checks run in release only)"
-    ctest --preset debug --label-exclude '^(long_tests|lint|fuzz|firmware|cortex_m3)$' \
+    ctest --preset debug --label-exclude '^(long_tests|lint|fuzz|firmware|cortex_m3|packaging)$' \
       --exclude-regex '^EvalBroad\.(DefaultEstimator|WithTheSensorDelay)'
     ;;
   *) echo "usage: scripts/setup.sh run [FILE] | test | build" >&2; exit 2 ;;

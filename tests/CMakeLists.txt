@@ -91,3 +91,13 @@ add_test(NAME packaging.plain_release_build
   COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR} -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/plain_release
           -P ${CMAKE_CURRENT_SOURCE_DIR}/packaging/plain_release_build.cmake)
 set_tests_properties(packaging.plain_release_build PROPERTIES LABELS lint TIMEOUT 600)
+
+# The installed project and its .deb, from this build tree (release only: they install and package
+# what is built, the sanitizer run's binaries included, and check files, not the sanitized code).
+add_test(NAME packaging.downstream_find_package
+  COMMAND ${CMAKE_COMMAND} -DBINARY_DIR=${PROJECT_BINARY_DIR} -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
+          -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/downstream -P ${CMAKE_CURRENT_SOURCE_DIR}/packaging/downstream.cmake)
+add_test(NAME packaging.deb
+  COMMAND ${CMAKE_COMMAND} -DBINARY_DIR=${PROJECT_BINARY_DIR} -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
+          -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/deb -P ${CMAKE_CURRENT_SOURCE_DIR}/packaging/deb.cmake)
+set_tests_properties(packaging.downstream_find_package packaging.deb PROPERTIES LABELS packaging TIMEOUT 300)

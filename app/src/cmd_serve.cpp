@@ -7,9 +7,11 @@
 #include <csignal>
 #include <cstdio>
 #include <ctime>
+#include <filesystem>
 #include <memory>
 #include <stdexcept>
 #include <string>
+#include <system_error>
 #include <thread>
 #include <vector>
 
@@ -105,11 +107,22 @@ int run_dashboard(const ServeArgs& a) {
   return rc;
 }
 
+// The page installed beside the command (`cmake --install`, the .deb), else the clone's web/dist.
+std::string default_web_dir() {
+  std::error_code ec;
+  const std::filesystem::path exe = std::filesystem::read_symlink("/proc/self/exe", ec);
+  if (!ec) {
+    const std::filesystem::path installed = exe.parent_path() / IMULAB_INSTALLED_WEB_DIR;
+    if (std::filesystem::exists(installed / "index.html", ec)) return installed.lexically_normal().string();
+  }
+  return IMULAB_WEB_DIR;
+}
+
 }  // namespace
 
 void add_serve_command(CLI::App& app) {
   auto a = std::make_shared<ServeArgs>();
-  a->web = IMULAB_WEB_DIR;
+  a->web = default_web_dir();
   auto* cmd = app.add_subcommand(
       "serve",
       "The live dashboard: the pipeline on the simulated board (default), a log replay or a serial port, "
