@@ -27,6 +27,7 @@ PACKAGES=(
   clang-14 libclang-rt-14-dev
   chromium
   ccache
+  dpkg-dev file
 )
 
 say() { printf '\033[1m== %s\033[0m\n' "$*" >&2; }

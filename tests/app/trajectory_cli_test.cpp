@@ -65,12 +65,14 @@ struct Table {
 };
 
 // Every line split at each `delim` (as Python's csv reader with that delimiter: two delimiters in a row
-// or one at the end give an empty field, which number() refuses).
-Table read_table(const std::string& path, char delim) {
+// or one at the end give an empty field, which number() refuses), after `header_rows` lines of column
+// names (imulab's own CSV has one).
+Table read_table(const std::string& path, char delim, int header_rows = 0) {
   std::ifstream in(path);
   EXPECT_TRUE(in.good()) << path;
   Table t;
   std::string line;
+  for (int i = 0; i < header_rows && std::getline(in, line); ++i) t.comments.push_back(line);
   while (std::getline(in, line)) {
     if (!line.empty() && line[0] == '#') {
       t.comments.push_back(line);
@@ -135,7 +137,7 @@ TEST_F(TrajectoryCli, FilterWritesEurocWithNanosecondsAndTheScalarFirst) {
       "v_RS_R_x [m s^-1], v_RS_R_y [m s^-1], v_RS_R_z [m s^-1], b_w_RS_S_x [rad s^-1], "
       "b_w_RS_S_y [rad s^-1], b_w_RS_S_z [rad s^-1], b_a_RS_S_x [m s^-2], b_a_RS_S_y [m s^-2], "
       "b_a_RS_S_z [m s^-2]");
-  const Table o = read_table(own, ',');  // time_s,qw,qx,qy,qz,roll_deg,pitch_deg,yaw_deg
+  const Table o = read_table(own, ',', 1);  // time_s,qw,qx,qy,qz,roll_deg,pitch_deg,yaw_deg
   ASSERT_EQ(t.rows.size(), o.rows.size());
   std::int64_t last_ns = -1;
   for (std::size_t i = 0; i < t.rows.size(); ++i) {
@@ -159,16 +161,16 @@ TEST_F(TrajectoryCli, FilterWritesEurocWithNanosecondsAndTheScalarFirst) {
   }
 }
 
-// navigate: the spin, then a 1 m slide east (earth frame) in 2 s and a rest, with the simulator's
+// navigate: the spin, then a 1 m move east (earth frame) in 2 s and a rest, with the simulator's
 // orientation: TUM's and EuRoC's positions, velocities and times are the navigation CSV's, and the
-// slide ends 1 m east at rest.
+// move ends 1 m east at rest.
 TEST_F(TrajectoryCli, NavigateWritesTumAndEurocOfTheSameStates) {
-  const std::string walk = dir_.file("slide.json"), log = dir_.file("slide.csv");
+  const std::string walk = dir_.file("move.json"), log = dir_.file("move.csv");
   std::ofstream(walk) << R"({"segments": [
     {"type": "hold", "duration": 1},
     {"type": "rotate", "duration": 2, "rate_dps": 30, "axis": [0, 0, 1]},
     {"type": "hold", "duration": 0.5},
-    {"type": "translate", "profile": "slide", "distance_m": 1, "duration": 2, "axis": [1, 0, 0]},
+    {"type": "translate", "profile": "move", "distance_m": 1, "duration": 2, "axis": [1, 0, 0]},
     {"type": "hold", "duration": 1}]})";
   ASSERT_EQ(
       imulab("simulate --scenario " + quote(walk) + " --model ideal --rate 100 --out " + quote(log)).status,
@@ -180,7 +182,7 @@ TEST_F(TrajectoryCli, NavigateWritesTumAndEurocOfTheSameStates) {
   ASSERT_EQ(imulab(run + quote(tum) + " --trajectory-format tum").status, 0);
   ASSERT_EQ(imulab(run + quote(euroc) + " --trajectory-format euroc").status, 0);
   // time_s,pos_x_m,pos_y_m,pos_z_m,vel_x_mps,vel_y_mps,vel_z_mps,qw,qx,qy,qz
-  const Table n = read_table(nav, ','), t = read_table(tum, ' '), e = read_table(euroc, ',');
+  const Table n = read_table(nav, ',', 1), t = read_table(tum, ' '), e = read_table(euroc, ',');
   ASSERT_EQ(n.rows.size(), 650U);  // 6.5 s at 100 Hz
   ASSERT_EQ(t.rows.size(), n.rows.size());
   ASSERT_EQ(e.rows.size(), n.rows.size());
@@ -202,7 +204,7 @@ TEST_F(TrajectoryCli, NavigateWritesTumAndEurocOfTheSameStates) {
     for (int k = 0; k < 4; ++k) EXPECT_EQ(c[4 + k], a[7 + k]);  // EuRoC w x y z
     for (int k = 11; k < 17; ++k) EXPECT_LT(std::fabs(c[k]), 1e-3) << "an error-free sensor's bias";
   }
-  // The slide: 1 m east, at rest again; heading 60° (qz = sin 30° in TUM's seventh field).
+  // The move: 1 m east, at rest again; heading 60° (qz = sin 30° in TUM's seventh field).
   const auto& end = t.rows.back();
   EXPECT_NEAR(end[1], 1.0, 0.01);
   EXPECT_NEAR(end[2], 0.0, 0.01);
