@@ -141,6 +141,42 @@ TEST(Cli, InfoNamesTheDialect) {
   EXPECT_NE(bad.status, 0);
 }
 
+// A file of raw MPU6050 words states its range by the unit it is read in (a dialect's, a --column
+// mapping's): `info` counts the words at full scale (32767 or −32768) as it does for a log that states
+// its ranges, and every verb knows them (the metadata says them).
+TEST(Cli, InfoCountsFullScaleWordsOfRawFiles) {
+  imulab::test::TempDir dir;
+  // mpu6050-csv lines: ±2 g, ±250 °/s. Two gyro-x words at full scale, one accel-z, and one word short of it.
+  const std::string raw = dir.file("raw.csv");
+  std::ofstream(raw) << "0,0,16384,0,0,0\n0,0,32767,32767,0,0\n0,0,16384,-32768,0,32766\n0,0,16384,0,0,0\n";
+  const auto k =
+      nlohmann::json::parse(imulab("info --json --rate 100 --dialect mpu6050-csv " + quote(raw)).out);
+  EXPECT_EQ(k["saturated"]["gyr"], nlohmann::json::parse("[2, 0, 0]")) << k["saturated"].dump();
+  EXPECT_EQ(k["saturated"]["acc"], nlohmann::json::parse("[0, 0, 1]")) << k["saturated"].dump();
+  EXPECT_EQ(k["metadata"]["gyro_range_dps"], "250");
+  EXPECT_EQ(k["metadata"]["accel_range_g"], "2");
+  // A CSV mapped column by column: gyro words at ±500 °/s (65.5 LSB/(°/s)), accelerometer in g (no
+  // raw words, no range).
+  const std::string mapped = dir.file("mapped.csv");
+  std::ofstream(mapped)
+      << "ms,ax,ay,az,GyX,GyY,GyZ\n0,0,0,1,0,0,0\n10,0,0,1,0,-32768,100\n20,0,0,1,0,0,32767\n";
+  const auto m = nlohmann::json::parse(
+      imulab("info --json --column time=ms:ms --column acc_x=ax:g --column acc_y=ay:g --column acc_z=az:g "
+             "--column gyr_x=GyX:lsb500dps --column gyr_y=GyY:lsb500dps --column gyr_z=GyZ:dps/65.5 " +
+             quote(mapped))
+          .out);
+  EXPECT_EQ(m["saturated"]["gyr"], nlohmann::json::parse("[0, 1, 1]")) << m["saturated"].dump();
+  EXPECT_TRUE(m["saturated"]["acc"].is_null()) << m["saturated"].dump();
+  EXPECT_EQ(m["metadata"]["gyro_range_dps"], "500");
+  // Axes in words of different ranges state none.
+  const auto mixed = nlohmann::json::parse(
+      imulab("info --json --column time=ms:ms --column acc_x=ax:g --column acc_y=ay:g --column acc_z=az:g "
+             "--column gyr_x=GyX:lsb500dps --column gyr_y=GyY:lsb250dps --column gyr_z=GyZ:lsb500dps " +
+             quote(mapped))
+          .out);
+  EXPECT_TRUE(mixed["saturated"]["gyr"].is_null()) << mixed["saturated"].dump();
+}
+
 // An HDF5 output on a full disk printed the right error and then died of SIGSEGV in HDF5's clean-up at
 // exit. Wanted: the error, exit status 1, and no file left, neither the target nor a temporary. A
 // real full file system: a 64 KiB tmpfs in a mount namespace of the command's own.

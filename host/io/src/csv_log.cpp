@@ -772,6 +772,16 @@ Recording parse_text(std::string_view text, const std::string& file, const CsvRe
                        fmt::format("unsupported {} format_version (this reader knows 1)", kFormatName));
   }
   Plan plan = make_plan(file, h, h.delim, dialect, options);
+  {
+    std::array<Unit, 3> acc, gyr;
+    for (const Slot& s : plan.slots) {
+      if (s.kind != SlotKind::Real) continue;
+      const CsvField f = field_at(s.target);
+      if (quantity_of(f) == Quantity::Acc) acc[idx(f) - idx(CsvField::AccX)] = s.unit;
+      if (quantity_of(f) == Quantity::Gyr) gyr[idx(f) - idx(CsvField::GyrX)] = s.unit;
+    }
+    state_word_ranges(rec.meta, mpu6050_full_scale(acc), mpu6050_full_scale(gyr));
+  }
 
   // Columns we do not know that hold text (dates, labels) are skipped rather than refused: decided on
   // the first data row, unless the caller decided already (a chunk reader, on the file's first row).

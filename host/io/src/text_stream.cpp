@@ -166,11 +166,8 @@ TextFormat text_format(const Dialect& d, const TextOverrides& o) {
   f.mag = unit_for("magnetometer", d.mag_unit, Dimension::MagneticField);
   f.time = unit_for("time", time, Dimension::Time);
   f.units = fmt::format("acc {}, gyr {}, temp {}, time {}", acc, gyr, temp, time);
-  for (auto r : mpu6050::kAccelRanges)
-    if (acc == fmt::format("lsb{}g", mpu6050::full_scale_g(r))) f.accel_range_g = mpu6050::full_scale_g(r);
-  for (auto r : mpu6050::kGyroRanges)
-    if (gyr == fmt::format("lsb{}dps", mpu6050::full_scale_dps(r)))
-      f.gyro_range_dps = mpu6050::full_scale_dps(r);
+  f.accel_range_g = mpu6050_full_scale(f.acc);
+  f.gyro_range_dps = mpu6050_full_scale(f.gyr);
   return f;
 }
 
@@ -349,6 +346,15 @@ Recording read_text_lines(std::string_view text, const std::string& file, const 
     rec.samples.push_back(s);
     if (mag) rec.mag_sensor_uT.push_back(got[i].mag_uT);
   }
+  // The ranges the formats agree on (a file has one format).
+  const auto agreed = [&parser](auto range) {
+    const auto& fs = parser.formats();
+    const auto first = fs.front().*range;
+    return std::all_of(fs.begin(), fs.end(), [&](const TextFormat& f) { return f.*range == first; })
+               ? first
+               : std::nullopt;
+  };
+  state_word_ranges(rec.meta, agreed(&TextFormat::accel_range_g), agreed(&TextFormat::gyro_range_dps));
   if (skipped > 0)
     rec.meta.set("text_lines_skipped", fmt::format("{} (the first at line {})", skipped, first_skipped));
   return rec;

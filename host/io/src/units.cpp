@@ -6,6 +6,8 @@
 #include <cmath>
 #include <numbers>
 
+#include <fmt/format.h>
+
 #include "imulab/core/mpu6050.hpp"
 
 namespace imulab::host {
@@ -100,6 +102,20 @@ std::optional<Unit> find_unit(std::string_view text) {
 
 Unit si_unit(Dimension d) { return {d}; }
 
+std::optional<double> mpu6050_full_scale(const Unit& u) {
+  for (auto r : mpu6050::kAccelRanges)
+    if (u == acc_lsb(r)) return mpu6050::full_scale_g(r);
+  for (auto r : mpu6050::kGyroRanges)
+    if (u == gyr_lsb(r)) return mpu6050::full_scale_dps(r);
+  return std::nullopt;
+}
+
+std::optional<double> mpu6050_full_scale(const std::array<Unit, 3>& axes) {
+  const auto fs = mpu6050_full_scale(axes[0]);
+  if (fs && mpu6050_full_scale(axes[1]) == fs && mpu6050_full_scale(axes[2]) == fs) return fs;
+  return std::nullopt;
+}
+
 std::string unit_names(Dimension d) {
   std::string out;
   for (const UnitEntry& e : kUnits) {
@@ -108,6 +124,15 @@ std::string unit_names(Dimension d) {
     out += e.names.substr(0, e.names.find('|'));
   }
   return out;
+}
+
+void state_word_ranges(Metadata& meta, std::optional<double> accel_range_g,
+                       std::optional<double> gyro_range_dps) {
+  const auto state = [&meta](const char* key, std::optional<double> full_scale) {
+    if (full_scale && !meta.get(key)) meta.set(key, fmt::format("{}", *full_scale));
+  };
+  state("accel_range_g", accel_range_g);
+  state("gyro_range_dps", gyro_range_dps);
 }
 
 }  // namespace imulab::host

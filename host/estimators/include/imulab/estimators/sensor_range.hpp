@@ -2,9 +2,9 @@
 // limits (core estimator.hpp InputLimits) and the accelerometer saturation check `acc_sat_mps2`.
 //
 // The ranges are in the metadata of the imulab firmware's device info (`record`, `serve`), of
-// `imulab simulate`'s logs and of a text stream in raw MPU6050 words: `accel_range_g` (g) and
-// `gyro_range_dps` (°/s), the chip's full scale. Other recordings (BROAD, other CSVs) say nothing:
-// the core's defaults, which no consumer MEMS IMU can exceed, stay.
+// `imulab simulate`'s logs, of files and text streams in raw MPU6050 words (io state_word_ranges):
+// `accel_range_g` (g) and `gyro_range_dps` (°/s), the chip's full scale. Other recordings (BROAD,
+// CSVs in SI units) say nothing: the core's defaults, which no consumer MEMS IMU can exceed, stay.
 //   - The input limits become the full scale × kRangeMargin: no sample of the chip can lie beyond it,
 //     even after a calibration (whose scale and bias corrections of a real chip stay within a few % of
 //     the full scale, the MPU-6050's tolerances: sensitivity ±3 %, zero-rate output ±20 °/s, zero-g

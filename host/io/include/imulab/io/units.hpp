@@ -3,11 +3,14 @@
 // Raw MPU6050 words: Register Map rev 4.2 §4.17-4.19, Product Specification rev 3.4 tables 6.1-6.2.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <optional>
 #include <span>
 #include <string>
 #include <string_view>
+
+#include "imulab/io/recording.hpp"
 
 namespace imulab::host {
 
@@ -31,6 +34,7 @@ struct Unit {
   double offset = 0.0;
 
   bool is_si() const { return divisor == 1.0 && factor == 1.0 && offset == 0.0; }
+  bool operator==(const Unit&) const = default;
   double to_si(double v) const { return v / divisor * factor + offset; }
 };
 
@@ -55,5 +59,19 @@ std::string normalise_unit_text(std::string_view text);
 Unit si_unit(Dimension d);
 // Names for messages: "mps2, g, lsb2g, ..." (first spelling of each entry of the dimension).
 std::string unit_names(Dimension d);
+
+// The full scale of the MPU6050 range whose raw words a unit counts, in the unit the range is named
+// in: g for an accelerometer word (lsb2g, g/16384), °/s for a gyroscope word (lsb250dps, dps/131);
+// nullopt for any other unit.
+std::optional<double> mpu6050_full_scale(const Unit& u);
+// The full scale the three axes of one sensor share (mpu6050_full_scale of each), or nullopt when
+// they are not all words of the same range.
+std::optional<double> mpu6050_full_scale(const std::array<Unit, 3>& axes);
+// States the chip's ranges as the device's own logs do (`accel_range_g` in g, `gyro_range_dps` in °/s)
+// when a reader converted raw MPU6050 words at a known range (mpu6050_full_scale) and the metadata does
+// not state them already: every verb that reads such a file then knows the full scale (the samples at
+// it that `info` counts, the estimators' input limits and saturation check).
+void state_word_ranges(Metadata& meta, std::optional<double> accel_range_g,
+                       std::optional<double> gyro_range_dps);
 
 }  // namespace imulab::host
