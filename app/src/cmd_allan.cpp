@@ -66,6 +66,11 @@ void add_allan_command(CLI::App& app) {
     host::check_output_path(args->kalibr, {args->in});
     const auto rec = args->input.load(args->in);
     const auto r = host::allan_analysis(rec.samples, args->points_per_decade);
+    const auto& still = r.stillness;
+    if (!still.still())
+      fmt::print(stderr,
+                 "imulab: warning: {} is not a still recording: {}; the noise terms include the motion\n",
+                 args->in, still.summary());
     if (!args->plot.empty()) host::write_allan_plot(args->plot, r);
     if (!args->kalibr.empty()) {
       host::write_file(args->kalibr, host::kalibr_imu_yaml(r));
@@ -77,6 +82,15 @@ void add_allan_command(CLI::App& app) {
       j["duration_s"] = r.duration_s;
       j["units"] = {{"gyroscope", "rad/s based (density rad/s/sqrt(Hz), random walk rad/s/sqrt(s))"},
                     {"accelerometer", "m/s^2 based"}};
+      const auto seconds = [](double t) { return t >= 0.0 ? nlohmann::json(t) : nlohmann::json(nullptr); };
+      j["stillness"] = {{"still", still.still()},
+                        {"windows", still.windows},
+                        {"window_s", host::kStillWindowS},
+                        {"steps", still.steps},
+                        {"first_step_s", seconds(still.first_step_s)},
+                        {"max_tilt_deg", still.max_tilt_deg},
+                        {"max_tilt_s", seconds(still.max_tilt_s)},
+                        {"summary", still.summary()}};
       j["gyroscope"] = axes_json(r.gyr);
       j["accelerometer"] = axes_json(r.acc);
       fmt::print("{}\n", j.dump(2));

@@ -1,6 +1,8 @@
 // `imulab calibrate`, `tilt-test` and `--calibration` end to end on simulated recordings (fixed seeds).
 #include <cmath>
+#include <fstream>
 #include <string>
+#include <utility>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -121,6 +123,48 @@ TEST(CalibrateCli, TemperatureTakesSeveralCoolingsGyroTakesOne) {
       imulab("calibrate gyro --in " + quote(cool) + " --in " + quote(cool) + " --out " + quote(one));
   EXPECT_NE(g.status, 0);
   EXPECT_NE(g.out.find("takes one --in (got 2)"), std::string::npos) << g.out;
+}
+
+// `allan` assumes a still board; it says when the recording is not, on stderr and in --json. Still
+// recordings of three chips (white noise, flicker, random walk, quantisation) pass both tests (steps of
+// the 1-s means beyond 8 σ of their noise, gravity's direction off by more than 2°); a 1° turn of
+// 2 s halfway and a nudge of 0.5° are both caught, at the time they happened.
+TEST(AllanCli, WarnsWhenTheRecordingIsNotStill) {
+  imulab::test::TempDir dir;
+  const std::string log = dir.file("still.csv");
+  for (int seed : {1, 2, 3}) {
+    ASSERT_EQ(imulab("simulate --scenario static-tilt --duration 150 --rate 100 --seed " +
+                     std::to_string(seed) + " --out " + quote(log))
+                  .status,
+              0);
+    const auto r = imulab("allan --json --in " + quote(log), true);
+    ASSERT_EQ(r.status, 0) << r.out;
+    const auto j = json_of(r.out);
+    EXPECT_TRUE(j["stillness"]["still"].get<bool>()) << "seed " << seed << ": " << j["stillness"].dump();
+    EXPECT_EQ(r.out.find("not a still recording"), std::string::npos) << r.out.substr(0, 400);
+  }
+  const std::string scenario = dir.file("turn.json");
+  for (const auto& [what, segment] :
+       {std::pair<std::string, std::string>{
+            "turn", R"({"type": "rotate_to", "roll": 1, "pitch": 0, "yaw": 0, "duration": 2})"},
+        {"nudge", R"({"type": "rotate_to", "roll": 0.5, "pitch": 0, "yaw": 0, "duration": 0.3})"}}) {
+    {
+      std::ofstream f(scenario);
+      f << R"({"name": "turn", "segments": [{"type": "hold", "duration": 75}, )" << segment
+        << R"(, {"type": "hold", "duration": 75}]})";
+    }
+    ASSERT_EQ(
+        imulab("simulate --scenario " + quote(scenario) + " --rate 100 --seed 1 --out " + quote(log)).status,
+        0);
+    const auto r = imulab("allan --json --in " + quote(log), true);
+    ASSERT_EQ(r.status, 0) << r.out;
+    EXPECT_NE(r.out.find("not a still recording"), std::string::npos) << what;
+    const auto s = json_of(r.out)["stillness"];
+    EXPECT_FALSE(s["still"].get<bool>()) << what;
+    ASSERT_GE(s["steps"].get<int>(), 1) << what << ": " << s.dump();
+    // The first step ends a window within the motion's second.
+    EXPECT_NEAR(s["first_step_s"].get<double>(), 76.0, 2.0) << what;
+  }
 }
 
 }  // namespace

@@ -199,7 +199,75 @@ AllanResult allan_analysis(std::span<const ImuSampled> s, int ppd) {
     r.gyr[std::size_t(a)] = analyse(axis_of(s, true, a), r.rate_hz, ppd);
     r.acc[std::size_t(a)] = analyse(axis_of(s, false, a), r.rate_hz, ppd);
   }
+  r.stillness = check_stillness(s, r.rate_hz);
   return r;
+}
+
+Stillness check_stillness(std::span<const ImuSampled> s, double rate_hz) {
+  Stillness st;
+  const auto m = std::max<std::size_t>(2, std::size_t(std::llround(kStillWindowS * rate_hz)));
+  st.windows = s.size() / m;
+  if (st.windows < 2) return st;
+  // Window means: gyro x y z, accel x y z.
+  std::vector<std::array<double, 6>> mean(st.windows);
+  for (std::size_t w = 0; w < st.windows; ++w) {
+    std::array<double, 6> sum{};
+    for (std::size_t i = w * m; i < (w + 1) * m; ++i) {
+      for (int a = 0; a < 3; ++a) {
+        sum[std::size_t(a)] += s[i].gyr_sensor_radps[a];
+        sum[std::size_t(a) + 3] += s[i].acc_sensor_mps2[a];
+      }
+    }
+    for (double& v : sum) v /= double(m);
+    mean[w] = sum;
+  }
+  const auto end_s = [&](std::size_t w) { return s[(w + 1) * m - 1].time_s - s.front().time_s; };
+  // The robust σ of each axis' difference; a floor far below any sensor's noise keeps a noiseless
+  // (simulated) recording's rounding from counting.
+  std::array<double, 6> sigma{};
+  std::vector<double> d(st.windows - 1);
+  for (std::size_t a = 0; a < 6; ++a) {
+    for (std::size_t w = 0; w + 1 < st.windows; ++w) d[w] = std::abs(mean[w + 1][a] - mean[w][a]);
+    const auto mid = d.begin() + std::ptrdiff_t(d.size() / 2);
+    std::nth_element(d.begin(), mid, d.end());
+    sigma[a] = std::max(1.4826 * *mid, 1e-9);
+  }
+  for (std::size_t w = 0; w + 1 < st.windows; ++w) {
+    bool step = false;
+    for (std::size_t a = 0; a < 6; ++a)
+      step = step || std::abs(mean[w + 1][a] - mean[w][a]) > kStillSteps * sigma[a];
+    if (step && st.steps++ == 0) st.first_step_s = end_s(w + 1);
+  }
+  Eigen::Vector3d up = Eigen::Vector3d::Zero();
+  for (const auto& w : mean) up += Eigen::Vector3d(w[3], w[4], w[5]);
+  if (!(up.norm() > 0.0)) return st;
+  up.normalize();
+  for (std::size_t w = 0; w < st.windows; ++w) {
+    const Eigen::Vector3d f(mean[w][3], mean[w][4], mean[w][5]);
+    const double n = f.norm();
+    if (!(n > 0.0)) continue;
+    const double deg = std::acos(std::clamp(f.dot(up) / n, -1.0, 1.0)) * 180.0 / std::numbers::pi;
+    if (deg > st.max_tilt_deg) {
+      st.max_tilt_deg = deg;
+      st.max_tilt_s = end_s(w);
+    }
+  }
+  return st;
+}
+
+std::string Stillness::summary() const {
+  if (still()) return "";
+  std::string out;
+  if (steps > 0)
+    out =
+        fmt::format("{} step{} between {:.0f}-s windows beyond {:.0f} σ of the noise (the first at {:.1f} s)",
+                    steps, steps == 1 ? "" : "s", kStillWindowS, kStillSteps, first_step_s);
+  if (max_tilt_deg > kStillTiltDeg)
+    out += fmt::format(
+        "{}gravity's direction moved by up to {:.1f}° (at {:.1f} s; a still board's accelerometer "
+        "drifts by less than {:.0f}°)",
+        out.empty() ? "" : "; ", max_tilt_deg, max_tilt_s, kStillTiltDeg);
+  return out;
 }
 
 std::string kalibr_imu_yaml(const AllanResult& r, const std::string& topic) {

@@ -42,10 +42,40 @@ struct AxisNoise {
   double floor = 0.0;     // unit, the curve's minimum (white noise, flicker and random walk together)
 };
 
+// Whether the board lay still, which every term read off the curves assumes. Two tests on the means
+// of consecutive windows of kStillWindowS:
+//   - Steps: half the mean square of the difference of consecutive window means is the Allan variance
+//     at τ = window; on a still board the difference is the sensor's noise (white at τ = 1 s, where
+//     flicker and random walk are far below it for a MEMS IMU), Gaussian with a σ read robustly off
+//     the recording itself (1.4826 × the median |difference|, which a minority of moving windows does
+//     not move). A difference beyond kStillSteps such σ on any axis (a chance of 1e-15 per test for
+//     Gaussian noise) is a motion: a bump, a touch, the start or end of a turn.
+//   - Tilt: a still board keeps gravity's direction in its frame, only the accelerometer's drift moves
+//     the measured direction: the MPU-6050's zero-g output changes by ±35 mg over 0–70 °C (product
+//     specification rev. 3.4, 6.2), 2° over the whole range and a fraction of a degree over a warm-up.
+//     A window whose mean specific force lies more than kStillTiltDeg from the recording's mean
+//     direction was turned; this also catches a recording that moves all along, whose steps set the
+//     robust σ themselves.
+inline constexpr double kStillWindowS = 1.0;  // s
+inline constexpr double kStillSteps = 8.0;    // robust σ of the window-mean difference
+inline constexpr double kStillTiltDeg = 2.0;  // deg
+struct Stillness {
+  std::size_t windows = 0;     // windows of kStillWindowS
+  std::size_t steps = 0;       // consecutive windows whose means differ beyond kStillSteps σ
+  double first_step_s = -1.0;  // s from the start, the end of the first such window; −1: none
+  double max_tilt_deg = 0.0;   // deg, largest angle of a window's specific force to the mean's
+  double max_tilt_s = -1.0;    // s from the start, the end of that window
+  bool still() const { return steps == 0 && max_tilt_deg <= kStillTiltDeg; }
+  std::string summary() const;  // what was found, for the warning; "" when still
+};
+// Both tests over the samples, in windows of kStillWindowS at rate_hz (Hz); allan_analysis runs it.
+Stillness check_stillness(std::span<const ImuSampled> samples, double rate_hz);
+
 struct AllanResult {
   double rate_hz = 0.0;
   double duration_s = 0.0;
   std::array<AxisNoise, 3> gyr, acc;  // rad/s and m/s² based units
+  Stillness stillness;
 };
 
 // Both sensors, every axis. Throws CalibrationError for a recording too short (< 100 s) for any term.
