@@ -20,8 +20,14 @@ int main(int argc, char** argv) {
     double v = std::atof(kv.c_str() + eq + 1);
     bool ok = false;
     for (const auto& info : E::kParams)
-      if (info.name == k) { p.*(info.field) = v; ok = true; }
-    if (!ok) { std::fprintf(stderr, "bad %s\n", k.c_str()); return 1; }
+      if (info.name == k) {
+        p.*(info.field) = v;
+        ok = true;
+      }
+    if (!ok) {
+      std::fprintf(stderr, "bad %s\n", k.c_str());
+      return 1;
+    }
   }
   E e(p);
   std::string line;
@@ -61,14 +67,16 @@ int main(int argc, char** argv) {
     if (std::getenv("DBG") && std::fmod(t, 1.0) < dt * 0.99 && t > 18 && t < 32) {
       const auto& st = e.state();
       std::printf("t %.1f lp %.2f %.2f %.2f b %.2f %.2f %.2f sdP %.3f rest_s %.2f\n", t, st.gyr_lp.x() * 57.3,
-                  st.gyr_lp.y() * 57.3, st.gyr_lp.z() * 57.3, st.bias_radps.x() * 57.3, st.bias_radps.y() * 57.3,
-                  st.bias_radps.z() * 57.3, std::sqrt(st.p.f.trace()) * 57.3, st.rest_s);
+                  st.gyr_lp.y() * 57.3, st.gyr_lp.z() * 57.3, st.bias_radps.x() * 57.3,
+                  st.bias_radps.y() * 57.3, st.bias_radps.z() * 57.3, std::sqrt(st.p.f.trace()) * 57.3,
+                  st.rest_s);
     }
     auto q = e.orientation();
-    Quaternion<double> qt{std::atof(c[iq].c_str()), std::atof(c[iq + 1].c_str()), std::atof(c[iq + 2].c_str()),
-                          std::atof(c[iq + 3].c_str())};
+    Quaternion<double> qt{std::atof(c[iq].c_str()), std::atof(c[iq + 1].c_str()),
+                          std::atof(c[iq + 2].c_str()), std::atof(c[iq + 3].c_str())};
     auto up = [](const Quaternion<double>& q) {
-      return Vec3<double>(2 * (q.x * q.z - q.w * q.y), 2 * (q.y * q.z + q.w * q.x), 1 - 2 * (q.x * q.x + q.y * q.y));
+      return Vec3<double>(2 * (q.x * q.z - q.w * q.y), 2 * (q.y * q.z + q.w * q.x),
+                          1 - 2 * (q.x * q.x + q.y * q.y));
     };
     double d = std::clamp(up(q).dot(up(qt)), -1.0, 1.0);
     double err = std::acos(d) * 180 / M_PI;
@@ -81,5 +89,6 @@ int main(int argc, char** argv) {
     }
   }
   auto b = e.bias() * 180 / M_PI;
-  std::printf("max>=%g %.3f |%s | bias %.1f %.1f %.1f rest %d\n", t0, mx, out.c_str(), b.x(), b.y(), b.z(), rests);
+  std::printf("max>=%g %.3f |%s | bias %.1f %.1f %.1f rest %d\n", t0, mx, out.c_str(), b.x(), b.y(), b.z(),
+              rests);
 }

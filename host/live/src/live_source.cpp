@@ -51,7 +51,11 @@ void LiveSource::connect_commands() {
 }
 
 void LiveSource::send(const protocol::Command& command) {
-  if (mode_ == LinkMode::Text || !port_.is_open()) return;
+  if (write_command(command) && tapping_) note(ConsoleEntry::Kind::Sent, command_text(command));
+}
+
+bool LiveSource::write_command(const protocol::Command& command) {
+  if (mode_ == LinkMode::Text || !port_.is_open()) return false;
   protocol::Message m;
   m.header.type = protocol::MsgType::Command;
   m.header.sequence = command_seq_++;
@@ -59,7 +63,7 @@ void LiveSource::send(const protocol::Command& command) {
   protocol::FrameBuffer f{};
   const std::size_t n = protocol::encode(m, f);
   port_.write(std::span<const std::uint8_t>(f.data(), n));
-  if (tapping_) note(ConsoleEntry::Kind::Sent, command_text(command));
+  return true;
 }
 
 double LiveSource::host_time_s() const {
@@ -125,10 +129,7 @@ void LiveSource::flush_outbox() {
   }
   for (const Outgoing& o : todo) {
     if (o.command) {
-      const bool was = tapping_;
-      tapping_ = false;  // the entry was made when the line was taken
-      send(*o.command);
-      tapping_ = was;
+      write_command(*o.command);  // its console entry was made when the line was taken
     } else {
       port_.write(
           std::span<const std::uint8_t>(reinterpret_cast<const std::uint8_t*>(o.text.data()), o.text.size()));

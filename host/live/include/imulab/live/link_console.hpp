@@ -29,8 +29,6 @@ class ConsoleRing {
   ConsoleView after(std::uint64_t after, std::chrono::steady_clock::time_point now);
   // Keeps the ring on for kHold from `now`.
   void hold(std::chrono::steady_clock::time_point now) { until_ = now + kHold; }
-  // The newest entry (an empty one before the first).
-  ConsoleEntry last() const { return entries_.empty() ? ConsoleEntry{} : entries_.back(); }
 
  private:
   std::deque<ConsoleEntry> entries_;

@@ -94,6 +94,7 @@ class LiveSource {
   double host_time_s() const;
   void note(ConsoleEntry::Kind kind, std::string_view text);  // a console entry, now
   void flush_outbox();                                        // on the polling thread
+  bool write_command(const protocol::Command& command);       // false: text mode or no port
 
   struct Outgoing {
     std::optional<protocol::Command> command;  // to a binary board
