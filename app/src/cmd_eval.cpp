@@ -22,12 +22,8 @@
 #include "commands.hpp"
 #include "imulab/analysis/evaluation.hpp"
 #include "imulab/estimators/estimator_registry.hpp"
-#include "imulab/hdf5/broad_hdf5.hpp"
-#include "imulab/hdf5/log_io.hpp"
 #include "imulab/io/progress.hpp"
-#include "imulab/pipeline/sinks.hpp"
-#include "imulab/pipeline/source.hpp"
-#include "imulab/pipeline/stages.hpp"
+#include "imulab/pipeline/benchmark.hpp"
 
 namespace imulab::app {
 namespace {
@@ -47,23 +43,6 @@ struct Trial {
   std::string name;  // file stem
   std::shared_ptr<const host::Recording> rec;
 };
-
-std::vector<std::string> dataset_files(const std::string& dir) {
-  namespace fs = std::filesystem;
-  std::error_code ec;
-  if (!fs::is_directory(dir, ec))
-    throw std::invalid_argument(fmt::format("--dataset {}: no such directory", dir));
-  std::vector<std::string> files;
-  for (const auto& e : fs::directory_iterator(dir)) {
-    if (!e.is_regular_file()) continue;
-    const std::string p = e.path().string();
-    if (host::is_hdf5_file(p)) files.push_back(p);
-  }
-  if (files.empty())
-    throw std::invalid_argument(fmt::format("--dataset {}: no BROAD-layout HDF5 files in it", dir));
-  std::sort(files.begin(), files.end());
-  return files;
-}
 
 // One tuning axis: KEY=V1,V2,...
 struct Axis {
@@ -87,21 +66,6 @@ Axis parse_axis(const std::string& text) {
 
 double pick(const host::TrialErrors& e, const std::string& metric) {
   return metric == "heading" ? e.heading_deg : metric == "total" ? e.total_deg : e.inclination_deg;
-}
-
-host::TrialErrors mean_of(const std::vector<host::TrialErrors>& v) {
-  host::TrialErrors m;
-  for (const auto& e : v) {
-    m.inclination_deg += e.inclination_deg;
-    m.heading_deg += e.heading_deg;
-    m.total_deg += e.total_deg;
-    m.samples += e.samples;
-  }
-  const auto n = static_cast<double>(v.size());
-  m.inclination_deg /= n;
-  m.heading_deg /= n;
-  m.total_deg /= n;
-  return m;
 }
 
 nlohmann::json number(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); }
@@ -129,14 +93,7 @@ std::vector<std::vector<host::TrialErrors>> evaluate_grid(
         const std::size_t si = j / trials.size(), ti = j % trials.size();
         const Trial& t = trials[ti];
         auto est = host::make_estimator(args.estimator, sets[si], precision);
-        // The one road, unpaced: the trial → the estimator → the benchmark's metrics.
-        host::RecordingSource source(t.rec);
-        host::Stages stages(source);
-        host::BroadErrorSink errors;
-        host::AnyEstimator* estimators[] = {est.get()};
-        host::SampleSink* sinks[] = {&errors};
-        host::run_to_end(source, stages, estimators, sinks);
-        out[si][ti] = {errors.inclination_deg(), errors.heading_deg(), errors.total_deg(), errors.samples()};
+        out[si][ti] = host::evaluate_trial(t.rec, *est);
       } catch (...) {
         const std::lock_guard lock(failure_mutex);
         if (!failure) failure = std::current_exception();
@@ -174,16 +131,14 @@ void run_eval(const EvalArgs& args) {
   std::vector<Axis> axes;
   for (const auto& t : args.tune) axes.push_back(parse_axis(t));
 
-  const auto files = dataset_files(args.dataset);
+  const auto files = host::benchmark_files(args.dataset);
   std::vector<Trial> trials;
   std::vector<std::pair<std::string, std::string>> skipped;  // trial, why its reference cannot score
   {
     host::Progress progress("reading " + args.dataset, files.size());
     for (const auto& f : files) {
       // Only what the metrics need: samples, reference orientation, movement flags.
-      Trial t{std::filesystem::path(f).stem().string(),
-              std::make_shared<const host::Recording>(
-                  host::read_broad_hdf5(f, {.magnetometer = false, .position = false, .extra = false}))};
+      Trial t{std::filesystem::path(f).stem().string(), host::load_benchmark_trial(f)};
       if (auto why = host::reference_problem(*t.rec)) {
         fmt::print(stderr, "imulab eval: {}: skipped: {}\n", f, *why);
         skipped.emplace_back(t.name, std::move(*why));
@@ -215,7 +170,7 @@ void run_eval(const EvalArgs& args) {
   std::size_t best = 0;
   std::vector<host::TrialErrors> means;
   means.reserve(results.size());
-  for (const auto& r : results) means.push_back(mean_of(r));
+  for (const auto& r : results) means.push_back(host::mean_errors(r));
   for (std::size_t i = 1; i < means.size(); ++i)
     if (pick(means[i], args.metric) < pick(means[best], args.metric)) best = i;
 
