@@ -17,7 +17,8 @@ namespace imulab::host {
 std::vector<std::string> benchmark_files(const std::string& dir) {
   namespace fs = std::filesystem;
   std::error_code ec;
-  if (!fs::is_directory(dir, ec)) throw std::invalid_argument(fmt::format("--dataset {}: no such directory", dir));
+  if (!fs::is_directory(dir, ec))
+    throw std::invalid_argument(fmt::format("--dataset {}: no such directory", dir));
   std::vector<std::string> files;
   for (const auto& e : fs::directory_iterator(dir)) {
     if (!e.is_regular_file()) continue;
