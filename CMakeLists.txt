@@ -14,6 +14,16 @@ option(IMULAB_WERROR "Treat warnings as errors in the project's own targets" OFF
 # The libFuzzer targets of fuzz/ (scripts/fuzz configures a clang build with it): every library is then
 # compiled with the fuzzer's coverage instrumentation, ASan and UBSan.
 option(IMULAB_FUZZ "Build the libFuzzer targets (clang only; instruments every library)" OFF)
+# The Python module (python/), when pybind11 is installed (Debian: pybind11-dev); not in a fuzzing or
+# sanitized build, whose runtime an interpreter does not load first.
+find_package(Python COMPONENTS Interpreter Development.Module)
+set(PYBIND11_FINDPYTHON ON)
+find_package(pybind11 CONFIG QUIET)
+set(imulab_python_default OFF)
+if(pybind11_FOUND AND Python_FOUND AND NOT IMULAB_FUZZ)
+  set(imulab_python_default ON)
+endif()
+option(IMULAB_PYTHON "Build the Python module `imulab` (pybind11)" ${imulab_python_default})
 
 include(GNUInstallDirs)
 
@@ -39,6 +49,9 @@ find_package(Threads REQUIRED)
 add_subdirectory(core)
 add_subdirectory(host)
 add_subdirectory(app)
+if(IMULAB_PYTHON)
+  add_subdirectory(python)
+endif()
 if(IMULAB_FUZZ)
   add_subdirectory(fuzz)
 endif()
