@@ -39,8 +39,7 @@ def read(path, dialect=None, *, columns=(), rate_hz=None, delimiter=None, calibr
     axis (gyr_x_radps, acc_x_mps2, ..., qw..qz) and the metadata in DataFrame.attrs.
     Raises imulab.InputError (file, line, column, field, value) on input it cannot take.
     """
-    data = _read(str(path), dialect, columns=list(columns), rate_hz=rate_hz, delimiter=delimiter,
-                 calibration=None if calibration is None else str(calibration))
+    data = _read(path, dialect, columns=list(columns), rate_hz=rate_hz, delimiter=delimiter, calibration=calibration)
     return to_dataframe(data) if dataframe else data
 
 

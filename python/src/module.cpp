@@ -16,7 +16,8 @@ PYBIND11_MODULE(_imulab, m) {
   static py::exception<imulab::host::InputError> input_error(m, "InputError", PyExc_ValueError);
   static py::exception<imulab::host::CalibrationError> calibration_error(m, "CalibrationError",
                                                                          PyExc_RuntimeError);
-  py::register_exception_translator([](const std::exception_ptr& p) {
+  // pybind11 takes a function pointer of this signature (by value).
+  py::register_exception_translator([](std::exception_ptr p) {  // NOLINT(performance-unnecessary-value-param)
     try {
       if (p) std::rethrow_exception(p);
     } catch (const imulab::host::InputError& e) {

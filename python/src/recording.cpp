@@ -12,6 +12,7 @@
 
 #include <fmt/format.h>
 #include <pybind11/stl.h>
+#include <pybind11/stl/filesystem.h>
 
 #include "bindings.hpp"
 #include "imulab/analysis/log_stats.hpp"
@@ -77,27 +78,30 @@ host::CsvReadOptions csv_options(const std::optional<std::string>& dialect,
   return o;
 }
 
-py::dict read(const std::string& path, const std::optional<std::string>& dialect,
+py::dict read(const std::filesystem::path& path, const std::optional<std::string>& dialect,
               const std::vector<std::string>& columns, std::optional<double> rate_hz,
-              const std::optional<std::string>& delimiter, const std::optional<std::string>& calibration) {
+              const std::optional<std::string>& delimiter,
+              const std::optional<std::filesystem::path>& calibration) {
   const auto options = csv_options(dialect, columns, rate_hz, delimiter);
   host::Recording rec;
   std::string warning;
   {
     const py::gil_scoped_release unlocked;
-    rec = host::load_recording(path, options);
+    rec = host::load_recording(path.string(), options);
     if (calibration)
-      warning = host::apply_calibration(rec, host::load_calibration(*calibration), *calibration).warning();
+      warning =
+          host::apply_calibration(rec, host::load_calibration(calibration->string()), calibration->string())
+              .warning();
   }
   if (!warning.empty())
-    PyErr_WarnEx(PyExc_UserWarning, fmt::format("{}: {}", *calibration, warning).c_str(), 1);
+    PyErr_WarnEx(PyExc_UserWarning, fmt::format("{}: {}", calibration->string(), warning).c_str(), 1);
   return to_dict(rec);
 }
 
-void write(const std::string& path, const py::dict& data) {
+void write(const std::filesystem::path& path, const py::dict& data) {
   const host::Recording rec = from_dict(data, "write");
   const py::gil_scoped_release unlocked;
-  host::save_recording(path, rec);
+  host::save_recording(path.string(), rec);
 }
 
 int range_setting(double value, const char* name) {
@@ -108,11 +112,12 @@ int range_setting(double value, const char* name) {
   throw std::invalid_argument(fmt::format("simulate: {} {} is not one of the MPU6050's ranges", name, value));
 }
 
-py::dict simulate(const std::string& scenario_name, const std::string& model_name, std::uint64_t seed,
-                  double rate_hz, std::optional<double> duration_s, std::optional<double> roll_deg,
-                  std::optional<double> pitch_deg, std::optional<double> yaw_deg,
-                  std::optional<double> height_m, double accel_range_g, double gyro_range_dps, int dlpf,
-                  int chips) {
+py::dict simulate(const std::filesystem::path& scenario_path, const std::string& model_name,
+                  std::uint64_t seed, double rate_hz, std::optional<double> duration_s,
+                  std::optional<double> roll_deg, std::optional<double> pitch_deg,
+                  std::optional<double> yaw_deg, std::optional<double> height_m, double accel_range_g,
+                  double gyro_range_dps, int dlpf, int chips) {
+  const std::string scenario_name = scenario_path.string();
   host::sim::Scenario scenario;
   const bool file = scenario_name.ends_with(".json") || std::filesystem::is_regular_file(scenario_name);
   if (file) {

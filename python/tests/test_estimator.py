@@ -1,0 +1,80 @@
+"""imulab.Estimator against `imulab filter` (the same log, the same estimator: the same numbers, bit for
+bit: the orientation CSV writes shortest round-trip numbers) and against itself (run = update per
+sample)."""
+import numpy as np
+import pytest
+
+import imulab
+from conftest import broad_trial, cli
+
+
+def filter_output(log, out, estimator, *params):
+    args = ["filter", "--in", log, "--out", out, "--estimator", estimator]
+    for p in params:
+        args += ["--param", p]
+    cli(*args)
+    table = np.loadtxt(out, delimiter=",", skiprows=1, comments="#")
+    return table[:, 0], table[:, 1:5]
+
+
+@pytest.mark.parametrize("name", ["eskf", "mahony", "madgwick", "quaternion-ekf", "offline"])
+def test_run_is_filter_on_a_simulated_log(sim_log, tmp_path, name):
+    data = imulab.read(sim_log)
+    t, q_cli = filter_output(sim_log, tmp_path / "q.csv", name)
+    est = imulab.estimator_for(data, name)
+    q = est.run(data["gyr"], data["acc"], data["t"])
+    assert q.shape == (len(data["t"]), 4)
+    np.testing.assert_array_equal(t, data["t"])
+    np.testing.assert_array_equal(q, q_cli)
+
+
+def test_run_is_filter_with_parameters_on_a_broad_trial(tmp_path):
+    trial = broad_trial()
+    data = imulab.read(trial)
+    _, q_cli = filter_output(trial, tmp_path / "q.csv", "eskf", "acc_noise=0.5", "rest_min=2")
+    q = imulab.estimator_for(data, "eskf", acc_noise=0.5, rest_min=2).run(data["gyr"], data["acc"], data["t"])
+    np.testing.assert_array_equal(q, q_cli)
+
+
+def test_every_estimator_runs_as_its_updates(sim_log):
+    data = imulab.read(sim_log)
+    n = 400
+    for info in imulab.estimators():
+        name = info["name"]
+        batch = imulab.Estimator(name, data["rate_hz"])
+        if batch.smoother:
+            continue  # its run() is the smoothed result over the whole stream, not its causal updates
+        q = batch.run(data["gyr"][:n], data["acc"][:n], data["t"][:n])
+        one = imulab.Estimator(name, data["rate_hz"])
+        q1 = np.array([one.update(data["gyr"][i], data["acc"][i], data["t"][i])[0] for i in range(n)])
+        np.testing.assert_array_equal(q, q1, err_msg=name)
+        q2, diag = imulab.Estimator(name, data["rate_hz"]).run(data["gyr"][:n], data["acc"][:n], data["t"][:n],
+                                                               diagnostics=True)
+        np.testing.assert_array_equal(q, q2, err_msg=name)
+        assert diag["gyr_bias"].shape == (n, 3) and diag["status"].shape == (n,)
+
+
+def test_parameters_by_name_and_their_errors():
+    est = imulab.Estimator("mahony", 200, kp=2.0)
+    assert est.params["kp"] == 2.0
+    est.set_param("kp", 0.5)
+    assert est.params["kp"] == 0.5
+    with pytest.raises(ValueError, match="unknown parameter 'nope'"):
+        imulab.Estimator("mahony", 200, nope=1)
+    with pytest.raises(ValueError, match="unknown estimator|no estimator"):
+        imulab.Estimator("no-such-filter", 200)
+    with pytest.raises(ValueError, match="rate_hz"):
+        imulab.Estimator("mahony").run(np.zeros((3, 3)), np.zeros((3, 3)))
+    with pytest.raises(ValueError, match="N×3"):
+        imulab.Estimator("mahony", 200).run(np.zeros((3, 2)), np.zeros((3, 3)))
+
+
+def test_a_level_board_at_rest_stays_level():
+    # Gravity on +z, no rotation: every estimator keeps the identity (up to sign) within 1e-6 (float rounding).
+    n = 2000
+    gyr = np.zeros((n, 3))
+    acc = np.tile([0.0, 0.0, 9.80665], (n, 1))
+    for info in imulab.estimators():
+        q = imulab.Estimator(info["name"], 100).run(gyr, acc)
+        incl = imulab.error_angles(q, np.tile([1.0, 0, 0, 0], (n, 1)))["inclination_rad"]
+        assert np.nanmax(np.abs(incl[-100:])) < 1e-6, info["name"]
