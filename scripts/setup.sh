@@ -28,6 +28,7 @@ PACKAGES=(
   chromium
   ccache
   dpkg-dev file
+  pybind11-dev python3-dev python3-numpy python3-pytest python3-pandas python3-venv python3-pip
 )
 
 say() { printf '\033[1m== %s\033[0m\n' "$*" >&2; }
@@ -120,9 +121,10 @@ case "$MODE" in
     # samples through eskf and its smoother) are release-only: under the sanitizers they take longer
     # than CI's budget, and the same estimator code runs under ASan in core_tests. So are the checks
     # that do not run the sanitized code (formatting, the include/link boundaries, the fuzzer's own
-    # clang build, the AVR and Cortex-M3 cross builds, the install and the .deb).
-    say "tests (debug, AddressSanitizer + UndefinedBehaviorSanitizer; the long soak, the BROAD Kalman evaluations and the build-independent checks run in release only)"
-    ctest --preset debug --label-exclude '^(long_tests|lint|fuzz|firmware|cortex_m3|packaging)$' \
+    # clang build, the AVR and Cortex-M3 cross builds, the install and the .deb), and the Python module's
+    # tests (an interpreter does not load the sanitizers' runtime first; the debug preset builds no module).
+    say "tests (debug, AddressSanitizer + UndefinedBehaviorSanitizer; the long soak, the BROAD Kalman evaluations, the build-independent checks and the Python tests run in release only)"
+    ctest --preset debug --label-exclude '^(long_tests|lint|fuzz|firmware|cortex_m3|packaging|python)$' \
       --exclude-regex '^EvalBroad\.(DefaultEstimator|WithTheSensorDelay)'
     ;;
   *) echo "usage: scripts/setup.sh run [FILE] | test | build" >&2; exit 2 ;;

@@ -7,7 +7,8 @@ import subprocess
 
 import pytest
 
-BROAD = pathlib.Path(os.environ.get("IMULAB_BROAD", "/work/shared/data/broad"))
+# Beside the clone, as for the C++ tests; IMULAB_BROAD names another folder.
+BROAD = pathlib.Path(os.environ.get("IMULAB_BROAD", pathlib.Path(__file__).resolve().parents[2] / ".." / "shared" / "data" / "broad"))
 
 
 def imulab_bin():
