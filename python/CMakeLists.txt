@@ -23,6 +23,11 @@ if(IMULAB_BUILD_TESTS)
       COMMAND ${Python_EXECUTABLE} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/tests)
     set_tests_properties(python_tests PROPERTIES LABELS python
       ENVIRONMENT "PYTHONPATH=${CMAKE_CURRENT_BINARY_DIR};IMULAB_BIN=$<TARGET_FILE:imulab>;IMULAB_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
+    # pip's offline install into a venv, reusing this build (~20 s).
+    add_test(NAME python_pip_install
+      COMMAND ${CMAKE_COMMAND} -DPYTHON=${Python_EXECUTABLE} -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
+              -DBUILD_DIR=${PROJECT_BINARY_DIR} -DVERSION=${PROJECT_VERSION} -P ${CMAKE_CURRENT_SOURCE_DIR}/tests/pip_install.cmake)
+    set_tests_properties(python_pip_install PROPERTIES LABELS python)
   else()
     message(STATUS "imulab: no pytest or numpy for ${Python_EXECUTABLE}: the Python tests are not registered")
   endif()
