@@ -22,7 +22,7 @@ if(IMULAB_BUILD_TESTS)
     add_test(NAME python_tests
       COMMAND ${Python_EXECUTABLE} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/tests)
     set_tests_properties(python_tests PROPERTIES LABELS python
-      ENVIRONMENT "PYTHONPATH=${CMAKE_CURRENT_BINARY_DIR};IMULAB_BIN=$<TARGET_FILE:imulab>;IMULAB_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
+      ENVIRONMENT "PYTHONDONTWRITEBYTECODE=1;PYTHONPATH=${CMAKE_CURRENT_BINARY_DIR};IMULAB_BIN=$<TARGET_FILE:imulab>;IMULAB_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
     # pip's offline install into a venv, reusing this build (~20 s).
     add_test(NAME python_pip_install
       COMMAND ${CMAKE_COMMAND} -DPYTHON=${Python_EXECUTABLE} -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
