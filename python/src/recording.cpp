@@ -7,6 +7,7 @@
 #include <span>
 #include <stdexcept>
 #include <string>
+#include <thread>
 #include <utility>
 #include <vector>
 
@@ -30,7 +31,12 @@
 namespace imulab::python {
 namespace {
 
-// An N×cols array (cols 0: N) filled by f(i, k).
+// Arrays of at least this many values are filled on several threads.
+constexpr std::size_t kParallelValues = std::size_t{1} << 18U;
+
+// An N×cols array (cols 0: N) filled by f(i, k). A large one is filled on every core, without the GIL
+// (f reads only C++ data): the kernel zeroes a fresh array's pages as they are first written, which
+// then runs in parallel, as the CSV reader's own fault-in of its samples does.
 template <typename T, typename F>
 py::array_t<T> make_array(std::size_t n, std::size_t cols, F&& f) {
   py::array_t<T> a = cols == 0
@@ -38,8 +44,21 @@ py::array_t<T> make_array(std::size_t n, std::size_t cols, F&& f) {
                          : py::array_t<T>({static_cast<py::ssize_t>(n), static_cast<py::ssize_t>(cols)});
   T* p = a.mutable_data();
   const std::size_t c = std::max<std::size_t>(cols, 1);
-  for (std::size_t i = 0; i < n; ++i)
-    for (std::size_t k = 0; k < c; ++k) p[i * c + k] = f(i, k);
+  const auto fill = [&](std::size_t begin, std::size_t end) {
+    for (std::size_t i = begin; i < end; ++i)
+      for (std::size_t k = 0; k < c; ++k) p[i * c + k] = f(i, k);
+  };
+  const std::size_t threads =
+      n * c < kParallelValues ? 1 : std::clamp<std::size_t>(std::thread::hardware_concurrency(), 1, 8);
+  if (threads == 1) {
+    fill(0, n);
+  } else {
+    const py::gil_scoped_release unlocked;
+    std::vector<std::thread> pool;
+    for (std::size_t k = 1; k < threads; ++k) pool.emplace_back(fill, n * k / threads, n * (k + 1) / threads);
+    fill(0, n / threads);
+    for (auto& t : pool) t.join();
+  }
   return a;
 }
 
