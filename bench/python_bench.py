@@ -73,7 +73,7 @@ def estimator_figure(imulab, build, broad):
     return ratio
 
 
-def read_figure(imulab, rows):
+def read_figure(imulab, build, rows):
     try:
         import pandas as pd
     except ImportError:
@@ -115,7 +115,7 @@ def main():
     shared = pathlib.Path(os.environ.get("IMULAB_SHARED_DIR", ROOT.parent / "shared"))
     print(f"imulab {imulab.__version__} from {pathlib.Path(imulab.__file__).parent}")
     estimator_figure(imulab, build, shared / "data" / "broad")
-    read_figure(imulab, args.rows)
+    read_figure(imulab, build, args.rows)
 
 
 if __name__ == "__main__":
