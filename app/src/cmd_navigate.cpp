@@ -71,7 +71,15 @@ std::unique_ptr<host::AnyEstimator> navigation_estimator(const NavigateArgs& a) 
                  "--param motion_vel=V sets it\n",
                  a.estimator.c_str(), kNavigationMotionVel_mps);
   }
-  return host::make_estimator(a.estimator, params);
+  auto est = host::make_estimator(a.estimator, params);
+  // Navigation integrates the orientation of each sample as it goes; a smoother's per-sample output
+  // is only its forward filter, which would pass for smoothed navigation without a word.
+  if (est->smoother())
+    throw std::invalid_argument(fmt::format(
+        "navigate: '{}' smooths over the whole log, which navigation's passes cannot use (its "
+        "per-sample output is its forward filter's); use --estimator eskf, or --truth-orientation",
+        a.estimator));
+  return est;
 }
 
 // What navigate may keep of a log to parse it once (bytes, as approx_bytes counts them).

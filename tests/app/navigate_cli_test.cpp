@@ -104,6 +104,10 @@ TEST(NavigateCli, BadOptions) {
   const auto n = imulab("navigate --in " + quote(log) + " --estimator nosuch --out " + quote(out));
   EXPECT_NE(n.status, 0);
   EXPECT_NE(n.out.find("nosuch"), std::string::npos) << n.out;
+  // A smoother's per-sample output is its forward filter: refused, not passed off as smoothed.
+  const auto o = imulab("navigate --in " + quote(log) + " --estimator offline --out " + quote(out));
+  EXPECT_NE(o.status, 0);
+  EXPECT_NE(o.out.find("smooths over the whole log"), std::string::npos) << o.out;
   const auto d = imulab("navigate --in " + quote(log) + " --drop");
   EXPECT_NE(d.status, 0);
   EXPECT_NE(d.out.find("no free fall"), std::string::npos) << d.out;

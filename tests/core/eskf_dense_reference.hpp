@@ -6,6 +6,7 @@
 
 #include <Eigen/Cholesky>
 #include <Eigen/Core>
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <string_view>
@@ -40,6 +41,7 @@ class DenseEskf {
     MatN p = MatN::Identity();
     Vec3<Scalar> gyr_lp = Vec3<Scalar>::Zero();
     Vec3<Scalar> acc_lp = Vec3<Scalar>::Zero();
+    Vec3<Scalar> acc_rest0 = Vec3<Scalar>::Zero();  // m/s², acc_lp when the still period began
     Vec3<Scalar> rate_radps = Vec3<Scalar>::Zero();
     Scalar rest_s = Scalar(0);
     bool started = false;
@@ -138,8 +140,19 @@ class DenseEskf {
     st_.acc_lp += k * (s.acc_sensor_mps2 - st_.acc_lp);
     const Scalar tg2 = params_.rest_th_gyr * params_.rest_th_gyr;
     const Scalar ta2 = params_.rest_th_acc * params_.rest_th_acc;
-    const bool still = acc_usable && (s.gyr_sensor_radps - st_.gyr_lp).squaredNorm() < tg2 &&
-                       st_.gyr_lp.squaredNorm() < tg2 && (s.acc_sensor_mps2 - st_.acc_lp).squaredNorm() < ta2;
+    // Steady, gravity not turning since the still period began, the bias-corrected rate about the
+    // vertical within th_gyr widened by 3σ of the bias about it.
+    const Scalar an = st_.acc_lp.norm();
+    bool still = acc_usable && an > Scalar(0) && (s.gyr_sensor_radps - st_.gyr_lp).squaredNorm() < tg2 &&
+                 (s.acc_sensor_mps2 - st_.acc_lp).squaredNorm() < ta2;
+    if (still) {
+      if (st_.rest_s == Scalar(0)) st_.acc_rest0 = st_.acc_lp;
+      const Scalar turned = params_.rest_th_gyr * an * std::max(st_.rest_s, params_.rest_tau_s);
+      const Vec3<Scalar> up = st_.acc_lp / an;
+      const Scalar vert = (st_.gyr_lp - st_.bias_radps).dot(up);
+      const Mat3<Scalar> pb = st_.p.template block<3, 3>(6, 6);
+      still = (st_.acc_lp - st_.acc_rest0).norm() < turned && vert * vert < tg2 + Scalar(9) * up.dot(pb * up);
+    }
     st_.rest_s = still ? st_.rest_s + dt : Scalar(0);
     return st_.rest_s >= params_.rest_min_s;
   }
@@ -157,7 +170,9 @@ class DenseEskf {
     if (acc_usable) {
       const Vec3<Scalar> f = r * s.acc_sensor_mps2;
       st_.vel_mps += (f - Vec3<Scalar>(Scalar(0), Scalar(0), params_.gravity_mps2)) * dt;
-      phi.template block<3, 3>(3, 0) = -skew(f) * dt;
+      Mat3<Scalar> fx = -skew(f);
+      if (!(st_.p(2, 2) < Scalar(0.1))) fx.col(2).setZero();  // the heading column only while small
+      phi.template block<3, 3>(3, 0) = fx * dt;
     } else {
       const Scalar gd = params_.gravity_mps2 * dt;
       qv += gd * gd;

@@ -305,8 +305,10 @@ TEST(Pipeline, LiveParameterChangeDoesNotJump) {
   ASSERT_EQ(sink->size(), rec.size());
   // The orientation moves at most what the motion turns it between two samples (random motion stays
   // well below 720 °/s, i.e. 3.6° per 5 ms sample) plus a correction step: a jump would exceed it.
+  // From 2 s on: the first rest (at 1.5 s) measures the chip's turn-on bias and takes back, in one
+  // step, the heading that bias turned until then.
   double worst = 0.0;
-  for (std::size_t i = 201; i < sink->samples.size(); ++i)
+  for (std::size_t i = 400; i < sink->samples.size(); ++i)
     worst = std::max(worst,
                      angle_deg(sink->samples[i].q_earth_sensor[0], sink->samples[i - 1].q_earth_sensor[0]));
   EXPECT_LT(worst, 4.0);

@@ -10,7 +10,7 @@
 // filter", 2017, sec. 7.2 and 7.4 with global error).
 //
 //   predict   u = ω_m − b;  ω = k∘u;  q ← q ⊗ Exp(ω·dt);  f = R(q)·a_m;  v ← (v + (f − g·e_z)·dt)
-//             Φ = I + F·dt,  F = [[0, 0, −R, R·diag(u)], [−[f]×, 0, 0, 0], 0, 0]
+//             Φ = I + F·dt,  F = [[0, 0, −R, R·diag(u)], [−[f]×·Π, 0, 0, 0], 0, 0]
 //             Q = diag(σ_g²·dt·I, σ_a²·dt·I, σ_b²·dt·I, σ_k²·dt·I)
 //   scale     a gyro scale error s turns a rotation at ω into an attitude error growing at s·ω; with
 //             the accelerometer holding the tilt it settles at s·|ω_h|·T (T the correction's time
@@ -18,6 +18,14 @@
 //             sensitivity is specified to ±3 % (product specification rev. 3.4, 6.1); on BROAD a
 //             0.2 % error already moves the mean inclination error by 0.1°. k starts at 1 with
 //             variance gyr_scale_p0 (0 switches the estimate off) and is held within ±10 %.
+//   heading   Π = I while the heading error's variance is below 0.1 rad² (σ ≈ 18°, where sin ψ is
+//             still ψ to 2 %), diag(1, 1, 0) beyond: −[f]× lets the bounded-motion measurement read a
+//             linear acceleration turned by a heading error as information about that heading, a
+//             small-angle model. Without a magnetometer the heading error is unobservable and soon
+//             far outside that range (an unlearnt 15 °/s bias about a vertical axis turns it by 90° in
+//             6 s); the false information would then, through the heading's correlation with the
+//             vertical bias, settle the bias at a wrong value with a small variance. The tilt
+//             columns, which carry gravity, always stay.
 //   bounded   a hand-held sensor does not fly away: z = 0 as a measurement of v with std σ_v (the
 //   motion   velocity a hand moves a sensor at). A tilt error θ leaks g·θ into the horizontal
 //             acceleration, the integrated velocity drifts, and this pseudo-measurement turns the
@@ -27,9 +35,17 @@
 //             the accelerometer in an almost-inertial frame (D. Laidig, T. Seel, "VQF: Highly accurate
 //             IMU orientation estimation with bias estimation and magnetic disturbance rejection",
 //             Information Fusion 91, 2023, sec. 3.2).
-//   rest      |ω_m − ω̄| < th_gyr, |ω̄| < th_gyr, |a_m − ā| < th_acc for rest_min_s (ω̄, ā first-order
-//             low-passed with rest_tau_s): then v = 0 with std σ_zupt and ω_m = b with std σ_rest,
-//             which observes all three bias components, heading too.
+//   rest      steady: |ω_m − ω̄| < th_gyr and |a_m − ā| < th_acc (ω̄, ā first-order low-passed with
+//             rest_tau_s); not turning about the horizontal: ā has moved by less than
+//             th_gyr·|ā|·max(t, rest_tau_s) since the still period began t ago (gravity seen turning
+//             slower than th_gyr, a test with no gyro bias in it); not turning about the vertical:
+//             the bias-corrected rate about ā, ĝ·(ω̄ − b), below th_gyr widened by three standard
+//             deviations of the bias about ĝ. Held for rest_min_s: then v = 0 with std σ_zupt and
+//             ω_m = b with std σ_rest, which observes all three bias components, heading too.
+//             An uncalibrated MPU6050's zero-rate output reaches ±20 °/s (product specification
+//             rev. 3.4, 6.1): a test of the raw rate against th_gyr would never find the rest that
+//             measures it. Once the bias is known the vertical test narrows to th_gyr, so that a
+//             slow constant turn about the vertical is not taken for a bias.
 //   update    K = P Hᵀ S⁻¹, δx = K·ν, q ← Exp(δθ) ⊗ q, v += δv, b += δb, P ← P − P Hᵀ S⁻¹ H P,
 //             symmetrised; all of it in 3×3 blocks (the dense 9×9 form is the tests' reference).
 //   caps      the variance about the vertical (heading, unobservable from gravity) is capped at
@@ -48,6 +64,7 @@
 
 #include <Eigen/Cholesky>
 #include <Eigen/Core>
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <string_view>
@@ -70,19 +87,21 @@ class ErrorStateKf {
       "error-state KF: attitude, velocity, gyro bias; bounded-motion pseudo-measurement, rest detection";
 
   struct Params {
-    Scalar gyr_noise = Scalar(0.003);     // rad/s/√Hz, σ_g: gyro noise density
-    Scalar gyr_rate_noise = Scalar(0);    // 1/√Hz, k: gyro error growing with the rate, σ = σ_g + k·|ω|
-    Scalar acc_noise = Scalar(0.01);      // m/s²/√Hz, σ_a: accel noise and model error (velocity walk)
-    Scalar bias_walk = Scalar(1e-4);      // rad/s/√s, σ_b: gyro bias random walk
-    Scalar motion_vel = Scalar(2);        // m/s, σ_v: std of the velocity of the motion (bounded motion)
-    Scalar rest_th_gyr = Scalar(0.035);   // rad/s, rest: gyro deviation and low-passed rate below
-    Scalar rest_th_acc = Scalar(0.5);     // m/s², rest: accel deviation from its low-pass below
-    Scalar rest_min_s = Scalar(1.5);      // s, rest: conditions held this long
-    Scalar rest_tau_s = Scalar(0.5);      // s, time constant of the rest detector's low-passes
-    Scalar rest_vel = Scalar(0.01);       // m/s, σ_zupt: velocity std at rest
-    Scalar rest_gyr = Scalar(0.05);       // rad/s, σ_rest: per-sample gyro std at rest (bias measurement)
-    Scalar p0_tilt = Scalar(0.01);        // rad², initial attitude error variance per axis
-    Scalar p0_bias = Scalar(7.6e-5);      // (rad/s)², initial bias variance per axis ((0.5 °/s)²)
+    Scalar gyr_noise = Scalar(0.003);    // rad/s/√Hz, σ_g: gyro noise density
+    Scalar gyr_rate_noise = Scalar(0);   // 1/√Hz, k: gyro error growing with the rate, σ = σ_g + k·|ω|
+    Scalar acc_noise = Scalar(0.01);     // m/s²/√Hz, σ_a: accel noise and model error (velocity walk)
+    Scalar bias_walk = Scalar(1e-4);     // rad/s/√s, σ_b: gyro bias random walk
+    Scalar motion_vel = Scalar(2);       // m/s, σ_v: std of the velocity of the motion (bounded motion)
+    Scalar rest_th_gyr = Scalar(0.035);  // rad/s, rest: gyro deviation and turn rates below
+    Scalar rest_th_acc = Scalar(0.5);    // m/s², rest: accel deviation from its low-pass below
+    Scalar rest_min_s = Scalar(1.5);     // s, rest: conditions held this long
+    Scalar rest_tau_s = Scalar(0.5);     // s, time constant of the rest detector's low-passes
+    Scalar rest_vel = Scalar(0.01);      // m/s, σ_zupt: velocity std at rest
+    Scalar rest_gyr = Scalar(0.05);      // rad/s, σ_rest: per-sample gyro std at rest (bias measurement)
+    Scalar p0_tilt = Scalar(0.01);       // rad², initial attitude error variance per axis
+    // (rad/s)², initial bias variance per axis: (11.5 °/s)², a uniform spread over the ±20 °/s
+    // zero-rate output of an uncalibrated MPU6050 (product specification rev. 3.4, 6.1).
+    Scalar p0_bias = Scalar(0.04);
     Scalar gyr_scale_p0 = Scalar(3e-6);   // 1, initial variance of the gyro scale correction per axis
     Scalar gyr_scale_walk = Scalar(0);    // 1/√s, random walk of the gyro scale correction
     Scalar gyr_scale_rate = Scalar(0.5);  // rad/s, an axis' scale is corrected only above this rms rate
@@ -103,7 +122,8 @@ class ErrorStateKf {
       {"bias_walk", "rad/s/sqrt(s)", "gyro bias random walk", &Params::bias_walk, Scalar(0), Scalar(1)},
       {"motion_vel", "m/s", "std of the velocity of the motion (bounded-motion pseudo-measurement)",
        &Params::motion_vel, Scalar(1e-4), Scalar(1e4)},
-      {"rest_th_gyr", "rad/s", "rest detection: gyro deviation and low-passed rate below",
+      {"rest_th_gyr", "rad/s",
+       "rest detection: gyro deviation, gravity's turn rate and the bias-corrected vertical rate below",
        &Params::rest_th_gyr, Scalar(0), Scalar(10)},
       {"rest_th_acc", "m/s^2", "rest detection: accel deviation from its low-pass below",
        &Params::rest_th_acc, Scalar(0), Scalar(100)},
@@ -155,6 +175,7 @@ class ErrorStateKf {
     Cov p{};                                         // covariance of [δθ, δv, δb, δk], in blocks
     Vec3<Scalar> gyr_lp = Vec3<Scalar>::Zero();      // rest detector low-passes
     Vec3<Scalar> acc_lp = Vec3<Scalar>::Zero();
+    Vec3<Scalar> acc_rest0 = Vec3<Scalar>::Zero();   // m/s², acc_lp when the still period began
     Vec3<Scalar> rate_radps = Vec3<Scalar>::Zero();  // last corrected rate k∘(ω_m − b) (for latency)
     Scalar rest_s = Scalar(0);                       // s, how long the rest conditions have held
     // Accumulated since the last filter step (update_s).
@@ -277,8 +298,17 @@ class ErrorStateKf {
     st_.acc_lp += lp_k_ * (s.acc_sensor_mps2 - st_.acc_lp);
     const Scalar tg2 = params_.rest_th_gyr * params_.rest_th_gyr;
     const Scalar ta2 = params_.rest_th_acc * params_.rest_th_acc;
-    const bool still = acc_usable && (s.gyr_sensor_radps - st_.gyr_lp).squaredNorm() < tg2 &&
-                       st_.gyr_lp.squaredNorm() < tg2 && (s.acc_sensor_mps2 - st_.acc_lp).squaredNorm() < ta2;
+    const Scalar an = st_.acc_lp.norm();
+    bool still = acc_usable && an > Scalar(0) && (s.gyr_sensor_radps - st_.gyr_lp).squaredNorm() < tg2 &&
+                 (s.acc_sensor_mps2 - st_.acc_lp).squaredNorm() < ta2;
+    if (still) {
+      if (!(st_.rest_s > Scalar(0))) st_.acc_rest0 = st_.acc_lp;
+      const Scalar turned = params_.rest_th_gyr * an * std::max(st_.rest_s, params_.rest_tau_s);
+      const Vec3<Scalar> up = st_.acc_lp / an;
+      const Scalar vert = (st_.gyr_lp - st_.bias_radps).dot(up);
+      still = (st_.acc_lp - st_.acc_rest0).squaredNorm() < turned * turned &&
+              vert * vert < tg2 + Scalar(9) * up.dot(st_.p.f * up);
+    }
     st_.rest_s = still ? st_.rest_s + dt : Scalar(0);
     return st_.rest_s >= params_.rest_min_s;
   }
@@ -338,13 +368,14 @@ class ErrorStateKf {
   }
 
   // Φ·P·Φᵀ + Q with Φ = [[I, 0, G, U], [H, I, 0, 0], [0, 0, I, 0], [0, 0, 0, I]], G = −ΣR·dt,
-  // U = ΣR·diag(u)·dt, H = −[Σf·dt]×, written out in blocks (16 products of 3×3 instead of two of
+  // U = ΣR·diag(u)·dt, H = −[Σf·dt]×·Π, written out in blocks (16 products of 3×3 instead of two of
   // 12×12; the dense form is tests/core/eskf_dense_reference.hpp).
   void predict_covariance() {
     const Cov& k = st_.p;
     const Mat3<Scalar> g = -st_.rdt_sum;
     const Mat3<Scalar>& u = st_.rudt_sum;
-    const Mat3<Scalar> h = -skew(st_.fdt_sum);
+    Mat3<Scalar> h = -skew(st_.fdt_sum);
+    if (!(k.a(2, 2) < kHeadingSmallVar)) h.col(2).setZero();  // Π (header)
     const Mat3<Scalar> ht = h.transpose();
     // Row θ of Φ·P: [t1, t2, c1, g1].
     const Mat3<Scalar> t1 = k.a + g.lazyProduct(k.c.transpose()) + u.lazyProduct(k.g.transpose());
@@ -454,6 +485,9 @@ class ErrorStateKf {
     st_.p.c.row(2) *= c;
     st_.p.g.row(2) *= c;
   }
+
+  // rad², the heading variance below which the velocity keeps its coupling to the heading (Π).
+  static constexpr Scalar kHeadingSmallVar = Scalar(0.1);
 
   Params params_;
   State st_;
