@@ -1,15 +1,20 @@
 // imulab eval --dataset DIR --estimator NAME [--param KEY=VALUE ...] [--json] [--tune KEY=V1,V2,...]
+//             [--paired OTHER.json]
 // — an estimator over every BROAD-layout file of a folder, the benchmark's RMSE per trial and mean
 // (Laidig et al., Data 6(7) 2021), and the benchmark's grid search: one parameter set for all trials,
-// the one minimising the mean of the chosen metric.
+// the one minimising the mean of the chosen metric; against another saved result, the paired
+// per-trial differences with a bootstrap interval.
 #include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cmath>
 #include <exception>
 #include <filesystem>
+#include <fstream>
+#include <map>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <thread>
@@ -21,6 +26,7 @@
 
 #include "commands.hpp"
 #include "imulab/analysis/evaluation.hpp"
+#include "imulab/analysis/paired.hpp"
 #include "imulab/estimators/estimator_registry.hpp"
 #include "imulab/io/progress.hpp"
 #include "imulab/pipeline/benchmark.hpp"
@@ -37,6 +43,7 @@ struct EvalArgs {
   std::string precision = "double";
   unsigned threads = 2;
   bool json = false;
+  std::string paired;  // an earlier `eval --json` result to compare with, trial by trial
 };
 
 struct Trial {
@@ -123,6 +130,70 @@ std::string params_text(const std::vector<host::ParamValue>& p) {
   return s.empty() ? "(defaults)" : s;
 }
 
+// The saved result's per-trial figure `field` (e.g. inclination_deg) of an `imulab eval --json`
+// output, and its estimator's name.
+struct OtherResult {
+  std::string estimator;
+  std::map<std::string, double> trials;
+};
+
+OtherResult read_other_result(const std::string& path, const std::string& field) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw std::invalid_argument(fmt::format("--paired {}: cannot open it", path));
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::parse(in);
+  } catch (const nlohmann::json::parse_error& e) {
+    throw std::invalid_argument(fmt::format("--paired {}: not JSON: {}", path, e.what()));
+  }
+  if (!j.is_object() || !j.contains("trials") || !j["trials"].is_object())
+    throw std::invalid_argument(
+        fmt::format("--paired {}: no \"trials\" object: expected what `imulab eval --json` prints", path));
+  OtherResult r;
+  if (j.contains("estimator") && j["estimator"].is_string()) r.estimator = j["estimator"].get<std::string>();
+  for (const auto& [name, t] : j["trials"].items()) {
+    const bool ok = t.is_object() && t.contains(field) && t[field].is_number();
+    if (!ok)
+      throw std::invalid_argument(
+          fmt::format("--paired {}: trials.{}.{} is {}: expected a number", path, name, field,
+                      t.is_object() && t.contains(field) ? t[field].dump() : "missing"));
+    r.trials[name] = t[field].get<double>();
+  }
+  return r;
+}
+
+// This run against the saved one on the trials both have (this − other, in the metric's unit).
+struct Paired {
+  std::vector<std::string> names;
+  std::vector<double> mine, other, diff;
+  std::vector<std::string> unmatched;  // trials of only one of the two
+  host::PairedSummary summary;
+};
+
+Paired compare(const std::vector<Trial>& trials, const std::vector<host::TrialErrors>& errors,
+               const std::string& metric, const OtherResult& other, const std::string& path) {
+  Paired p;
+  std::map<std::string, bool> seen;
+  for (std::size_t t = 0; t < trials.size(); ++t) {
+    const auto it = other.trials.find(trials[t].name);
+    if (it == other.trials.end()) {
+      p.unmatched.push_back(trials[t].name);
+      continue;
+    }
+    seen[it->first] = true;
+    p.names.push_back(trials[t].name);
+    p.mine.push_back(pick(errors[t], metric));
+    p.other.push_back(it->second);
+    p.diff.push_back(p.mine.back() - p.other.back());
+  }
+  for (const auto& [name, v] : other.trials)
+    if (!seen.count(name)) p.unmatched.push_back(name);
+  if (p.names.empty())
+    throw std::invalid_argument(fmt::format("--paired {}: no trial in common with --dataset", path));
+  p.summary = host::paired_summary(p.diff);
+  return p;
+}
+
 void run_eval(const EvalArgs& args) {
   const host::Precision precision =
       args.precision == "float" ? host::Precision::Float : host::Precision::Double;
@@ -166,6 +237,10 @@ void run_eval(const EvalArgs& args) {
       }
     sets = std::move(next);
   }
+  // Read before the run, so that a bad file fails before minutes of work.
+  const std::string field = args.metric + "_deg";
+  const std::optional<OtherResult> other =
+      args.paired.empty() ? std::nullopt : std::optional(read_other_result(args.paired, field));
   const auto results = evaluate_grid(args, precision, sets, trials);
   std::size_t best = 0;
   std::vector<host::TrialErrors> means;
@@ -176,6 +251,8 @@ void run_eval(const EvalArgs& args) {
 
   // The effective parameter values of the chosen set (defaults included).
   const auto chosen = host::make_estimator(args.estimator, sets[best], precision)->params();
+  const std::optional<Paired> paired =
+      other ? std::optional(compare(trials, results[best], args.metric, *other, args.paired)) : std::nullopt;
   if (args.json) {
     nlohmann::json j;
     j["estimator"] = args.estimator;
@@ -194,6 +271,22 @@ void run_eval(const EvalArgs& args) {
         for (const auto& p : sets[i]) g["params"][p.name] = p.value;
         grid.push_back(g);
       }
+    }
+    if (paired) {
+      const auto& ps = paired->summary;
+      auto& jd = j["paired"];
+      jd["other"] = args.paired;
+      jd["other_estimator"] = other->estimator;
+      jd["metric"] = field;
+      jd["n"] = ps.n;
+      jd["mean_diff"] = ps.mean_diff;
+      jd["sd_diff"] = ps.sd_diff;
+      jd["ci95"] = {ps.ci95_low, ps.ci95_high};
+      jd["better"] = ps.better;
+      jd["worse"] = ps.worse;
+      auto& jdt = jd["trials"] = nlohmann::json::object();
+      for (std::size_t i = 0; i < paired->names.size(); ++i) jdt[paired->names[i]] = paired->diff[i];
+      jd["unmatched"] = paired->unmatched;
     }
     fmt::print("{}\n", j.dump(2));
     return;
@@ -216,6 +309,22 @@ void run_eval(const EvalArgs& args) {
   const auto& m = means[best];
   fmt::print("  {:<48} {:12.4f} {:12.4f} {:12.4f}\n", "mean", m.inclination_deg, m.heading_deg, m.total_deg);
   for (const auto& [name, why] : skipped) fmt::print("  {:<48} skipped: {}\n", name, why);
+  if (!paired) return;
+  const auto& ps = paired->summary;
+  fmt::print("\npaired with {} ({}): {} RMSE (deg), this − other\n", args.paired,
+             other->estimator.empty() ? "estimator not stated" : other->estimator, args.metric);
+  fmt::print("  {:<48} {:>12} {:>12} {:>12}\n", "trial", "this", "other", "difference");
+  for (std::size_t i = 0; i < paired->names.size(); ++i)
+    fmt::print("  {:<48} {:12.4f} {:12.4f} {:+12.4f}\n", paired->names[i], paired->mine[i], paired->other[i],
+               paired->diff[i]);
+  fmt::print(
+      "  mean difference {:+.4f} (sd {:.4f}), bootstrap 95 % interval [{:+.4f}, {:+.4f}]; better on "
+      "{} of {} trials, worse on {}{}\n",
+      ps.mean_diff, ps.sd_diff, ps.ci95_low, ps.ci95_high, ps.better, ps.n, ps.worse,
+      ps.ci95_high < 0.0  ? ": better"
+      : ps.ci95_low > 0.0 ? ": worse"
+                          : ": no difference shown");
+  for (const auto& name : paired->unmatched) fmt::print("  {:<48} in only one of the two, left out\n", name);
 }
 
 }  // namespace
@@ -237,6 +346,10 @@ void add_eval_command(CLI::App& app) {
   cmd->add_option("--precision", args->precision, "Arithmetic of the estimator: double or float")
       ->check(CLI::IsMember({"double", "float"}));
   cmd->add_flag("--json", args->json, "Print the result as JSON");
+  cmd->add_option("--paired", args->paired,
+                  "An earlier `eval --json` result (another estimator, other parameters): per-trial "
+                  "differences of --metric, their mean and a bootstrap 95 % interval")
+      ->check(CLI::ExistingFile);
   cmd->callback([args] { run_eval(*args); });
 }
 

@@ -146,6 +146,58 @@ TEST(EvalCli, TuneFindsTheBestOfTheGrid) {
   EXPECT_NE(text.out.find("<- best"), std::string::npos) << text.out;
 }
 
+// `--paired` compares with a saved result trial by trial: the differences are this run's figures
+// less the saved ones (both read back from the JSON), a result against itself differs by 0 with a
+// point interval, and a file that is no eval result is named with what is wrong in it.
+TEST(EvalCli, PairedComparesWithASavedResultTrialByTrial) {
+  TempDir dir, data;
+  for (const char* s : {"static-tilt --roll 40", "random-motion --duration 10"}) {
+    const std::string out = data.file(std::string(s).substr(0, 6) + ".hdf5");
+    ASSERT_EQ(imulab(std::string("simulate --model mpu6050 --scenario ") + s + " --out " + quote(out)).status,
+              0);
+  }
+  const std::string ds = " --dataset " + quote(data.path().string());
+  const test::Run saved = imulab("eval --json --estimator madgwick" + ds, false);
+  ASSERT_EQ(saved.status, 0) << saved.out;
+  const std::string saved_file = dir.file("madgwick.json");
+  std::ofstream(saved_file) << saved.out;
+  const auto js = nlohmann::json::parse(saved.out);
+
+  const test::Run r = imulab("eval --json --estimator mahony --paired " + quote(saved_file) + ds, false);
+  ASSERT_EQ(r.status, 0) << r.out;
+  const auto j = nlohmann::json::parse(r.out);
+  const auto& p = j["paired"];
+  EXPECT_EQ(p["n"], 2U);
+  EXPECT_EQ(p["other_estimator"], "madgwick");
+  double sum = 0.0;
+  for (const auto& [name, t] : j["trials"].items()) {
+    const double d = t["inclination_deg"].get<double>() - js["trials"][name]["inclination_deg"].get<double>();
+    EXPECT_DOUBLE_EQ(p["trials"][name].get<double>(), d) << name;
+    sum += d;
+  }
+  EXPECT_DOUBLE_EQ(p["mean_diff"].get<double>(), sum / 2.0);
+  EXPECT_LE(p["ci95"][0].get<double>(), p["mean_diff"].get<double>());
+  EXPECT_GE(p["ci95"][1].get<double>(), p["mean_diff"].get<double>());
+
+  const test::Run self = imulab("eval --estimator madgwick --paired " + quote(saved_file) + ds);
+  ASSERT_EQ(self.status, 0) << self.out;
+  EXPECT_NE(self.out.find("mean difference +0.0000 (sd 0.0000), bootstrap 95 % interval [+0.0000, +0.0000]"),
+            std::string::npos)
+      << self.out;
+  EXPECT_NE(self.out.find("no difference shown"), std::string::npos) << self.out;
+
+  const std::string bad = dir.file("bad.json");
+  std::ofstream(bad) << R"({"trials": {"random": {"inclination_deg": "small"}}})";
+  const test::Run e = imulab("eval --estimator madgwick --paired " + quote(bad) + ds);
+  EXPECT_NE(e.status, 0);
+  EXPECT_NE(e.out.find("trials.random.inclination_deg is \"small\": expected a number"), std::string::npos)
+      << e.out;
+  std::ofstream(bad) << "[1, 2";
+  const test::Run t = imulab("eval --estimator madgwick --paired " + quote(bad) + ds);
+  EXPECT_NE(t.status, 0);
+  EXPECT_NE(t.out.find("not JSON"), std::string::npos) << t.out;
+}
+
 // A trial whose reference is no unit quaternion (all zero, or scaled) cannot score an estimate: it
 // is named and left out, and the mean is the valid trials'. Without the check the zero reference
 // made every error NaN and the mean NaN (null in JSON), exit 0.
