@@ -72,6 +72,19 @@ build_page() {
   fi
 }
 
+# `import imulab` in Debian's python3 after the set-up: a .pth file in the user's site-packages names
+# this clone's module (build/release/python). Rewritten on every run (written beside it, then renamed
+# over it, so that a link in its place is replaced, not followed); nothing else is installed.
+link_python_module() {
+  [ -f build/release/python/imulab/__init__.py ] || return 0
+  local site
+  site=$(/usr/bin/python3 -m site --user-site) || return 0
+  mkdir -p "$site"
+  printf '%s\n' "$ROOT/build/release/python" >"$site/.imulab.pth.$$"
+  mv -f "$site/.imulab.pth.$$" "$site/imulab.pth"
+  say "import imulab: $site/imulab.pth names $ROOT/build/release/python"
+}
+
 main_job() {  # main_job [FILE]
   local bin="$ROOT/build/release/app/imulab" out="$ROOT/build/release/demo"
   mkdir -p "$out"
@@ -105,10 +118,15 @@ main_job() {  # main_job [FILE]
 
 install_packages
 case "$MODE" in
-  build) build release; build_page ;;
-  run) build release; build_page; main_job "$@" ;;
+  build) build release; link_python_module; build_page ;;
+  run) build release; link_python_module; build_page; main_job "$@" ;;
   test)
     build release
+    link_python_module
+    if [ -f build/release/python/imulab/__init__.py ]; then
+      say "python3 -c 'import imulab' (the module the set-up named)"
+      (cd / && /usr/bin/python3 -c "import imulab; print('imulab', imulab.__version__, imulab.__file__)")
+    fi
     build_page
     say "tests (release)"
     ctest --preset release
