@@ -49,6 +49,14 @@ find_package(Threads REQUIRED)
 add_subdirectory(core)
 add_subdirectory(host)
 add_subdirectory(app)
+# The firmware as an installable Arduino library: build/…/arduino/imulab and imulab-arduino-VERSION.zip
+# (`arduino-cli lib install --zip-path`, or the IDE's "Add .ZIP Library"); not part of `all`.
+add_custom_target(arduino_library
+  COMMAND ${CMAKE_COMMAND} -DLIBRARY_DIR=${PROJECT_SOURCE_DIR}/firmware/arduino/imulab
+    -DCORE_INCLUDE_DIR=${PROJECT_SOURCE_DIR}/core/include -DOUT_DIR=${PROJECT_BINARY_DIR}/arduino
+    -DZIP=${PROJECT_BINARY_DIR}/imulab-arduino-${PROJECT_VERSION}.zip
+    -P ${PROJECT_SOURCE_DIR}/firmware/arduino/stage_library.cmake
+  VERBATIM)
 if(IMULAB_FUZZ)
   add_subdirectory(fuzz)
 endif()

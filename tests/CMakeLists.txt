@@ -44,8 +44,8 @@ if(TARGET app_tests)
   target_link_libraries(app_tests PRIVATE PkgConfig::HTTPLIB)
 endif()
 
-# The firmware's logic (firmware/arduino/imulab_stream/) against a register-level MPU6050 fake, and
-# the sketch's AVR build (tests/firmware/CMakeLists.txt).
+# The firmware's logic (the Arduino library firmware/arduino/imulab/) against a register-level MPU6050
+# fake, the library's layout and its example's AVR build (tests/firmware/CMakeLists.txt).
 imulab_test_suite(firmware_tests ${CMAKE_CURRENT_SOURCE_DIR}/firmware imulab::core)
 add_subdirectory(firmware)
 

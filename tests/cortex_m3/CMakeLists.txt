@@ -39,7 +39,7 @@ add_dependencies(cortex_m3_recorded_input imulab)
 # The host build of the same program: the reference the QEMU output is compared with.
 add_executable(cortex_m3_run_host run_core.cpp)
 target_link_libraries(cortex_m3_run_host PRIVATE imulab::core)
-target_include_directories(cortex_m3_run_host PRIVATE ${m3_gen} ${PROJECT_SOURCE_DIR}/firmware/arduino/imulab_stream)
+target_include_directories(cortex_m3_run_host PRIVATE ${m3_gen} ${PROJECT_SOURCE_DIR}/firmware/arduino/imulab/src)
 add_dependencies(cortex_m3_run_host cortex_m3_recorded_input)
 imulab_warnings(cortex_m3_run_host)
 
@@ -51,7 +51,7 @@ if(IMULAB_ARM_GXX AND IMULAB_ARM_GCC)
   add_custom_command(OUTPUT ${m3_elf}
     COMMAND ${IMULAB_ARM_GCC} ${m3_flags} -c ${CMAKE_CURRENT_SOURCE_DIR}/startup.c -o startup.o
     COMMAND ${IMULAB_ARM_GXX} ${m3_flags} -std=c++20 -fno-exceptions -fno-rtti -Wall -Wextra -Werror
-            -I ${PROJECT_SOURCE_DIR}/core/include -I ${m3_gen} -I ${PROJECT_SOURCE_DIR}/firmware/arduino/imulab_stream
+            -I ${PROJECT_SOURCE_DIR}/core/include -I ${m3_gen} -I ${PROJECT_SOURCE_DIR}/firmware/arduino/imulab/src
             -isystem ${EIGEN3_INCLUDE_DIR}
             -MMD -MF run_core.d -c ${CMAKE_CURRENT_SOURCE_DIR}/run_core.cpp -o run_core.o
     COMMAND ${IMULAB_ARM_GXX} -mcpu=cortex-m3 -mthumb --specs=rdimon.specs -T ${CMAKE_CURRENT_SOURCE_DIR}/mps2_an385.ld

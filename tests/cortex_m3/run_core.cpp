@@ -15,7 +15,7 @@
 #include <cstdint>
 #include <cstdio>
 
-#include "core_estimator.h"  // firmware/arduino/imulab_stream: the on-board estimator
+#include "core_estimator.h"  // firmware/arduino/imulab/src: the on-board estimator
 #include "imulab/core/estimators/error_state_kf.hpp"
 #include "imulab/core/estimators/madgwick.hpp"
 #include "imulab/core/estimators/mahony.hpp"

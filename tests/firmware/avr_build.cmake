@@ -1,6 +1,9 @@
-# cmake -P script: builds the imulab_stream sketch for an Arduino Uno (ATmega328P) with arduino-mk into
-# OBJDIR, checks that the .hex exists and that flash and static RAM fit the board, and prints the sizes.
-# Inputs: SKETCH_DIR, OBJDIR.
+# cmake -P script: stages the imulab Arduino library as it is installed (firmware/arduino/
+# stage_library.cmake: core's headers copied into its src/, so nothing outside it is needed), checks
+# that copy against the library specification (arduino_library.cmake), builds its imulab_stream example
+# for an Arduino Uno (ATmega328P) with arduino-mk into OBJDIR, checks that the .hex exists and that
+# flash and static RAM fit the board, and prints the sizes.
+# Inputs: LIBRARY_DIR (firmware/arduino/imulab), CORE_INCLUDE_DIR (core/include), OBJDIR.
 set(arduino_mk /usr/share/arduino/Arduino.mk)
 find_program(MAKE_EXE make)
 find_program(AVR_GCC avr-gcc PATHS /usr/share/arduino/hardware/tools/avr/bin)
@@ -27,22 +30,34 @@ if(missing)
     "(PACKAGES: arduino-mk arduino-core-avr gcc-avr avr-libc).")
 endif()
 
-file(MAKE_DIRECTORY "${OBJDIR}")
-execute_process(COMMAND "${MAKE_EXE}" -C "${SKETCH_DIR}" "OBJDIR=${OBJDIR}"
+set(OUT_DIR "${OBJDIR}/libraries")
+set(ZIP "")
+include(${LIBRARY_DIR}/../stage_library.cmake)
+include(${CMAKE_CURRENT_LIST_DIR}/arduino_library.cmake)
+arduino_library_problems("${staged}" problems)
+if(problems)
+  list(JOIN problems "\n  " p)
+  message(FATAL_ERROR "the staged library ${staged} breaks the Arduino library specification:\n  ${p}")
+endif()
+
+# IMULAB_CORE_INCLUDE empty: core's headers come from the staged src/ only, as in the IDE.
+set(sketch_dir "${staged}/examples/imulab_stream")
+execute_process(COMMAND "${MAKE_EXE}" -C "${sketch_dir}" "OBJDIR=${OBJDIR}/build-uno"
+  "USER_LIB_PATH=${OBJDIR}/libraries" "IMULAB_CORE_INCLUDE="
   RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
 if(NOT rc EQUAL 0)
-  message(FATAL_ERROR "make (arduino-mk) in ${SKETCH_DIR} failed (${rc}):\n${out}\n${err}")
+  message(FATAL_ERROR "make (arduino-mk) in ${sketch_dir} failed (${rc}):\n${out}\n${err}")
 endif()
 # Warnings from the project's own files (the Arduino core's own are not ours to fix).
-string(REGEX MATCHALL "[^\n]*imulab_stream/[^\n]*warning:[^\n]*" own_warnings "${err}")
+string(REGEX MATCHALL "[^\n]*libraries/imulab/[^\n]*warning:[^\n]*" own_warnings "${err}")
 if(own_warnings)
   message(FATAL_ERROR "warnings in the firmware's own files:\n${own_warnings}")
 endif()
 
-file(GLOB hex "${OBJDIR}/*.hex")
-file(GLOB elf "${OBJDIR}/*.elf")
+file(GLOB hex "${OBJDIR}/build-uno/*.hex")
+file(GLOB elf "${OBJDIR}/build-uno/*.elf")
 if(NOT hex OR NOT elf)
-  message(FATAL_ERROR "no .hex/.elf in ${OBJDIR} after the build:\n${out}")
+  message(FATAL_ERROR "no .hex/.elf in ${OBJDIR}/build-uno after the build:\n${out}")
 endif()
 list(GET elf 0 elf)
 list(GET hex 0 hex)

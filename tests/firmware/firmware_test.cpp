@@ -1,4 +1,4 @@
-// The firmware's logic (firmware/arduino/imulab_stream/) on the host, against the register-level
+// The firmware's logic (firmware/arduino/imulab/src/) on the host, against the register-level
 // MPU6050 fake: the set-up writes the registers the datasheet asks for, clone IDs warn instead of
 // refusing, the data words reach the host decoder (core's protocol::Decoder) as the chip gave them,
 // commands (framed by core's encoder) change the chip's configuration, and every failure is counted.

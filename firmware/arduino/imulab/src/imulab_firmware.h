@@ -1,8 +1,8 @@
 // The logic of the imulab firmware, apart from the board: sample timing, framing (core's wire codec,
 // the same lines the host decodes with), the host → board commands, device info, status and the
-// optional on-board estimator. The sketch (imulab_stream.ino) only supplies the I²C bus, the serial
-// port and the microsecond clock; the host tests (tests/firmware/) supply a register-level MPU6050
-// fake, a byte buffer and a fake clock. C++11 without the standard library (avr-gcc 5.4, avr-libc).
+// optional on-board estimator. The example sketch (examples/imulab_stream) only supplies the I²C bus,
+// the serial port and the microsecond clock; the host tests (tests/firmware/) supply a register-level
+// MPU6050 fake, a byte buffer and a fake clock. C++11 without the standard library (avr-gcc 5.4, avr-libc).
 //
 //   Port:      size_t room();  void write(const uint8_t* bytes, size_t n);
 //   Estimator: uint8_t id();  bool select(uint8_t id);  bool set_param(uint8_t index, float value);
