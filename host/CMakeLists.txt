@@ -1,8 +1,9 @@
 # The host libraries, one per folder, each with its own dependencies (docs/architecture.md). They
-# may throw at their edges. Includes run downward: io ← hdf5, sim, calib, estimators ← analysis,
-# pipeline ← live.
+# may throw at their edges. Includes run downward: io ← rosbag ← hdf5, sim, calib, estimators ←
+# analysis, pipeline ← live.
 include(${PROJECT_SOURCE_DIR}/cmake/imulabLibrary.cmake)
 add_subdirectory(io)
+add_subdirectory(rosbag)
 add_subdirectory(hdf5)
 add_subdirectory(estimators)
 add_subdirectory(sim)
@@ -15,6 +16,6 @@ add_subdirectory(live)
 add_library(imulab_host INTERFACE)
 add_library(imulab::host ALIAS imulab_host)
 set_target_properties(imulab_host PROPERTIES EXPORT_NAME host)
-target_link_libraries(imulab_host INTERFACE imulab::io imulab::hdf5 imulab::estimators imulab::sim
+target_link_libraries(imulab_host INTERFACE imulab::io imulab::rosbag imulab::hdf5 imulab::estimators imulab::sim
   imulab::calib imulab::analysis imulab::pipeline imulab::live)
 install(TARGETS imulab_host EXPORT imulabHostTargets)

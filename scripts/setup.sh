@@ -20,6 +20,7 @@ PACKAGES=(
   g++ cmake ninja-build pkg-config git
   libeigen3-dev libcli11-dev libfmt-dev nlohmann-json3-dev libcpp-httplib-dev
   libboost-dev libserialport-dev libhdf5-dev
+  libzstd-dev liblz4-dev libsqlite3-dev
   googletest libgtest-dev libgmock-dev libbenchmark-dev
   gcc-arm-none-eabi libstdc++-arm-none-eabi-newlib libnewlib-arm-none-eabi qemu-system-arm
   make arduino-mk arduino-core-avr gcc-avr avr-libc

@@ -31,6 +31,10 @@ imulab_test_suite(host_tests ${CMAKE_CURRENT_SOURCE_DIR}/host imulab::host nlohm
 if(TARGET host_tests)  # the HDF5 reader's tests write hostile files with the HDF5 library itself
   target_link_libraries(host_tests PRIVATE ${HDF5_C_LIBRARIES})
   target_include_directories(host_tests SYSTEM PRIVATE ${HDF5_INCLUDE_DIRS})
+  # and the ROS 2 bag tests write rosbag2's sqlite3 tables with SQLite itself
+  find_package(PkgConfig REQUIRED)
+  pkg_check_modules(TEST_SQLITE3 REQUIRED IMPORTED_TARGET sqlite3)
+  target_link_libraries(host_tests PRIVATE PkgConfig::TEST_SQLITE3)
 endif()
 # Long tests (the 24-hour soak): label long_tests; the release test command runs them, the sanitizer
 # run leaves them out.
@@ -42,6 +46,16 @@ if(TARGET app_tests)
   find_package(PkgConfig REQUIRED)
   pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
   target_link_libraries(app_tests PRIVATE PkgConfig::HTTPLIB)
+endif()
+
+# The MCAP files `convert` and `filter` write, read by independent readers: @mcap/core and Foxglove's
+# ROS 2 message decoder, web/'s devDependencies (`npm ci` in web/, which scripts/setup.sh runs).
+find_program(IMULAB_NODE node)
+if(IMULAB_NODE)
+  add_test(NAME app.mcap_independent_reader
+    COMMAND ${IMULAB_NODE} ${PROJECT_SOURCE_DIR}/web/tests/mcap.mjs $<TARGET_FILE:imulab>
+            ${CMAKE_CURRENT_BINARY_DIR}/mcap_independent_reader)
+  set_tests_properties(app.mcap_independent_reader PROPERTIES LABELS app_tests TIMEOUT 120)
 endif()
 
 # The firmware's logic (the Arduino library firmware/arduino/imulab/) against a register-level MPU6050

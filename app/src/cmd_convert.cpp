@@ -1,4 +1,5 @@
-// imulab convert IN OUT — between the imulab raw-log CSV (and other CSVs) and the BROAD HDF5 layout.
+// imulab convert IN OUT — between the imulab raw-log CSV (and other CSVs), the BROAD HDF5 layout and
+// MCAP (ROS 2 bags, MCAP or .db3, are read too).
 #include <memory>
 #include <string>
 
@@ -22,10 +23,11 @@ void add_convert_command(CLI::App& app) {
   auto args = std::make_shared<ConvertArgs>();
   auto* cmd = app.add_subcommand(
       "convert",
-      "Convert a recording between the imulab CSV and the BROAD HDF5 layout, both ways; the output format "
-      "follows OUT's extension (.csv, .hdf5/.h5). Ground truth, movement flags and metadata are kept.");
-  cmd->add_option("in", args->in, "Input recording (CSV or BROAD HDF5)")->required();
-  cmd->add_option("out", args->out, "Output file (.csv or .hdf5)")->required();
+      "Convert a recording between the imulab CSV, the BROAD HDF5 layout and MCAP (sensor_msgs/msg/Imu, for "
+      "ROS 2, Foxglove, PlotJuggler), any way; ROS 2 .db3 bags are read too. The output format follows OUT's "
+      "extension (.csv, .hdf5/.h5, .mcap). Ground truth, movement flags and metadata are kept.");
+  cmd->add_option("in", args->in, "Input recording (CSV, BROAD HDF5, MCAP or .db3)")->required();
+  cmd->add_option("out", args->out, "Output file (.csv, .hdf5 or .mcap)")->required();
   args->input.add_to(*cmd);
   cmd->callback([args] {
     host::format_for_output(args->out);  // refuse an unknown extension before reading anything

@@ -1,8 +1,10 @@
 // imulab filter --in LOG --estimator NAME [--param KEY=VALUE ...] --out ORIENT.csv — one estimator over
 // a recording, the orientation per sample (time_s,qw,qx,qy,qz,roll_deg,pitch_deg,yaw_deg, or a TUM or
-// EuRoC trajectory with --trajectory-format).
+// EuRoC trajectory with --trajectory-format, or geometry_msgs/msg/QuaternionStamped in an MCAP file
+// when ORIENT ends in .mcap).
 #include <cstdint>
 #include <cstdio>
+#include <filesystem>
 #include <memory>
 #include <stdexcept>
 #include <string>
@@ -43,8 +45,12 @@ void add_filter_command(CLI::App& app) {
   auto args = std::make_shared<FilterArgs>();
   auto* cmd = app.add_subcommand(
       "filter", "Run an orientation estimator over a recording and write time_s,qw,qx,qy,qz,roll/pitch/yaw");
-  cmd->add_option("--in", args->in, "Recording (imulab CSV, other CSV, BROAD HDF5)")->required();
-  cmd->add_option("--out", args->out, "Orientation CSV to write")->required();
+  cmd->add_option("--in", args->in, "Recording (imulab CSV, other CSV, BROAD HDF5, MCAP, .db3)")->required();
+  cmd->add_option(
+         "--out", args->out,
+         "Orientation to write: a CSV, or an MCAP file (.mcap: geometry_msgs/msg/QuaternionStamped on "
+         "/imulab/orientation, for Foxglove and PlotJuggler)")
+      ->required();
   cmd->add_option("--estimator", args->estimator,
                   fmt::format("Estimator (see `imulab estimators`; default {})", host::kDefaultEstimator));
   cmd->add_option("--param", args->params, "Estimator parameter KEY=VALUE (repeatable)");
@@ -57,6 +63,10 @@ void add_filter_command(CLI::App& app) {
     const auto params = host::parse_param_assignments(args->params);
     const auto precision = parse_precision(args->precision);
     const auto format = host::parse_trajectory_format(args->trajectory_format);
+    const bool mcap = std::filesystem::path(args->out).extension() == ".mcap";
+    if (mcap && format != host::TrajectoryFormat::Csv)
+      throw std::invalid_argument("--out " + args->out + " is an MCAP file: --trajectory-format " +
+                                  args->trajectory_format + " does not apply to it");
     auto est = host::make_estimator(args->estimator, params, precision);  // a bad name or value fails first
     // The one road: the log streamed in chunks → calibration → the estimator → the orientation CSV.
     host::LogFileSource source(args->in, args->input.csv());
@@ -73,9 +83,16 @@ void add_filter_command(CLI::App& app) {
     const std::string range_note = host::apply_sensor_range(*est, host::sensor_range(meta),
                                                             host::follows_acc_range(args->estimator, params));
     if (!range_note.empty()) std::fprintf(stderr, "imulab filter: %s\n", range_note.c_str());
-    host::OrientationCsvSink out(args->out, 0, format);
+    std::unique_ptr<host::SampleSink> out;
+    if (mcap) {
+      // A bag's samples keep their absolute stamps (an integer: ns since the epoch need 61 bits).
+      const auto origin = meta.get("ros_time_origin_ns");
+      out = std::make_unique<host::OrientationMcapSink>(args->out, 0, origin ? std::stoll(*origin) : 0);
+    } else {
+      out = std::make_unique<host::OrientationCsvSink>(args->out, 0, format);
+    }
     host::AnyEstimator* estimators[] = {est.get()};
-    host::SampleSink* sinks[] = {&out};
+    host::SampleSink* sinks[] = {out.get()};
     const auto counters = host::run_to_end(source, stages, estimators, sinks);
     warn_correction(args->input.calibration, counters.calibration);
     const auto d = est->diagnostics();

@@ -96,7 +96,7 @@ nlohmann::json to_json(const std::string& file, host::LogFormat format, const ho
                        const std::optional<host::ReferenceDelay>& delay) {
   nlohmann::json j;
   j["file"] = file;
-  j["format"] = format == host::LogFormat::BroadHdf5 ? "broad-hdf5" : "csv";
+  j["format"] = host::format_name(format);
   j["dialect"] = dialect ? nlohmann::json(std::string(dialect->name)) : nlohmann::json(nullptr);
   j["samples"] = st.samples;
   j["duration_s"] = number(st.duration_s);
@@ -144,7 +144,8 @@ nlohmann::json to_json(const std::string& file, host::LogFormat format, const ho
 void print_text(const std::string& file, host::LogFormat format, const host::Dialect* dialect,
                 const host::LogStats& st, std::size_t max_gaps,
                 const std::optional<host::ReferenceDelay>& delay) {
-  fmt::print("{} ({})\n", file, format == host::LogFormat::BroadHdf5 ? "BROAD HDF5" : "CSV");
+  constexpr const char* kTitles[] = {"CSV", "BROAD HDF5", "MCAP", "ROS 2 bag, sqlite3"};  // LogFormat's order
+  fmt::print("{} ({})\n", file, kTitles[static_cast<int>(format)]);
   if (dialect) fmt::print("  dialect        {}: {}\n", dialect->name, dialect->description);
   fmt::print("  samples        {}\n", st.samples);
   fmt::print("  duration       {:.3f} s\n", st.duration_s);
@@ -208,8 +209,9 @@ void add_info_command(CLI::App& app) {
   auto* cmd = app.add_subcommand(
       "info",
       "Show what a recording holds: samples, rate and jitter, gaps, per-axis statistics, saturation, "
-      "ground truth and how far the IMU lags it (imulab CSV, other CSVs, BROAD HDF5)");
-  cmd->add_option("file", args->file, "Recording (CSV or BROAD HDF5)")->required();
+      "ground truth and how far the IMU lags it (imulab CSV, other CSVs, BROAD HDF5, ROS 2 bags: MCAP, "
+      ".db3)");
+  cmd->add_option("file", args->file, "Recording (CSV, BROAD HDF5, MCAP or .db3)")->required();
   cmd->add_flag("--json", args->json, "Print the report as JSON");
   cmd->add_option("--max-gaps", args->max_gaps, "How many gaps to list (all are counted)");
   args->input.add_to(*cmd);

@@ -14,13 +14,14 @@
 
 namespace imulab::app {
 
-// Options every verb that reads samples accepts, for CSVs that are not imulab's own.
+// Options every verb that reads samples accepts, for CSVs that are not imulab's own and ROS 2 bags.
 struct InputOptions {
   std::string dialect;               // --dialect NAME (dialects.hpp); empty = detect
   std::vector<std::string> columns;  // "FIELD=COLUMN[:UNIT]"
   double rate_hz = 0.0;              // Hz, for files without a time column
   std::string delimiter;             // "," ";" "tab"; empty = detect
   std::string calibration;           // --calibration FILE: applied to every sample after loading
+  std::string topic;                 // --topic: a ROS 2 bag's Imu topic; empty = the only one
 
   void add_to(CLI::App& cmd);
   host::CsvReadOptions csv() const;  // validates; throws InputError on a bad mapping

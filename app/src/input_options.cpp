@@ -41,6 +41,9 @@ void InputOptions::add_to(CLI::App& cmd) {
       ->check(CLI::PositiveNumber);
   cmd.add_option("--delimiter", delimiter, "CSV delimiter: ',', ';' or 'tab' (default: detect)")
       ->check(CLI::IsMember({",", ";", "tab", "\t"}));
+  cmd.add_option(
+      "--topic", topic,
+      "The sensor_msgs/msg/Imu topic of a ROS 2 bag (MCAP or .db3) to read (default: the only one)");
   cmd.add_option("--calibration", calibration,
                  "Calibration file (JSON, from `imulab calibrate`) applied to every sample as it is read")
       ->check(CLI::ExistingFile);
@@ -52,6 +55,7 @@ host::CsvReadOptions InputOptions::csv() const {
   for (const auto& c : columns) o.mappings.push_back(host::parse_column_mapping(c));
   if (rate_hz > 0.0) o.rate_hz = rate_hz;
   if (!delimiter.empty()) o.delimiter = delimiter == "tab" ? '\t' : delimiter[0];
+  o.topic = topic;
   return o;
 }
 

@@ -2,4 +2,4 @@
 # interfaces, the simulated and file sources, the recorder and the stream hub, the benchmark scored
 # on the stages (benchmark.hpp).
 imulab_library(pipeline PUBLIC imulab::core imulab::io imulab::estimators imulab::sim imulab::analysis Threads::Threads
-  PRIVATE imulab::hdf5 nlohmann_json::nlohmann_json)
+  PRIVATE imulab::hdf5 imulab::rosbag nlohmann_json::nlohmann_json)

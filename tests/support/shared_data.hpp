@@ -2,6 +2,8 @@
 #pragma once
 
 #include <filesystem>
+#include <fstream>
+#include <iterator>
 #include <string>
 
 #include <unistd.h>
@@ -22,6 +24,15 @@ inline std::string broad_trial(const std::string& name) { return broad_dir() + "
       GTEST_SKIP() << "BROAD data not found at " << (path)                                        \
                    << " (the project's shared/ folder must sit beside the clone; see README.md)"; \
   } while (0)
+
+// A file's bytes, and a file made of `bytes`.
+inline std::string slurp(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+}
+inline void put_file(const std::string& path, const std::string& bytes) {
+  std::ofstream(path, std::ios::binary) << bytes;
+}
 
 // A fresh directory under the system temp dir, removed at the end of the test.
 class TempDir {

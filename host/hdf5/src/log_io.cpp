@@ -7,11 +7,29 @@
 #include <utility>
 
 #include "imulab/hdf5/broad_hdf5.hpp"
+#include "imulab/rosbag/ros_bag.hpp"
 
 namespace imulab::host {
 
 LogFormat detect_format(const std::string& path) {
-  return is_hdf5_file(path) ? LogFormat::BroadHdf5 : LogFormat::Csv;
+  if (is_hdf5_file(path)) return LogFormat::BroadHdf5;
+  if (mcap::is_mcap_file(path)) return LogFormat::Mcap;
+  if (is_sqlite_file(path)) return LogFormat::Ros2Sqlite;
+  return LogFormat::Csv;
+}
+
+const char* format_name(LogFormat format) {
+  switch (format) {
+    case LogFormat::BroadHdf5:
+      return "broad-hdf5";
+    case LogFormat::Mcap:
+      return "mcap";
+    case LogFormat::Ros2Sqlite:
+      return "ros2-sqlite3";
+    case LogFormat::Csv:
+      break;
+  }
+  return "csv";
 }
 
 LogFormat format_for_output(const std::string& path) {
@@ -19,8 +37,12 @@ LogFormat format_for_output(const std::string& path) {
   std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return char(std::tolower(c)); });
   if (ext == ".h5" || ext == ".hdf5" || ext == ".hdf") return LogFormat::BroadHdf5;
   if (ext == ".csv" || ext == ".txt" || ext == ".tsv") return LogFormat::Csv;
+  if (ext == ".mcap") return LogFormat::Mcap;
+  if (ext == ".db3")
+    throw std::invalid_argument(path +
+                                ": .db3 bags are read, not written; write .mcap (ROS 2 plays MCAP bags)");
   throw std::invalid_argument(path + ": cannot tell the output format from the extension '" + ext +
-                              "' (use .csv for the raw-log CSV, .hdf5 for the BROAD layout)");
+                              "' (use .csv for the raw-log CSV, .hdf5 for the BROAD layout, .mcap for MCAP)");
 }
 
 namespace {
@@ -33,7 +55,16 @@ void check_readable(const std::string& path) {
 
 Recording load_recording(const std::string& path, const CsvReadOptions& csv_options) {
   check_readable(path);
-  return detect_format(path) == LogFormat::BroadHdf5 ? read_broad_hdf5(path) : read_csv(path, csv_options);
+  switch (detect_format(path)) {
+    case LogFormat::BroadHdf5:
+      return read_broad_hdf5(path);
+    case LogFormat::Mcap:
+    case LogFormat::Ros2Sqlite:
+      return read_ros_bag(path, csv_options.topic);
+    case LogFormat::Csv:
+      break;
+  }
+  return read_csv(path, csv_options);
 }
 
 void save_recording(const std::string& path, const Recording& recording) {
@@ -43,8 +74,11 @@ void save_recording(const std::string& path, const Recording& recording) {
 }
 
 LogChunkWriter::LogChunkWriter(const std::string& path) {
-  if (format_for_output(path) == LogFormat::BroadHdf5)
+  const LogFormat f = format_for_output(path);
+  if (f == LogFormat::BroadHdf5)
     hdf5_ = std::make_unique<BroadHdf5Writer>(path);
+  else if (f == LogFormat::Mcap)
+    mcap_ = std::make_unique<McapRecordingWriter>(path);
   else
     csv_ = std::make_unique<CsvRecordingWriter>(path);
 }
@@ -54,6 +88,8 @@ LogChunkWriter::~LogChunkWriter() = default;
 void LogChunkWriter::append(const Recording& chunk) {
   if (csv_)
     csv_->append(chunk);
+  else if (mcap_)
+    mcap_->append(chunk);
   else
     hdf5_->append(chunk);
 }
@@ -61,11 +97,16 @@ void LogChunkWriter::append(const Recording& chunk) {
 void LogChunkWriter::commit(const Metadata* final_meta) {
   if (csv_)
     csv_->commit(final_meta);
+  else if (mcap_)
+    mcap_->commit(final_meta);
   else
     hdf5_->commit(final_meta);
 }
 
-std::size_t LogChunkWriter::rows() const { return csv_ ? csv_->rows() : hdf5_->rows(); }
+std::size_t LogChunkWriter::rows() const {
+  if (csv_) return csv_->rows();
+  return mcap_ ? mcap_->rows() : hdf5_->rows();
+}
 
 LogChunkReader::LogChunkReader(const std::string& path, const CsvReadOptions& csv_options,
                                std::size_t csv_block_bytes) {
@@ -74,7 +115,8 @@ LogChunkReader::LogChunkReader(const std::string& path, const CsvReadOptions& cs
   if (format_ == LogFormat::Csv) {
     csv_ = std::make_unique<CsvChunkReader>(path, csv_options, csv_block_bytes);
   } else {
-    whole_ = std::make_unique<Recording>(read_broad_hdf5(path));
+    whole_ = std::make_unique<Recording>(
+        format_ == LogFormat::BroadHdf5 ? read_broad_hdf5(path) : read_ros_bag(path, csv_options.topic));
     meta_ = whole_->meta;
   }
 }

@@ -13,6 +13,7 @@
 #include <fmt/format.h>
 
 #include "imulab/core/rotation.hpp"
+#include "imulab/rosbag/ros_bag.hpp"
 
 namespace imulab::host {
 
@@ -162,6 +163,25 @@ void OrientationCsvSink::finish() {
   buffer_.clear();
   file_->commit();
   file_.reset();
+}
+
+// ---------------------------------------------------------------------------------------------
+// OrientationMcapSink
+
+OrientationMcapSink::OrientationMcapSink(const std::string& path, std::size_t estimator,
+                                         std::int64_t time_origin_ns)
+    : estimator_(estimator), writer_(std::make_unique<McapOrientationWriter>(path, time_origin_ns)) {}
+
+OrientationMcapSink::~OrientationMcapSink() = default;
+
+void OrientationMcapSink::on_samples(std::span<const ProcessedSample> samples) {
+  for (const ProcessedSample& p : samples) writer_->add(p.raw.imu.time_s, p.q_earth_sensor[estimator_]);
+}
+
+void OrientationMcapSink::finish() {
+  if (!writer_) return;
+  writer_->commit();
+  writer_.reset();
 }
 
 // ---------------------------------------------------------------------------------------------

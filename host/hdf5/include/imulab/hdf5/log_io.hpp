@@ -11,21 +11,25 @@
 
 namespace imulab::host {
 
-enum class LogFormat { Csv, BroadHdf5 };
+// Mcap and Ros2Sqlite are ROS 2 bags (imulab/rosbag/ros_bag.hpp); .db3 is read, not written.
+enum class LogFormat { Csv, BroadHdf5, Mcap, Ros2Sqlite };
 
-// Format of an existing file: HDF5 by its signature, CSV otherwise.
+// Format of an existing file: HDF5, MCAP or SQLite by its signature, CSV otherwise.
 LogFormat detect_format(const std::string& path);
-// Format for a file to be written, from its extension (.h5/.hdf5/.hdf → HDF5, .csv/.txt → CSV);
-// throws std::invalid_argument for anything else.
+// Format for a file to be written, from its extension (.h5/.hdf5/.hdf → HDF5, .csv/.txt → CSV,
+// .mcap → MCAP); throws std::invalid_argument for anything else.
 LogFormat format_for_output(const std::string& path);
+// "csv", "broad-hdf5", "mcap", "ros2-sqlite3".
+const char* format_name(LogFormat format);
 
 Recording load_recording(const std::string& path, const CsvReadOptions& csv_options = {});
 void save_recording(const std::string& path, const Recording& recording);
 
 class BroadHdf5Writer;
+class McapRecordingWriter;
 
 // A recording written chunk by chunk in the format its path's extension names (format_for_output):
-// a CsvRecordingWriter or a BroadHdf5Writer. save_recording is its one-chunk case.
+// a CsvRecordingWriter, a BroadHdf5Writer or a McapRecordingWriter. save_recording is its one-chunk case.
 class LogChunkWriter {
  public:
   explicit LogChunkWriter(const std::string& path);
@@ -40,10 +44,11 @@ class LogChunkWriter {
  private:
   std::unique_ptr<CsvRecordingWriter> csv_;
   std::unique_ptr<BroadHdf5Writer> hdf5_;
+  std::unique_ptr<McapRecordingWriter> mcap_;
 };
 
 // A log file read in chunks of whole samples, whatever its format: a CSV by CsvChunkReader (memory
-// flat in the file's size), a BROAD HDF5 file as one chunk (its datasets are read whole). Throws
+// flat in the file's size), a BROAD HDF5 file or a ROS 2 bag as one chunk (read whole). Throws
 // InputError as load_recording does.
 class LogChunkReader {
  public:
@@ -62,8 +67,8 @@ class LogChunkReader {
 
  private:
   LogFormat format_;
-  std::unique_ptr<CsvChunkReader> csv_;  // nullptr for HDF5
-  std::unique_ptr<Recording> whole_;     // the HDF5 recording until handed out
+  std::unique_ptr<CsvChunkReader> csv_;  // nullptr for HDF5 and bags
+  std::unique_ptr<Recording> whole_;     // the HDF5 or bag recording until handed out
   Metadata meta_;
   bool first_ = true;
 };

@@ -57,6 +57,8 @@ struct CsvReadOptions {
   // data row (a chunk reader passes what the file's first row decided, so that every chunk has the
   // same columns).
   std::optional<std::vector<std::string>> numeric_extra_columns;
+  // A ROS 2 bag's sensor_msgs/msg/Imu topic to read (imulab/rosbag/ros_bag.hpp); empty: the only one.
+  std::string topic;
 };
 
 // Reads a whole CSV file. Throws InputError (file:line:column, field, value) on anything it cannot

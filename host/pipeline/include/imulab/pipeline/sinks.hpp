@@ -84,6 +84,22 @@ class OrientationCsvSink final : public SampleSink {
   std::string buffer_;
 };
 
+class McapOrientationWriter;
+
+// The orientation of one estimator as an MCAP file: geometry_msgs/msg/QuaternionStamped on
+// /imulab/orientation (imulab/rosbag/ros_bag.hpp), stamped `time_origin_ns` + the sample's time.
+class OrientationMcapSink final : public SampleSink {
+ public:
+  OrientationMcapSink(const std::string& path, std::size_t estimator = 0, std::int64_t time_origin_ns = 0);
+  ~OrientationMcapSink() override;
+  void on_samples(std::span<const ProcessedSample> samples) override;
+  void finish() override;
+
+ private:
+  std::size_t estimator_;
+  std::unique_ptr<McapOrientationWriter> writer_;  // the file appears at finish(), whole
+};
+
 // Keeps every orientation of one estimator (for what needs the whole trajectory at once: navigation,
 // the reference delay). 32 bytes per sample.
 class OrientationCollector final : public SampleSink {
