@@ -102,5 +102,5 @@ set(CPACK_DEBIAN_PACKAGE_SHLIBDEPS ON)
 # Stripped, as Debian ships programs (a RelWithDebInfo tree's debug info made the package 98 MB).
 set(CPACK_STRIP_FILES ON)
 set(CPACK_DEBIAN_PACKAGE_DEPENDS "libeigen3-dev (>= 3.3)")
-set(CPACK_DEBIAN_PACKAGE_SUGGESTS "libfmt-dev, nlohmann-json3-dev, libhdf5-dev, libboost-dev, libserialport-dev")
+set(CPACK_DEBIAN_PACKAGE_SUGGESTS "libfmt-dev, nlohmann-json3-dev, libhdf5-dev, libboost-dev, libserialport-dev, libzstd-dev, liblz4-dev, libsqlite3-dev")
 include(CPack)

@@ -138,7 +138,7 @@ bool is_mcap_file(const std::string& path) {
 // Writer
 
 Writer::Writer(std::function<void(std::string_view)> out, Compression compression, std::size_t chunk_bytes,
-               std::string profile)
+               std::string_view profile)
     : out_(std::move(out)), compression_(compression), chunk_bytes_(chunk_bytes) {
   emit(kMagic);
   Out h;

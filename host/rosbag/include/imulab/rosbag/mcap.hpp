@@ -53,7 +53,7 @@ bool is_mcap_file(const std::string& path);
 class Writer {
  public:
   Writer(std::function<void(std::string_view)> out, Compression compression,
-         std::size_t chunk_bytes = std::size_t{1} << 20U, std::string profile = "ros2");
+         std::size_t chunk_bytes = std::size_t{1} << 20U, std::string_view profile = "ros2");
   std::uint16_t add_schema(std::string name, std::string encoding, std::string data);
   std::uint16_t add_channel(std::uint16_t schema_id, std::string topic, std::string message_encoding,
                             KeyValues metadata = {});
