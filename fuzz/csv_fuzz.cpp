@@ -57,7 +57,8 @@ void check_recording(const Recording& rec, std::string_view text, const Dialect&
           "an accepted sample of a file with temperatures has a finite one");
     if (i > 0 && s.time_s < rec.samples[i - 1].time_s) ++backwards;
   }
-  check(rec.mag_sensor_uT.empty() || rec.mag_sensor_uT.size() == n, "one magnetometer value per sample");
+  for (std::size_t i = 0; i < n && !rec.has_mag; ++i)
+    check(!rec.samples[i].has_mag(), "no magnetometer reading in a log without magnetometer columns");
   check(rec.truth_q_earth_sensor.empty() || rec.truth_q_earth_sensor.size() == n, "one reference per sample");
   check(rec.truth_pos_m.empty() || rec.truth_pos_m.size() == n, "one reference position per sample");
   check(rec.movement.empty() || rec.movement.size() == n, "one movement flag per sample");

@@ -10,6 +10,7 @@
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <limits>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -59,7 +60,8 @@ bool same(double a, double b) { return a == b || (std::isnan(a) && std::isnan(b)
 bool same(const TextSample& a, const TextSample& b, bool with_time) {
   for (int i = 0; i < 3; ++i) {
     if (!same(a.sample.acc_sensor_mps2[i], b.sample.acc_sensor_mps2[i]) ||
-        !same(a.sample.gyr_sensor_radps[i], b.sample.gyr_sensor_radps[i]) || !same(a.mag_uT[i], b.mag_uT[i]))
+        !same(a.sample.gyr_sensor_radps[i], b.sample.gyr_sensor_radps[i]) ||
+        !same(a.sample.mag_sensor_uT[i], b.sample.mag_sensor_uT[i]))
       return false;
   }
   return (!with_time || same(a.sample.time_s, b.sample.time_s)) &&
@@ -74,11 +76,13 @@ void check_sample(const TextSample& t, const TextFormat& f, std::string_view lin
         "a line's time is finite, or NaN without one");
   check(t.has_temperature ? std::isfinite(s.temperature_c) : std::isnan(s.temperature_c),
         "a line's temperature is finite, or NaN without one");
-  check(!t.has_mag || t.mag_uT.allFinite(), "a line's magnetometer values are finite");
+  check(s.has_mag() ? s.mag_sensor_uT.allFinite() : s.mag_sensor_uT.array().isNaN().all(),
+        "a line's magnetometer values are finite, or all NaN without them");
   for (int i = 0; i < 3; ++i) {
     check(within_word(s.acc_sensor_mps2[i], f.acc) && within_word(s.gyr_sensor_radps[i], f.gyr),
           "a raw accelerometer or gyroscope word lies within 16 bits");
-    check(!t.has_mag || within_word(t.mag_uT[i], f.mag), "a raw magnetometer word lies within 16 bits");
+    check(!s.has_mag() || within_word(s.mag_sensor_uT[i], f.mag),
+          "a raw magnetometer word lies within 16 bits");
   }
   check(!t.has_temperature || within_word(s.temperature_c, f.temp),
         "a raw temperature word lies within 16 bits");
@@ -145,7 +149,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
       continue;
     }
     check(same(*got, *alone, true) && got->has_time == alone->has_time &&
-              got->has_temperature == alone->has_temperature && got->has_mag == alone->has_mag,
+              got->has_temperature == alone->has_temperature,
           "the first format that fits a line reads it");
     check_sample(*got, *winner, line);
     accepted.push_back(*got);
@@ -160,17 +164,18 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     for (const TextSample& t : accepted) {
       times = times && t.has_time;
       temps = temps && t.has_temperature;
-      mags = mags && t.has_mag;
+      mags = mags && t.sample.has_mag();
     }
     for (std::size_t i = 0; i < accepted.size(); ++i) {
-      TextSample s{rec.samples[i], mags ? rec.mag_sensor_uT[i] : accepted[i].mag_uT};
-      check(same(s, accepted[i], times), "a file's samples are its accepted lines, in order");
+      TextSample want = accepted[i];
+      if (!mags) want.sample.mag_sensor_uT.setConstant(std::numeric_limits<double>::quiet_NaN());
+      check(same(TextSample{rec.samples[i]}, want, times),
+            "a file's samples are its accepted lines, in order");
       check(times || rec.samples[i].time_s == static_cast<double>(i) / *rate,
             "without times in the lines, sample i is at i / rate");
     }
     check(rec.has_temperature == temps, "a file has temperatures when every sample has one");
-    check(rec.mag_sensor_uT.size() == (mags ? accepted.size() : 0),
-          "a file has a magnetometer when every sample has one");
+    check(rec.has_mag == mags, "a file has a magnetometer when every sample has one");
     const std::size_t skipped = lines - accepted.size();
     const auto note = rec.meta.get("text_lines_skipped");
     check(skipped == 0 ? !note

@@ -93,9 +93,8 @@ constexpr std::size_t kPassCacheBytes = 32U << 20U;
 
 // The memory a chunk's samples and columns take.
 std::size_t approx_bytes(const host::Recording& r) {
-  std::size_t b = r.samples.size() * sizeof(ImuSampled) + r.mag_sensor_uT.size() * sizeof(host::Vec3d) +
-                  r.truth_q_earth_sensor.size() * sizeof(Quatd) + r.truth_pos_m.size() * sizeof(host::Vec3d) +
-                  r.movement.size();
+  std::size_t b = r.samples.size() * sizeof(ImuSampled) + r.truth_q_earth_sensor.size() * sizeof(Quatd) +
+                  r.truth_pos_m.size() * sizeof(host::Vec3d) + r.movement.size();
   for (const auto& e : r.extra) b += e.values.size() * sizeof(double);
   return b;
 }

@@ -296,9 +296,9 @@ py::dict to_dict(const host::Recording& rec) {
   if (rec.has_device_time)
     d["device_time_us"] =
         make_array<std::uint64_t>(n, 0, [&](std::size_t i, std::size_t) { return s[i].device_time_us; });
-  if (!rec.mag_sensor_uT.empty())
+  if (rec.has_mag)
     d["mag"] =
-        make_array<double>(n, 3, [&](std::size_t i, std::size_t k) { return rec.mag_sensor_uT[i][int(k)]; });
+        make_array<double>(n, 3, [&](std::size_t i, std::size_t k) { return s[i].mag_sensor_uT[int(k)]; });
   if (rec.has_truth()) d["truth_q"] = quat_array(rec.truth_q_earth_sensor);
   if (!rec.truth_pos_m.empty())
     d["truth_pos"] =
@@ -371,7 +371,12 @@ host::Recording from_dict(const py::dict& data, const char* what) {
     out.resize(n);
     for (std::size_t i = 0; i < n; ++i) out[i] = {p[3 * i], p[3 * i + 1], p[3 * i + 2]};
   };
-  vec3("mag", rec.mag_sensor_uT);
+  if (has("mag")) {
+    std::vector<host::Vec3d> mag;
+    vec3("mag", mag);
+    for (std::size_t i = 0; i < n; ++i) rec.samples[i].mag_sensor_uT = mag[i];
+    rec.has_mag = true;
+  }
   vec3("truth_pos", rec.truth_pos_m);
   if (has("truth_q")) {
     const Array a = column(data["truth_q"], "truth_q", 4, what);

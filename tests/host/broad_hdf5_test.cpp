@@ -34,8 +34,8 @@ TEST(BroadHdf5, ReadsTrial02AsH5pySeesIt) {
   EXPECT_NEAR(rec.samples[100].gyr_sensor_radps.x(), 5.32674488e-03, 5e-12);
   EXPECT_NEAR(rec.samples[100].gyr_sensor_radps.z(), -5.32674488e-03, 5e-12);
   // h5py: imu_mag[5] = [-0.78071922, 15.10011445, -41.73123268].
-  ASSERT_EQ(rec.mag_sensor_uT.size(), rec.size());
-  EXPECT_NEAR(rec.mag_sensor_uT[5].y(), 15.10011445, 5e-8);
+  ASSERT_TRUE(rec.has_mag);
+  EXPECT_NEAR(rec.samples[5].mag_sensor_uT.y(), 15.10011445, 5e-8);
   // h5py: 1706 rows of opt_quat are NaN; the first valid one is row 1233,
   // [0.99991302, 0.00273014, -0.0014472, -0.01282238]; movement.sum() == 32280.
   ASSERT_TRUE(rec.has_truth());
@@ -129,16 +129,19 @@ TEST(BroadHdf5, WriteThenReadGivesTheRecordingBackBitForBit) {
 TEST(BroadHdf5, ReadOptionsLeaveOutWhatIsNotAskedFor) {
   test::TempDir dir;
   Recording in = synthetic(100, true);
-  in.mag_sensor_uT.assign(100, Vec3d(1.0, 2.0, 3.0));
+  in.has_mag = true;
+  for (auto& s : in.samples) s.mag_sensor_uT = Vec3d(1.0, 2.0, 3.0);
   in.truth_pos_m.assign(100, Vec3d(4.0, 5.0, 6.0));
   const std::string path = dir.file("o.hdf5");
   write_broad_hdf5(path, in);
   const Recording all = read_broad_hdf5(path);
-  EXPECT_EQ(all.mag_sensor_uT.size(), 100U);
+  EXPECT_TRUE(all.has_mag);
+  EXPECT_EQ(all.samples[99].mag_sensor_uT, Vec3d(1.0, 2.0, 3.0));
   EXPECT_EQ(all.truth_pos_m.size(), 100U);
   EXPECT_EQ(all.extra.size(), 2U);
   const Recording lean = read_broad_hdf5(path, {.magnetometer = false, .position = false, .extra = false});
-  EXPECT_TRUE(lean.mag_sensor_uT.empty());
+  EXPECT_FALSE(lean.has_mag);
+  EXPECT_FALSE(lean.samples[99].has_mag());
   EXPECT_TRUE(lean.truth_pos_m.empty());
   EXPECT_TRUE(lean.extra.empty());
   ASSERT_EQ(lean.size(), 100U);

@@ -123,9 +123,8 @@ Recording random_recording(std::size_t n, std::uint64_t seed) {
   r.meta.set("sensor", "MPU6050");
   r.meta.set("sample_rate_hz", "1000");
   r.meta.set("note", "values: with spaces, commas and colons");
-  r.has_sequence = r.has_device_time = r.has_temperature = true;
+  r.has_sequence = r.has_device_time = r.has_temperature = r.has_mag = true;
   r.samples.resize(n);
-  r.mag_sensor_uT.resize(n);
   r.truth_q_earth_sensor.resize(n);
   r.truth_pos_m.resize(n);
   r.movement.resize(n);
@@ -139,7 +138,7 @@ Recording random_recording(std::size_t n, std::uint64_t seed) {
     for (int a = 0; a < 3; ++a) {
       s.acc_sensor_mps2[a] = tricky_double(rng, k++);
       s.gyr_sensor_radps[a] = tricky_double(rng, k++);
-      r.mag_sensor_uT[i][a] = tricky_double(rng, k++);
+      s.mag_sensor_uT[a] = tricky_double(rng, k++);
       r.truth_pos_m[i][a] = i % 7 == 3 ? kNaN : tricky_double(rng, k++);
     }
     s.temperature_c = tricky_double(rng, k++);
@@ -158,7 +157,7 @@ void expect_same_recording(const Recording& a, const Recording& b) {
   EXPECT_EQ(a.has_sequence, b.has_sequence);
   EXPECT_EQ(a.has_device_time, b.has_device_time);
   EXPECT_EQ(a.has_temperature, b.has_temperature);
-  ASSERT_EQ(a.mag_sensor_uT.size(), b.mag_sensor_uT.size());
+  ASSERT_EQ(a.has_mag, b.has_mag);
   ASSERT_EQ(a.truth_q_earth_sensor.size(), b.truth_q_earth_sensor.size());
   ASSERT_EQ(a.truth_pos_m.size(), b.truth_pos_m.size());
   ASSERT_EQ(a.movement.size(), b.movement.size());
@@ -174,7 +173,7 @@ void expect_same_recording(const Recording& a, const Recording& b) {
     for (int k = 0; k < 3; ++k) {
       ok = ok && same_bits(x.acc_sensor_mps2[k], y.acc_sensor_mps2[k]) &&
            same_bits(x.gyr_sensor_radps[k], y.gyr_sensor_radps[k]);
-      if (!a.mag_sensor_uT.empty()) ok = ok && same_bits(a.mag_sensor_uT[i][k], b.mag_sensor_uT[i][k]);
+      ok = ok && same_bits(x.mag_sensor_uT[k], y.mag_sensor_uT[k]);
       if (!a.truth_pos_m.empty()) ok = ok && same_bits(a.truth_pos_m[i][k], b.truth_pos_m[i][k]);
     }
     if (!a.truth_q_earth_sensor.empty()) {
@@ -291,8 +290,9 @@ Recording reference_read(const std::string& text) {
       else
         r.extra[e++].values.push_back(num(f[c]));
     }
+    if (has_mag) s.mag_sensor_uT = mag;
+    r.has_mag = has_mag;
     r.samples.push_back(s);
-    if (has_mag) r.mag_sensor_uT.push_back(mag);
     if (has_q) r.truth_q_earth_sensor.push_back(q);
     if (has_pos) r.truth_pos_m.push_back(pos);
     if (has_mov) r.movement.push_back(mov);
@@ -423,11 +423,11 @@ Recording rows_of(const Recording& r, std::size_t lo, std::size_t hi) {
   c.has_sequence = r.has_sequence;
   c.has_device_time = r.has_device_time;
   c.has_temperature = r.has_temperature;
+  c.has_mag = r.has_mag;
   const auto part = [&](const auto& v) {
     return std::vector(v.begin() + std::ptrdiff_t(lo), v.begin() + std::ptrdiff_t(hi));
   };
   c.samples = part(r.samples);
-  if (!r.mag_sensor_uT.empty()) c.mag_sensor_uT = part(r.mag_sensor_uT);
   if (!r.truth_q_earth_sensor.empty()) c.truth_q_earth_sensor = part(r.truth_q_earth_sensor);
   if (!r.truth_pos_m.empty()) c.truth_pos_m = part(r.truth_pos_m);
   if (!r.movement.empty()) c.movement = part(r.movement);
@@ -588,9 +588,9 @@ TEST(CsvLog, ForeignSemicolonsCompactNamesAndExtras) {
   EXPECT_NEAR(r.samples[0].acc_sensor_mps2.z(), -kG, 1e-12);
   EXPECT_TRUE(r.has_sequence);
   EXPECT_EQ(r.samples[1].sequence, 8U);
-  ASSERT_EQ(r.mag_sensor_uT.size(), 2U);
-  EXPECT_DOUBLE_EQ(r.mag_sensor_uT[0].z(), 40.5);
-  EXPECT_TRUE(std::isnan(r.mag_sensor_uT[1].z()));
+  ASSERT_TRUE(r.has_mag);
+  EXPECT_DOUBLE_EQ(r.samples[0].mag_sensor_uT.z(), 40.5);
+  EXPECT_TRUE(std::isnan(r.samples[1].mag_sensor_uT.z()));
   ASSERT_EQ(r.extra.size(), 2U);
   EXPECT_EQ(r.extra[0].name, "true_gyr_x_radps");
   EXPECT_EQ(r.extra[1].name, "pressure");

@@ -98,8 +98,8 @@ TEST(Dialects, XioXImuGuiExport) {
   EXPECT_EQ(r.samples[1].sequence, 18U);
   EXPECT_NEAR(r.samples[0].gyr_sensor_radps.x(), std::numbers::pi / 2, 1e-12);
   EXPECT_NEAR(r.samples[0].acc_sensor_mps2.z(), 0.99 * kG, 1e-12);
-  ASSERT_EQ(r.mag_sensor_uT.size(), 2U);
-  EXPECT_NEAR(r.mag_sensor_uT[0].z(), 41.0, 1e-12);  // 0.41 G
+  ASSERT_TRUE(r.has_mag);
+  EXPECT_NEAR(r.samples[0].mag_sensor_uT.z(), 41.0, 1e-12);  // 0.41 G
   EXPECT_DOUBLE_EQ(r.samples[1].time_s, 1.0 / 256.0);
 }
 
@@ -115,7 +115,7 @@ TEST(Dialects, XioFusionExample) {
   ASSERT_EQ(r.size(), 2U);
   EXPECT_DOUBLE_EQ(r.samples[1].time_s, 0.010078907);
   EXPECT_NEAR(r.samples[1].gyr_sensor_radps.y(), -0.3309 * kDeg, 1e-15);
-  EXPECT_DOUBLE_EQ(r.mag_sensor_uT[1].z(), -41.07);
+  EXPECT_DOUBLE_EQ(r.samples[1].mag_sensor_uT.z(), -41.07);
 }
 
 // mav0/imu0/data.csv: a '#' header row, nanosecond timestamps, rad/s and m/s².
@@ -192,9 +192,9 @@ TEST(Dialects, MotionCalRawLines) {
   EXPECT_NEAR(r.samples[0].acc_sensor_mps2.y(), -0.5 * kG, 1e-12);
   EXPECT_NEAR(r.samples[0].gyr_sensor_radps.y(), -2.0 * kDeg, 1e-14);
   EXPECT_NEAR(r.samples[1].gyr_sensor_radps.z(), 10.0 * kDeg, 1e-14);
-  ASSERT_EQ(r.mag_sensor_uT.size(), 2U);
-  EXPECT_NEAR(r.mag_sensor_uT[0].x(), 10.0, 1e-12);
-  EXPECT_NEAR(r.mag_sensor_uT[0].z(), 400.0, 1e-12);
+  ASSERT_TRUE(r.has_mag);
+  EXPECT_NEAR(r.samples[0].mag_sensor_uT.x(), 10.0, 1e-12);
+  EXPECT_NEAR(r.samples[0].mag_sensor_uT.z(), 400.0, 1e-12);
   EXPECT_EQ(r.meta.get("text_lines_skipped").value_or(""), "1 (the first at line 2)");
 }
 

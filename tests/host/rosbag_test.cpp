@@ -49,7 +49,7 @@ Recording rich_recording(std::size_t n) {
   r.meta.set("sensor", "mpu6050");
   r.meta.set("sample_rate_hz", "200");
   r.meta.set("note", "a value with: colons, commas");
-  r.has_sequence = r.has_device_time = r.has_temperature = true;
+  r.has_sequence = r.has_device_time = r.has_temperature = r.has_mag = true;
   r.extra.push_back({"true_gyr_x_radps", {}});
   r.extra.push_back({"raw_acc_x_lsb", {}});
   for (std::size_t i = 0; i < n; ++i) {
@@ -60,8 +60,8 @@ Recording rich_recording(std::size_t n) {
     s.temperature_c = 25.0 + u(rng) / 7.0;
     s.sequence = static_cast<std::uint32_t>(4294967000U + i);  // wraps inside the log
     s.device_time_us = 123456789012ULL + 5000ULL * i;
+    s.mag_sensor_uT = {u(rng), u(rng), 40.0 + u(rng)};
     r.samples.push_back(s);
-    r.mag_sensor_uT.emplace_back(u(rng), u(rng), 40.0 + u(rng));
     Quatd q{u(rng), u(rng), u(rng), u(rng)};
     if (i == 3) q = Quatd{std::nan(""), std::nan(""), std::nan(""), std::nan("")};  // reference dropped out
     r.truth_q_earth_sensor.push_back(q);
@@ -79,7 +79,7 @@ void expect_same(const Recording& a, const Recording& b) {
   EXPECT_EQ(a.has_device_time, b.has_device_time);
   EXPECT_EQ(a.has_temperature, b.has_temperature);
   for (const auto& [k, v] : a.meta.entries()) EXPECT_EQ(b.meta.get(k), v) << k;
-  ASSERT_EQ(b.mag_sensor_uT.size(), a.size());
+  ASSERT_EQ(b.has_mag, a.has_mag);
   ASSERT_EQ(b.truth_q_earth_sensor.size(), a.size());
   ASSERT_EQ(b.truth_pos_m.size(), a.size());
   ASSERT_EQ(b.movement, a.movement);
@@ -94,8 +94,7 @@ void expect_same(const Recording& a, const Recording& b) {
       EXPECT_TRUE(same_bits(y.gyr_sensor_radps[k], x.gyr_sensor_radps[k])) << i;
       EXPECT_TRUE(same_bits(b.truth_pos_m[i][k], a.truth_pos_m[i][k])) << i;
       // µT → T → µT: two roundings of a product, each within half an ulp.
-      EXPECT_NEAR(b.mag_sensor_uT[i][k], a.mag_sensor_uT[i][k], 2.3e-16 * std::abs(a.mag_sensor_uT[i][k]))
-          << i;
+      EXPECT_NEAR(y.mag_sensor_uT[k], x.mag_sensor_uT[k], 2.3e-16 * std::abs(x.mag_sensor_uT[k])) << i;
     }
     const Quatd& p = a.truth_q_earth_sensor[i];
     const Quatd& q = b.truth_q_earth_sensor[i];
@@ -127,7 +126,6 @@ TEST(RosBagMcap, ARecordingComesBackWithNothingLostInEachCompression) {
         v1.resize(1000);
         v2.erase(v2.begin(), v2.begin() + 1000);
       };
-      split(first.mag_sensor_uT, second.mag_sensor_uT);
       split(first.truth_q_earth_sensor, second.truth_q_earth_sensor);
       split(first.truth_pos_m, second.truth_pos_m);
       split(first.movement, second.movement);
@@ -299,7 +297,7 @@ TEST(RosBagDb3, TheNamedImuTopicIsReadWithTheMagnetometerJoinedByStamp) {
     EXPECT_EQ(s.gyr_sensor_radps.y(), -0.2);
     EXPECT_EQ(s.acc_sensor_mps2.z(), 9.81 + i);
     // The last magnetometer message at or before the sample (20 Hz against 100 Hz), in µT.
-    const double mag = r.mag_sensor_uT[static_cast<std::size_t>(i)].x();
+    const double mag = s.mag_sensor_uT.x();
     if (i < 2)
       EXPECT_TRUE(std::isnan(mag));
     else

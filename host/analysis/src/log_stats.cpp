@@ -93,8 +93,8 @@ void LogStatsAccumulator::add(const Recording& chunk) {
         ++(*st_.gyr_saturated)[k];
     }
     if (has_temperature_ && std::isfinite(x.temperature_c)) temperature_.add(x.temperature_c);
-    if (i < chunk.mag_sensor_uT.size()) {
-      const auto& m = chunk.mag_sensor_uT[i];
+    if (chunk.has_mag) {
+      const auto& m = x.mag_sensor_uT;
       has_mag_ = true;
       for (std::size_t k = 0; k < 3; ++k) {
         if (std::isfinite(m[int(k)])) mag_[k].add(m[int(k)]);

@@ -325,7 +325,12 @@ Recording read_broad_hdf5(const std::string& path, const BroadReadOptions& optio
     dst.resize(n);
     for (std::size_t i = 0; i < n; ++i) dst[i] = Vec3d(m[3 * i], m[3 * i + 1], m[3 * i + 2]);
   };
-  if (options.magnetometer) read_vec3("imu_mag", rec.mag_sensor_uT);
+  if (options.magnetometer && has_link(root, "imu_mag")) {
+    std::vector<Vec3d> mag;
+    read_vec3("imu_mag", mag);
+    for (std::size_t i = 0; i < n; ++i) rec.samples[i].mag_sensor_uT = mag[i];
+    rec.has_mag = true;
+  }
   if (options.position) read_vec3("opt_pos", rec.truth_pos_m);
   if (has_link(root, "opt_quat")) {
     const auto m = read_matrix(path, root, "opt_quat", 4, rows);
@@ -482,7 +487,7 @@ struct BroadHdf5Writer::Impl {
     if (const auto rate = r.nominal_rate_hz(); rate && *rate > 0.0) stated_rate = rate;
     acc.emplace(w, root, "imu_acc", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 3);
     gyr.emplace(w, root, "imu_gyr", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 3);
-    has_mag = !r.mag_sensor_uT.empty();
+    has_mag = r.has_mag;
     has_pos = !r.truth_pos_m.empty();
     has_quat = !r.truth_q_earth_sensor.empty();
     has_movement = !r.movement.empty();
@@ -547,12 +552,11 @@ struct BroadHdf5Writer::Impl {
       if (had ? size != n : size != 0)
         throw std::logic_error(fmt::format("{}: a chunk whose {} differs from the first's", path, what));
     };
-    same(has_mag, r.mag_sensor_uT.size(), "magnetometer");
     same(has_pos, r.truth_pos_m.size(), "reference position");
     same(has_quat, r.truth_q_earth_sensor.size(), "reference orientation");
     same(has_movement, r.movement.size(), "movement flags");
-    if (r.has_sequence != has_seq || r.has_device_time != has_device_time || r.has_temperature != has_temp ||
-        r.extra.size() != extra.size())
+    if (r.has_mag != has_mag || r.has_sequence != has_seq || r.has_device_time != has_device_time ||
+        r.has_temperature != has_temp || r.extra.size() != extra.size())
       throw std::logic_error(fmt::format("{}: a chunk with other columns than the first", path));
     for (std::size_t e = 0; e < extra.size(); ++e)
       if (r.extra[e].name != extra_names[e] || r.extra[e].values.size() != n)
@@ -561,7 +565,7 @@ struct BroadHdf5Writer::Impl {
     if (n == 0) return;
     put3(*acc, n, [&](std::size_t i) { return r.samples[i].acc_sensor_mps2; });
     put3(*gyr, n, [&](std::size_t i) { return r.samples[i].gyr_sensor_radps; });
-    if (has_mag) put3(*mag, n, [&](std::size_t i) { return r.mag_sensor_uT[i]; });
+    if (has_mag) put3(*mag, n, [&](std::size_t i) { return r.samples[i].mag_sensor_uT; });
     if (has_pos) put3(*pos, n, [&](std::size_t i) { return r.truth_pos_m[i]; });
     if (has_quat) {
       buf.resize(4 * n);

@@ -162,7 +162,6 @@ struct Chunk {
   std::size_t capacity = 0;
   std::size_t rows = 0;  // written so far
   ImuSampled* samples = nullptr;
-  Vec3d* mag = nullptr;
   Quatd* truth_q = nullptr;
   Vec3d* truth_pos = nullptr;
   std::uint8_t* movement = nullptr;
@@ -461,7 +460,7 @@ void parse_rows(const Plan& plan, const char* p, const char* end, Chunk& out) {
     smp.gyr_sensor_radps = {vals[idx(CsvField::GyrX)], vals[idx(CsvField::GyrY)], vals[idx(CsvField::GyrZ)]};
     if (temperature) smp.temperature_c = vals[idx(CsvField::Temperature)];
     if (plan.has_mag)
-      out.mag[row] = {vals[idx(CsvField::MagX)], vals[idx(CsvField::MagY)], vals[idx(CsvField::MagZ)]};
+      smp.mag_sensor_uT = {vals[idx(CsvField::MagX)], vals[idx(CsvField::MagY)], vals[idx(CsvField::MagZ)]};
     if (plan.has_truth_q)
       out.truth_q[row] = Quatd{vals[idx(CsvField::TrueQw)], vals[idx(CsvField::TrueQx)],
                                vals[idx(CsvField::TrueQy)], vals[idx(CsvField::TrueQz)]};
@@ -903,14 +902,12 @@ Recording parse_text(std::string_view text, const std::string& file, const CsvRe
     advise_huge(rec.samples);
     run_pieces([&](std::size_t k) { prefault(rec.samples, chunks[k].first, chunks[k].capacity); });
     rec.samples.resize(total);
-    if (plan.has_mag) size_for_rows(rec.mag_sensor_uT, total);
     if (plan.has_truth_q) size_for_rows(rec.truth_q_earth_sensor, total);
     if (plan.has_truth_pos) size_for_rows(rec.truth_pos_m, total);
     if (plan.has_movement) size_for_rows(rec.movement, total);
     for (auto& e : rec.extra) size_for_rows(e.values, total);
     for (auto& c : chunks) {
       c.samples = rec.samples.data() + c.first;
-      if (plan.has_mag) c.mag = rec.mag_sensor_uT.data() + c.first;
       if (plan.has_truth_q) c.truth_q = rec.truth_q_earth_sensor.data() + c.first;
       if (plan.has_truth_pos) c.truth_pos = rec.truth_pos_m.data() + c.first;
       if (plan.has_movement) c.movement = rec.movement.data() + c.first;
@@ -950,7 +947,6 @@ Recording parse_text(std::string_view text, const std::string& file, const CsvRe
   };
   for (const Chunk& c : chunks) {
     compact(rec.samples, c);
-    compact(rec.mag_sensor_uT, c);
     compact(rec.truth_q_earth_sensor, c);
     compact(rec.truth_pos_m, c);
     compact(rec.movement, c);
@@ -959,7 +955,6 @@ Recording parse_text(std::string_view text, const std::string& file, const CsvRe
     dropped = dropped || c.dropped_partial;
   }
   rec.samples.resize(rows);
-  if (plan.has_mag) rec.mag_sensor_uT.resize(rows);
   if (plan.has_truth_q) rec.truth_q_earth_sensor.resize(rows);
   if (plan.has_truth_pos) rec.truth_pos_m.resize(rows);
   if (plan.has_movement) rec.movement.resize(rows);
@@ -967,6 +962,7 @@ Recording parse_text(std::string_view text, const std::string& file, const CsvRe
   rec.has_sequence = plan.present[idx(CsvField::Sequence)];
   rec.has_device_time = plan.present[idx(CsvField::DeviceTime)];
   rec.has_temperature = plan.present[idx(CsvField::Temperature)];
+  rec.has_mag = plan.has_mag;
   if (!plan.present[idx(CsvField::Time)]) {
     const double rate = *options.rate_hz;
     for (std::size_t i = 0; i < rec.samples.size(); ++i)

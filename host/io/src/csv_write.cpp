@@ -201,7 +201,6 @@ CsvRowColumns columns_of(const Recording& r, const std::string& path) {
     if (size != 0 && size != n)
       throw std::invalid_argument(fmt::format("{}: {} has {} entries for {} samples", path, what, size, n));
   };
-  check_size(r.mag_sensor_uT.size(), "mag_sensor_uT");
   check_size(r.truth_q_earth_sensor.size(), "truth_q_earth_sensor");
   check_size(r.truth_pos_m.size(), "truth_pos_m");
   check_size(r.movement.size(), "movement");
@@ -209,7 +208,7 @@ CsvRowColumns columns_of(const Recording& r, const std::string& path) {
   l.sequence = r.has_sequence;
   l.device_time = r.has_device_time;
   l.temperature = r.has_temperature;
-  l.mag = !r.mag_sensor_uT.empty();
+  l.mag = r.has_mag;
   l.truth_q = !r.truth_q_earth_sensor.empty();
   l.truth_pos = !r.truth_pos_m.empty();
   l.movement = !r.movement.empty();
@@ -288,7 +287,7 @@ void CsvRecordingWriter::append(const Recording& r) {
     if (l.mag) {
       for (int k = 0; k < 3; ++k) {
         buffer_ += ',';
-        append_number(buffer_, r.mag_sensor_uT[i][k]);
+        append_number(buffer_, r.samples[i].mag_sensor_uT[k]);
       }
     }
     append_truth(buffer_, l.truth_q ? &r.truth_q_earth_sensor[i] : nullptr,

@@ -290,8 +290,8 @@ std::optional<TextSample> parse_with(const TextFormat& f, std::string_view line)
   }
   if (v[at(TextField::MagX)] && v[at(TextField::MagY)] && v[at(TextField::MagZ)]) {
     for (std::size_t k = 0; k < 3; ++k)
-      out.mag_uT[static_cast<int>(k)] = f.mag.to_si(*v[at(TextField::MagX) + k]);
-    out.has_mag = true;
+      s.mag_sensor_uT[static_cast<int>(k)] = f.mag.to_si(*v[at(TextField::MagX) + k]);
+    if (!s.mag_sensor_uT.allFinite()) s.mag_sensor_uT.setConstant(std::numeric_limits<double>::quiet_NaN());
   }
   return out;
 }
@@ -344,13 +344,14 @@ Recording read_text_lines(std::string_view text, const std::string& file, const 
                      "sample rate must be a positive number");
   rec.has_temperature =
       std::all_of(got.begin(), got.end(), [](const TextSample& s) { return s.has_temperature; });
-  const bool mag = std::all_of(got.begin(), got.end(), [](const TextSample& s) { return s.has_mag; });
+  // A file's lines all carry the magnetometer or it has none: a reading on some lines only is dropped.
+  rec.has_mag = std::all_of(got.begin(), got.end(), [](const TextSample& s) { return s.sample.has_mag(); });
   rec.samples.reserve(got.size());
   for (std::size_t i = 0; i < got.size(); ++i) {
     ImuSampled s = got[i].sample;
     if (!times) s.time_s = static_cast<double>(i) / *rate_hz;
+    if (!rec.has_mag) s.mag_sensor_uT = Vec3d::Constant(std::numeric_limits<double>::quiet_NaN());
     rec.samples.push_back(s);
-    if (mag) rec.mag_sensor_uT.push_back(got[i].mag_uT);
   }
   // The ranges the formats agree on (a file has one format).
   const auto agreed = [&parser](auto range) {

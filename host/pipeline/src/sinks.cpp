@@ -196,6 +196,7 @@ RecordingSink::RecordingSink(const Source& source, std::string name, bool truth_
   rec_.has_sequence = source.has_sequence();
   rec_.has_device_time = source.has_device_time();
   rec_.has_temperature = source.has_temperature();
+  rec_.has_mag = source.has_mag();
   for (auto& n : source.extra_columns()) rec_.extra.push_back({std::move(n), {}});
 }
 

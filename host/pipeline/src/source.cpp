@@ -67,6 +67,7 @@ LogFileSource::LogFileSource(const std::string& path, const CsvReadOptions& csv_
   has_sequence_ = chunk_.has_sequence;
   has_device_time_ = chunk_.has_device_time;
   has_temperature_ = chunk_.has_temperature;
+  has_mag_ = chunk_.has_mag;
   has_truth_ = chunk_.has_truth();
   has_truth_pos_ = !chunk_.truth_pos_m.empty();
 }

@@ -347,9 +347,10 @@ Recording Collector::build(const std::string& path, std::string_view format, std
   std::string mag_topic, temp_topic, ignored;
   if (const TopicData* mag = companion(topics_, kMagType, imu_topic + "/mag", &mag_topic)) {
     const auto idx = join(stamps, mag->vec, false);
-    rec.mag_sensor_uT.resize(stamps.size(), Vec3d::Constant(kNaN));
+    rec.has_mag = true;
     for (std::size_t i = 0; i < idx.size(); ++i)
-      if (idx[i] != std::string::npos) rec.mag_sensor_uT[i] = mag->vec[idx[i]].value / kTeslaPerMicrotesla;
+      if (idx[i] != std::string::npos)
+        rec.samples[i].mag_sensor_uT = mag->vec[idx[i]].value / kTeslaPerMicrotesla;
     read += mag->count;
     rec.meta.set("bag_mag_topic", mag_topic);
   }
@@ -528,7 +529,7 @@ struct McapRecordingWriter::Impl {
     has_device_time = r.has_device_time;
     has_temperature = r.has_temperature;
     has_movement = !r.movement.empty();
-    has_mag = !r.mag_sensor_uT.empty();
+    has_mag = r.has_mag;
     has_truth = r.has_truth();
     has_pos = !r.truth_pos_m.empty();
     for (const auto& e : r.extra) extra.push_back(e.name);
@@ -545,8 +546,8 @@ struct McapRecordingWriter::Impl {
   void check_same(const Recording& r) const {
     bool same = r.has_sequence == has_sequence && r.has_device_time == has_device_time &&
                 r.has_temperature == has_temperature && r.movement.empty() != has_movement &&
-                r.mag_sensor_uT.empty() != has_mag && r.has_truth() == has_truth &&
-                r.truth_pos_m.empty() != has_pos && r.extra.size() == extra.size();
+                r.has_mag == has_mag && r.has_truth() == has_truth && r.truth_pos_m.empty() != has_pos &&
+                r.extra.size() == extra.size();
     for (std::size_t i = 0; same && i < extra.size(); ++i) same = r.extra[i].name == extra[i];
     if (!same) throw std::invalid_argument("MCAP writer: a chunk with other columns than the first");
   }
@@ -582,10 +583,10 @@ void McapRecordingWriter::append(const Recording& chunk) {
       put_cov(w, 0.0);
       m.writer.message(m.imu, log_time, w.bytes());
     }
-    if (m.has_mag) {
+    if (m.has_mag && s.has_mag()) {  // a magnetometer slower than the IMU: a message per reading
       cdr::Writer w;
       put_header(w, stamp, frame);
-      put_vec(w, chunk.mag_sensor_uT[i] * kTeslaPerMicrotesla);
+      put_vec(w, s.mag_sensor_uT * kTeslaPerMicrotesla);
       put_cov(w, 0.0);
       m.writer.message(m.mag, log_time, w.bytes());
     }

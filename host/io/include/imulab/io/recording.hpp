@@ -43,7 +43,7 @@ struct Recording {
   bool has_sequence = false;                // samples[i].sequence is meaningful
   bool has_device_time = false;             // samples[i].device_time_us is meaningful
   bool has_temperature = false;             // samples[i].temperature_c is meaningful
-  std::vector<Vec3d> mag_sensor_uT;         // µT, sensor frame; empty when absent
+  bool has_mag = false;                     // samples[i].mag_sensor_uT is meaningful (NaN: no reading)
   std::vector<Quatd> truth_q_earth_sensor;  // reference orientation (ENU); NaN where it dropped out
   std::vector<Vec3d> truth_pos_m;           // reference position, m; NaN where it dropped out
   std::vector<std::uint8_t> movement;       // 1 where the sample is in an evaluated movement phase

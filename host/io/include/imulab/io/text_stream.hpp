@@ -76,11 +76,9 @@ std::vector<TextFormat> live_text_formats(std::string_view dialect, const TextOv
 
 // One line's sample: time_s from the line's time field if it has one (else NaN: the caller stamps it).
 struct TextSample {
-  ImuSampled sample;
-  Vec3d mag_uT = Vec3d::Zero();
+  ImuSampled sample;  // its mag_sensor_uT is NaN when the line has no magnetometer fields
   bool has_time = false;
   bool has_temperature = false;
-  bool has_mag = false;
 };
 
 class TextLineParser {

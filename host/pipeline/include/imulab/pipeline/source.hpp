@@ -150,6 +150,8 @@ class Source {
   virtual bool has_sequence() const { return true; }
   virtual bool has_device_time() const { return true; }
   virtual bool has_temperature() const { return true; }
+  // Its samples can carry magnetometer readings (ImuSample::mag_sensor_uT; NaN on samples without one).
+  virtual bool has_mag() const { return false; }
   // Its playback controls, nullptr for a live source (a board, the simulator). Valid while the source is.
   virtual PlaybackControl* playback() { return nullptr; }
   // Its raw console, nullptr for a source without a device link. Valid while the source is.
@@ -212,6 +214,7 @@ class RecordingSource final : public Source {
   bool has_sequence() const override { return rec_->has_sequence; }
   bool has_device_time() const override { return rec_->has_device_time; }
   bool has_temperature() const override { return rec_->has_temperature; }
+  bool has_mag() const override { return rec_->has_mag; }
   const Recording& recording() const { return *rec_; }
 
  private:
@@ -237,6 +240,7 @@ class LogFileSource final : public Source {
   bool has_sequence() const override { return has_sequence_; }
   bool has_device_time() const override { return has_device_time_; }
   bool has_temperature() const override { return has_temperature_; }
+  bool has_mag() const override { return has_mag_; }
   bool has_truth() const { return has_truth_; }
   bool has_truth_pos() const { return has_truth_pos_; }
 
@@ -246,8 +250,8 @@ class LogFileSource final : public Source {
   Metadata meta_;
   std::optional<double> rate_;
   std::vector<std::string> extra_names_;
-  bool has_sequence_ = false, has_device_time_ = false, has_temperature_ = false, has_truth_ = false,
-       has_truth_pos_ = false;
+  bool has_sequence_ = false, has_device_time_ = false, has_temperature_ = false, has_mag_ = false,
+       has_truth_ = false, has_truth_pos_ = false;
   std::unique_ptr<LogChunkReader> reader_;
   Recording chunk_;
   std::size_t next_ = 0;
