@@ -142,6 +142,7 @@ int run(const RecordArgs& a) {
   const host::TextLineParser lines(options.text);
   layout.columns.device_time = binary || lines.always_has(host::TextField::Time);
   layout.columns.temperature = binary || lines.always_has(host::TextField::Temp);
+  layout.columns.mag = src.has_mag() || (!binary && lines.always_has(host::TextField::MagX));
   layout.live_meta.emplace_back("recording_status", 40);
   for (const auto& [k, v] : src.counter_entries())
     layout.live_meta.emplace_back(k, k == "link_gaps"                       ? 440

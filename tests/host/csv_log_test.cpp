@@ -928,6 +928,32 @@ TEST(CsvLogWriter, RowsReachTheFileWithinTheFlushIntervalWithoutClose) {
   EXPECT_THROW(CsvLogWriter(dir.file("x.csv"), {}, layout).append(sample(0), {}), std::invalid_argument);
 }
 
+// A 9-D board's live log: its magnetometer runs at a fifth of the IMU's rate (the AK8963's 100 Hz
+// beside 500 Hz), so four rows of five have no reading; they come back without one, not as zeros.
+TEST(CsvLogWriter, ALiveLogKeepsAMagnetometerSlowerThanTheImu) {
+  TempDir dir;
+  const std::string path = dir.file("live9.csv");
+  CsvLogWriter::Layout layout;
+  layout.columns.mag = true;
+  {
+    CsvLogWriter w(path, {}, layout);
+    for (std::size_t i = 0; i < 10; ++i) {
+      ImuSampled s;
+      s.time_s = static_cast<double>(i) * 2e-3;
+      s.acc_sensor_mps2 = {0.0, 0.0, kG};
+      s.temperature_c = 25.0;
+      if (i % 5 == 0) s.mag_sensor_uT = {21.5, -3.25, -44.0 - static_cast<double>(i)};
+      w.append(s);
+    }
+  }
+  const Recording r = read_csv(path);
+  ASSERT_EQ(r.size(), 10U);
+  ASSERT_TRUE(r.has_mag);
+  for (std::size_t i = 0; i < 10; ++i) EXPECT_EQ(r.samples[i].has_mag(), i % 5 == 0) << i;
+  EXPECT_EQ(r.samples[5].mag_sensor_uT, imulab::Vec3<double>(21.5, -3.25, -49.0));
+  EXPECT_TRUE(r.samples[3].mag_sensor_uT.array().isNaN().all());
+}
+
 // A live log's time is written to the µs a device's clock counts in: a time stamp a multiplication
 // left a bit off its µs (i · 0.001 gives 69.10000000000001 for i = 69100) is written as that µs and
 // reads back as the double nearest to it; negative and whole seconds too.
