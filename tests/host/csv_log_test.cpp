@@ -380,6 +380,19 @@ TEST(CsvNumber, FastParserMatchesFromCharsBitForBit) {
     const auto r = std::to_chars(buf, buf + sizeof buf, d);
     texts.emplace_back(buf, r.ptr);
   }
+  // Decimals exactly halfway between two doubles, where rounding must go to the even one (IEEE 754
+  // roundTiesToEven): an odd 54-bit integer x is halfway at every scale, written as x / 2^e (e <= 4:
+  // e exact decimal places) or x * 10^j, all within 19 significant digits.
+  for (int i = 0; i < 30000; ++i) {
+    const std::uint64_t x = (rng() >> 10U) | (std::uint64_t{1} << 53U) | 1U;
+    const auto e = static_cast<unsigned>(rng() % 5);
+    std::string s = std::to_string(x >> e);
+    if (e > 0) {
+      const std::uint64_t frac = (x & ((std::uint64_t{1} << e) - 1U)) * 10000U >> e;  // e digits of 4
+      s += "." + std::to_string(10000U + frac).substr(1, e);
+    }
+    texts.push_back(i % 2 == 0 ? s : std::to_string(x) + "e" + std::to_string(rng() % 4));
+  }
   std::size_t mismatches = 0;
   for (const auto& t : texts) {
     double a = -1.0, b = -1.0;
@@ -800,6 +813,29 @@ TEST(CsvLog, TimeGoingBackwardsIsRecordedNotRefused) {
   const Recording r = read_text(text);
   EXPECT_EQ(r.size(), 3U);
   EXPECT_EQ(r.meta.get("csv_time_backwards"), "1");
+}
+
+TEST(CsvLog, TimeGoingBackwardsIsCountedAcrossThePiecesSeams) {
+  // Every third row steps back in time, comment and blank lines here and there: wherever the threads
+  // cut the text, each step is counted once (the count is over consecutive rows of the file).
+  std::string text = kRawHeader;
+  std::vector<double> t;
+  for (int i = 0; i < 3000; ++i) {
+    t.push_back(i * 0.001 - (i % 3 == 0 ? 0.0025 : 0.0));
+    char buf[32];
+    const auto end = std::to_chars(buf, buf + sizeof buf, t.back()).ptr;  // reads back as t exactly
+    text += std::string(buf, end) + "," + std::to_string(i) + ",0,1,2,3,4,5,6,20\n";
+    if (i % 97 == 0) text += "# a remark\n\n";
+  }
+  std::size_t expected = 0;
+  for (std::size_t i = 1; i < t.size(); ++i) expected += t[i] < t[i - 1];
+  ASSERT_EQ(expected, 999U);
+  for (unsigned threads : {1U, 2U, 3U, 4U, 7U, 16U}) {
+    SCOPED_TRACE(threads);
+    CsvReadOptions o;
+    o.threads = threads;
+    EXPECT_EQ(read_text(text, o).meta.get("csv_time_backwards"), std::to_string(expected));
+  }
 }
 
 TEST(CsvLog, MetadataLinesAndSpacesAroundNumbers) {

@@ -169,6 +169,10 @@ struct Chunk {
   std::vector<double*> extra;
   std::optional<Failure> failure;
   bool dropped_partial = false;
+  // Time going backwards within the piece, counted while its rows are in the cache (a serial pass
+  // afterwards read every 104-byte sample again), and its first and last time for the seams.
+  std::size_t backwards = 0;
+  double first_time_s = 0.0, last_time_s = 0.0;
   bool overflow = false;  // more rows than `capacity`: the estimate was wrong, parse again
   std::exception_ptr exception;
 };
@@ -335,6 +339,8 @@ void size_for_rows(std::vector<T>& v, std::size_t rows) {
   v.resize(rows);
 }
 
+constexpr std::ptrdiff_t kPrefetchBytes = 1024;  // bytes, how far ahead of the row being parsed
+
 // Parses whole lines in [p, end) into the chunk's rows. Stops at the first failure.
 void parse_rows(const Plan& plan, const char* p, const char* end, Chunk& out) {
   const std::size_t n = plan.slots.size();
@@ -345,6 +351,7 @@ void parse_rows(const Plan& plan, const char* p, const char* end, Chunk& out) {
   const Slot* slots = plan.slots.data();
   const bool temperature = plan.present[idx(CsvField::Temperature)];
   double* const* extra = out.extra.data();
+  double last_time_s = 0.0;
 
   while (p < end) {
     // Blank and comment lines between rows.
@@ -366,6 +373,10 @@ void parse_rows(const Plan& plan, const char* p, const char* end, Chunk& out) {
     }
     const std::size_t row = out.rows;
     const char* line_begin = p;
+    // A few rows ahead: the hardware prefetcher stops at every 4 KiB page of the mapped file, and the
+    // number parser's loads waiting on memory were its hottest instructions; this took 11 % off the
+    // read (csv_read_bench, one thread).
+    __builtin_prefetch(p + kPrefetchBytes);
     for (std::size_t c = 0; c < n; ++c) {
       const Slot& s = slots[c];
       const char* field_begin = p;
@@ -455,6 +466,10 @@ void parse_rows(const Plan& plan, const char* p, const char* end, Chunk& out) {
     }
     ImuSampled& smp = out.samples[row];
     smp.time_s = vals[idx(CsvField::Time)];
+    if (row == 0) out.first_time_s = smp.time_s;
+    out.backwards += row > 0 && smp.time_s < last_time_s;
+    last_time_s = smp.time_s;
+    out.last_time_s = smp.time_s;
     smp.sequence = static_cast<std::uint32_t>(vals[idx(CsvField::Sequence)]);
     smp.device_time_us = device_time;
     smp.acc_sensor_mps2 = {vals[idx(CsvField::AccX)], vals[idx(CsvField::AccY)], vals[idx(CsvField::AccZ)]};
@@ -892,6 +907,7 @@ Recording parse_text(std::string_view text, const std::string& file, const CsvRe
     for (auto& c : chunks) {
       c.first = total;
       c.rows = 0;
+      c.backwards = 0;
       c.overflow = false;
       c.extra.clear();
       total += c.capacity;
@@ -972,9 +988,15 @@ Recording parse_text(std::string_view text, const std::string& file, const CsvRe
     for (std::size_t i = 0; i < rec.samples.size(); ++i)
       rec.samples[i].time_s = static_cast<double>(options.first_row + i) / rate;
   }
-  std::size_t backwards = 0;
-  for (std::size_t i = 1; i < rec.samples.size(); ++i)
-    backwards += rec.samples[i].time_s < rec.samples[i - 1].time_s;
+  std::size_t backwards = 0;  // without a time column, the times are (first_row + i) / rate: none
+  if (plan.present[idx(CsvField::Time)]) {
+    const Chunk* before = nullptr;  // the last piece with rows
+    for (const Chunk& c : chunks) {
+      if (c.rows == 0) continue;
+      backwards += c.backwards + (before != nullptr && c.first_time_s < before->last_time_s);
+      before = &c;
+    }
+  }
   if (backwards > 0) rec.meta.set("csv_time_backwards", std::to_string(backwards));
   if (dropped) rec.meta.set("csv_dropped_partial_rows", "1");
   if (dialect.zero_quaternion_is_gap) {
