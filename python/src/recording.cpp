@@ -35,31 +35,41 @@ namespace {
 // Arrays of at least this many values are filled on several threads.
 constexpr std::size_t kParallelValues = std::size_t{1} << 18U;
 
-// An N×cols array (cols 0: N) filled by f(i, k). A large one is filled on every core, without the GIL
-// (f reads only C++ data): the kernel zeroes a fresh array's pages as they are first written, which
-// then runs in parallel, as the CSV reader's own fault-in of its samples does.
+// Runs fill(begin, end) over rows [0, n) of `values_per_row` values each: a large job on every core,
+// without the GIL (fill reads only C++ data): the kernel zeroes a fresh array's pages as they are first
+// written, which then runs in parallel, as the CSV reader's own fault-in of its samples does.
+template <typename F>
+void fill_rows(std::size_t n, std::size_t values_per_row, F&& fill) {
+  const std::size_t threads = n * values_per_row < kParallelValues
+                                  ? 1
+                                  : std::clamp<std::size_t>(std::thread::hardware_concurrency(), 1, 8);
+  if (threads == 1) {
+    fill(std::size_t{0}, n);
+    return;
+  }
+  const py::gil_scoped_release unlocked;
+  std::vector<std::thread> pool;
+  for (std::size_t k = 1; k < threads; ++k) pool.emplace_back(fill, n * k / threads, n * (k + 1) / threads);
+  fill(std::size_t{0}, n / threads);
+  for (auto& t : pool) t.join();
+}
+
+template <typename T>
+py::array_t<T> new_array(std::size_t n, std::size_t cols) {
+  return cols == 0 ? py::array_t<T>(static_cast<py::ssize_t>(n))
+                   : py::array_t<T>({static_cast<py::ssize_t>(n), static_cast<py::ssize_t>(cols)});
+}
+
+// An N×cols array (cols 0: N) filled by f(i, k).
 template <typename T, typename F>
 py::array_t<T> make_array(std::size_t n, std::size_t cols, F&& f) {
-  py::array_t<T> a = cols == 0
-                         ? py::array_t<T>(static_cast<py::ssize_t>(n))
-                         : py::array_t<T>({static_cast<py::ssize_t>(n), static_cast<py::ssize_t>(cols)});
+  py::array_t<T> a = new_array<T>(n, cols);
   T* p = a.mutable_data();
   const std::size_t c = std::max<std::size_t>(cols, 1);
-  const auto fill = [&](std::size_t begin, std::size_t end) {
+  fill_rows(n, c, [&](std::size_t begin, std::size_t end) {
     for (std::size_t i = begin; i < end; ++i)
       for (std::size_t k = 0; k < c; ++k) p[i * c + k] = f(i, k);
-  };
-  const std::size_t threads =
-      n * c < kParallelValues ? 1 : std::clamp<std::size_t>(std::thread::hardware_concurrency(), 1, 8);
-  if (threads == 1) {
-    fill(0, n);
-  } else {
-    const py::gil_scoped_release unlocked;
-    std::vector<std::thread> pool;
-    for (std::size_t k = 1; k < threads; ++k) pool.emplace_back(fill, n * k / threads, n * (k + 1) / threads);
-    fill(0, n / threads);
-    for (auto& t : pool) t.join();
-  }
+  });
   return a;
 }
 
@@ -284,18 +294,42 @@ py::dict to_dict(const host::Recording& rec) {
   const std::size_t n = rec.size();
   const auto& s = rec.samples;
   py::dict d;
-  d["t"] = make_array<double>(n, 0, [&](std::size_t i, std::size_t) { return s[i].time_s; });
-  d["gyr"] =
-      make_array<double>(n, 3, [&](std::size_t i, std::size_t k) { return s[i].gyr_sensor_radps[int(k)]; });
-  d["acc"] =
-      make_array<double>(n, 3, [&](std::size_t i, std::size_t k) { return s[i].acc_sensor_mps2[int(k)]; });
-  if (rec.has_temperature)
-    d["temp_c"] = make_array<double>(n, 0, [&](std::size_t i, std::size_t) { return s[i].temperature_c; });
-  if (rec.has_sequence)
-    d["seq"] = make_array<std::uint32_t>(n, 0, [&](std::size_t i, std::size_t) { return s[i].sequence; });
-  if (rec.has_device_time)
-    d["device_time_us"] =
-        make_array<std::uint64_t>(n, 0, [&](std::size_t i, std::size_t) { return s[i].device_time_us; });
+  // The samples' own fields in one pass: a pass per array read every whole sample (104 bytes) again
+  // for each of its 8 to 24.
+  auto t = new_array<double>(n, 0);
+  auto gyr = new_array<double>(n, 3);
+  auto acc = new_array<double>(n, 3);
+  std::optional<py::array_t<double>> temp;
+  std::optional<py::array_t<std::uint32_t>> seq;
+  std::optional<py::array_t<std::uint64_t>> device_time;
+  if (rec.has_temperature) temp = new_array<double>(n, 0);
+  if (rec.has_sequence) seq = new_array<std::uint32_t>(n, 0);
+  if (rec.has_device_time) device_time = new_array<std::uint64_t>(n, 0);
+  double* const tp = t.mutable_data();
+  double* const gp = gyr.mutable_data();
+  double* const ap = acc.mutable_data();
+  double* const temp_p = temp ? temp->mutable_data() : nullptr;
+  std::uint32_t* const seq_p = seq ? seq->mutable_data() : nullptr;
+  std::uint64_t* const dev_p = device_time ? device_time->mutable_data() : nullptr;
+  fill_rows(n, 10, [&](std::size_t begin, std::size_t end) {
+    for (std::size_t i = begin; i < end; ++i) {
+      const ImuSampled& v = s[i];
+      tp[i] = v.time_s;
+      for (int k = 0; k < 3; ++k) {
+        gp[3 * i + std::size_t(k)] = v.gyr_sensor_radps[k];
+        ap[3 * i + std::size_t(k)] = v.acc_sensor_mps2[k];
+      }
+      if (temp_p != nullptr) temp_p[i] = v.temperature_c;
+      if (seq_p != nullptr) seq_p[i] = v.sequence;
+      if (dev_p != nullptr) dev_p[i] = v.device_time_us;
+    }
+  });
+  d["t"] = t;
+  d["gyr"] = gyr;
+  d["acc"] = acc;
+  if (temp) d["temp_c"] = *temp;
+  if (seq) d["seq"] = *seq;
+  if (device_time) d["device_time_us"] = *device_time;
   if (!rec.mag_sensor_uT.empty())
     d["mag"] =
         make_array<double>(n, 3, [&](std::size_t i, std::size_t k) { return rec.mag_sensor_uT[i][int(k)]; });
