@@ -4,6 +4,8 @@
 // before it was touched.
 #include <gtest/gtest.h>
 
+#include <array>
+#include <bit>
 #include <cstdint>
 #include <random>
 #include <set>
@@ -107,7 +109,7 @@ TEST(Protocol, EveryMessageRoundTrips) {
   sent.push_back(o);
   Message st;
   st.header = {MsgType::Status, wire::kVersion, 4, 6};
-  st.status = {kStatusI2cError | kStatusTxOverflow, 7, 8, 0xA0B0C0D0U};
+  st.status = {kStatusI2cError | kStatusTxOverflow, 7, 8, 0xA0B0C0D0U, 0};
   sent.push_back(st);
   Message ack;
   ack.header = {MsgType::Ack, wire::kVersion, 5, 7};
@@ -288,7 +290,8 @@ TEST(Protocol, WrongVersionUnknownTypeAndWrongLengthAreDroppedWithTheirReason) {
     return out;
   };
   std::vector<std::uint8_t> bytes{0};
-  for (const auto& f : {frame(0x22, 14), frame(0x1E, 14), frame(0x12, 13), frame(0x12, 14), frame(0x12, 2)})
+  // Version 3 (none yet), type 0xE (none), raw samples of 13 and 2 bytes, one good raw sample.
+  for (const auto& f : {frame(0x32, 14), frame(0x1E, 14), frame(0x12, 13), frame(0x12, 14), frame(0x12, 2)})
     bytes.insert(bytes.end(), f.begin(), f.end());
   bytes.insert(bytes.end(), {0x02, 0x33, 0x00});  // a frame of one byte
   Decoder d;
@@ -314,6 +317,134 @@ TEST(Protocol, ArbitraryBytesNeverYieldAFrameWithABadLength) {
   // and length as well; with ~780 chunks here, essentially none gets through.
   EXPECT_LE(frames, 1U);
   EXPECT_EQ(d.counters().bytes, 200000U);
+}
+
+// Frames of firmware 0.6.0 (protocol version 1), byte for byte as its encoder sent them: a device info
+// (±4 g, ±500 °/s, DLPF 3, SMPLRT_DIV 4, 200 Hz, streaming, "arduino-uno"), a raw sample (words 4096
+// −8192 16384, −521, 131 −262 0) and a status (I²C flag; 5, 6, 7).
+const std::vector<std::uint8_t> kV1Info{0x03, 0x11, 0x03, 0x03, 0xE8, 0x03, 0x01, 0x01, 0x02,
+                                        0x06, 0x09, 0x68, 0x01, 0x01, 0x03, 0x04, 0x40, 0x0D,
+                                        0x03, 0x01, 0x0F, 0x01, 0x61, 0x72, 0x64, 0x75, 0x69,
+                                        0x6E, 0x6F, 0x2D, 0x75, 0x6E, 0x6F, 0x1B, 0x51, 0x00};
+const std::vector<std::uint8_t> kV1Raw{0x03, 0x12, 0x07, 0x03, 0xD0, 0x07, 0x01, 0x02, 0x10,
+                                       0x02, 0xE0, 0x02, 0x40, 0x03, 0xFD, 0xF7, 0x04, 0x83,
+                                       0xFE, 0xFA, 0x01, 0x03, 0x0E, 0x43, 0x00};
+const std::vector<std::uint8_t> kV1Status{0x03, 0x14, 0x02, 0x03, 0xB8, 0x0B, 0x01, 0x03,
+                                          0x02, 0x05, 0x01, 0x01, 0x02, 0x06, 0x01, 0x01,
+                                          0x02, 0x07, 0x01, 0x01, 0x03, 0x6A, 0x1E, 0x00};
+
+TEST(ProtocolVersions, Firmware060FramesStillDecodeWithoutAMagnetometer) {
+  std::vector<std::uint8_t> bytes{0};
+  for (const auto* f : {&kV1Info, &kV1Raw, &kV1Status}) bytes.insert(bytes.end(), f->begin(), f->end());
+  Decoder d;
+  const auto got = decode_all(bytes, d);
+  ASSERT_EQ(got.size(), 3U);
+  EXPECT_EQ(d.counters().resyncs, 0U);
+  for (const Message& m : got) EXPECT_EQ(m.header.version, 1);
+  const DeviceInfo& i = got[0].info;
+  EXPECT_EQ(got[0].header.type, MsgType::DeviceInfo);
+  EXPECT_EQ(i.firmware, (std::array<std::uint8_t, 3>{0, 6, 0}));
+  EXPECT_EQ(i.accel_range, mpu6050::AccelRange::G4);
+  EXPECT_EQ(i.gyro_range, mpu6050::GyroRange::Dps500);
+  EXPECT_EQ(i.rate_mhz, 200000U);
+  EXPECT_EQ(i.flags, kInfoStreaming);
+  EXPECT_EQ(std::string_view(i.board.data(), i.board_len), "arduino-uno");
+  EXPECT_EQ(i.magnetometer, wire::kMagNone);
+  EXPECT_EQ(i.mag_rate_mhz, 0U);
+  const auto w = got[1].raw.words();
+  EXPECT_EQ(got[1].header.sequence, 7);
+  EXPECT_EQ(w.acc[1], -8192);
+  EXPECT_EQ(w.temp, -521);
+  EXPECT_EQ(w.gyr[1], -262);
+  EXPECT_EQ(got[2].status.i2c_errors, 5U);
+  EXPECT_EQ(got[2].status.tx_dropped, 7U);
+  EXPECT_EQ(got[2].status.mag_overflows, 0U);
+  // The encoder writes version 1's layouts when asked, so the same bytes come back out.
+  for (std::size_t k = 0; k < 3; ++k) {
+    FrameBuffer f{};
+    const std::size_t n = encode(got[k], f);
+    const auto& want = k == 0 ? kV1Info : k == 1 ? kV1Raw : kV1Status;
+    EXPECT_EQ(std::vector<std::uint8_t>(f.begin(), f.begin() + std::ptrdiff_t(n)), want) << k;
+  }
+}
+
+TEST(ProtocolVersions, Version2CarriesTheMagnetometer) {
+  Message info;
+  info.header = {MsgType::DeviceInfo, wire::kVersion, 2, 10};
+  info.info.magnetometer = wire::kMagAk8963;
+  info.info.mag_rate_mhz = 100000;
+  constexpr std::string_view name = "imulab-mpu9250-uno-24ch";  // 23 of the 24 bytes a name may take
+  for (std::size_t k = 0; k < name.size(); ++k) info.info.board[k] = name[k];
+  info.info.board_len = std::uint8_t(name.size());
+  Message mag;
+  mag.header = {MsgType::Magnetometer, wire::kVersion, 65535, 0xFFFFFFFFU};
+  mag.mag = {40000, {-32768, 32767, -1}, 0.15F};
+  Message st;
+  st.header = {MsgType::Status, wire::kVersion, 1, 20};
+  st.status = {0, 1, 2, 3, 0xDEADBEEFU};
+  std::vector<std::uint8_t> bytes{0};
+  std::vector<std::size_t> sizes;
+  for (const Message* m : {&info, &mag, &st}) {
+    FrameBuffer f{};
+    const std::size_t n = encode(*m, f);
+    sizes.push_back(n);
+    bytes.insert(bytes.end(), f.begin(), f.begin() + std::ptrdiff_t(n));
+  }
+  EXPECT_EQ(sizes[1], kMagnetometerFrameBytes);  // 7 + 12 + 2, the COBS byte, the delimiter
+  Decoder d;
+  const auto got = decode_all(bytes, d);
+  ASSERT_EQ(got.size(), 3U);
+  EXPECT_EQ(got[0].header.version, 2);
+  EXPECT_EQ(got[0].info.magnetometer, wire::kMagAk8963);
+  EXPECT_EQ(got[0].info.mag_rate_mhz, 100000U);
+  EXPECT_EQ(std::string_view(got[0].info.board.data(), got[0].info.board_len), name);
+  EXPECT_STREQ(magnetometer_name(got[0].info.magnetometer), "AK8963");
+  EXPECT_EQ(got[1].header.type, MsgType::Magnetometer);
+  EXPECT_EQ(got[1].header.sequence, 65535);
+  EXPECT_EQ(got[1].mag.sample_sequence, 40000);
+  EXPECT_EQ(got[1].mag.counts, (std::array<std::int16_t, 3>{-32768, 32767, -1}));
+  EXPECT_EQ(got[1].mag.uT_per_count, 0.15F);
+  EXPECT_NEAR(got[1].mag.field_uT().x(), -32768 * 0.15, 1e-3);
+  EXPECT_EQ(got[2].status.mag_overflows, 0xDEADBEEFU);
+  EXPECT_EQ(d.counters().samples, 0U);  // magnetometer frames are not raw samples
+}
+
+TEST(ProtocolVersions, MagnetometerFramesOfVersion1OrDamagedAreDroppedAndTheNextDecodes) {
+  auto frame = [](std::uint8_t version, std::uint8_t type, std::vector<std::uint8_t> body) {
+    FrameBuffer f{};
+    const std::size_t n = wire::encode_frame(type, 0, 0, body.data(), body.size(), f.data(), version);
+    return std::vector<std::uint8_t>(f.begin(), f.begin() + std::ptrdiff_t(n));
+  };
+  std::vector<std::uint8_t> good(12, 0);
+  const float scale = 0.15F;
+  wire::put_u32(&good[8], std::bit_cast<std::uint32_t>(scale));
+  std::vector<std::uint8_t> nan_scale = good, zero_scale = good, short_body(good.begin(), good.end() - 1);
+  wire::put_u32(&nan_scale[8], 0x7FC00000U);
+  wire::put_u32(&zero_scale[8], 0);
+  std::vector<std::uint8_t> bytes{0};
+  for (const auto& f :
+       {frame(1, wire::kTypeMagnetometer, good), frame(2, wire::kTypeMagnetometer, nan_scale),
+        frame(2, wire::kTypeMagnetometer, zero_scale), frame(2, wire::kTypeMagnetometer, short_body),
+        frame(2, wire::kTypeDeviceInfo, std::vector<std::uint8_t>(14, 0)),  // v1's length in v2
+        frame(2, wire::kTypeMagnetometer, good)})
+    bytes.insert(bytes.end(), f.begin(), f.end());
+  // A good one with a flipped byte of its scale (not a COBS code byte: the scale has no zero): the CRC.
+  auto damaged = frame(2, wire::kTypeMagnetometer, good);
+  ASSERT_EQ(damaged.size(), kMagnetometerFrameBytes);
+  damaged[damaged.size() - 5] ^= 0x40U;
+  bytes.insert(bytes.end(), damaged.begin(), damaged.end());
+  FrameBuffer f{};
+  bytes.insert(bytes.end(), f.begin(), f.begin() + std::ptrdiff_t(encode(sample_message(1, 2), f)));
+  Decoder d;
+  const auto got = decode_all(bytes, d);
+  ASSERT_EQ(got.size(), 2U);
+  EXPECT_EQ(got[0].header.type, MsgType::Magnetometer);
+  EXPECT_EQ(got[1].header.type, MsgType::RawSample);
+  EXPECT_EQ(d.counters().unknown_types, 1U);  // version 1 had no type 0x6
+  EXPECT_EQ(d.counters().length_errors, 4U);
+  EXPECT_EQ(d.counters().crc_errors, 1U);
+  EXPECT_EQ(d.counters().resyncs, 6U);
+  EXPECT_EQ(d.counters().bytes, bytes.size());
 }
 
 }  // namespace

@@ -8,6 +8,7 @@
 #include <cstdint>
 #include <vector>
 
+#include "buffer_port.hpp"
 #include "core_estimator.h"
 #include "imulab/core/mpu6050.hpp"
 #include "imulab/core/protocol.hpp"
@@ -17,20 +18,8 @@
 namespace imulab::fw {
 namespace {
 
+using test::BufferPort;
 using test::FakeMpu6050;
-
-// The serial port: what the firmware sent, with a transmit buffer of `capacity` bytes that the test
-// drains (as the UART would) with take().
-struct BufferPort {
-  std::size_t room() const { return capacity - pending; }
-  void write(const std::uint8_t* b, std::size_t n) {
-    bytes.insert(bytes.end(), b, b + n);
-    pending += n;
-  }
-  std::size_t capacity = 1U << 20U;
-  std::size_t pending = 0;
-  std::vector<std::uint8_t> bytes;
-};
 
 // A board: the fake chip, the port, the firmware, and the host's decoder of what it sent.
 template <typename Est = NoEstimator>

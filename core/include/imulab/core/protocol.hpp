@@ -11,6 +11,7 @@
 #include <span>
 
 #include "imulab/core/mpu6050.hpp"
+#include "imulab/core/types.hpp"
 #include "imulab/core/wire_codec.hpp"
 
 namespace imulab::protocol {
@@ -21,6 +22,7 @@ enum class MsgType : std::uint8_t {
   Orientation = wire::kTypeOrientation,
   Status = wire::kTypeStatus,
   Ack = wire::kTypeAck,
+  Magnetometer = wire::kTypeMagnetometer,
   Command = wire::kTypeCommand,
 };
 
@@ -38,9 +40,9 @@ enum class Opcode : std::uint8_t {
 // Common to every frame.
 struct Header {
   MsgType type = MsgType::RawSample;
-  std::uint8_t version = wire::kVersion;
-  std::uint16_t sequence = 0;        // per message type, wraps at 2^16; a gap is lost frames
-  std::uint32_t device_time_us = 0;  // µs, device clock when the content was taken (wraps, ~71.6 min)
+  std::uint8_t version = wire::kVersion;  // of the frame; the encoder writes the layouts of this version
+  std::uint16_t sequence = 0;             // per message type, wraps at 2^16; a gap is lost frames
+  std::uint32_t device_time_us = 0;       // µs, device clock when the content was taken (wraps, ~71.6 min)
 };
 
 // DeviceInfo flags.
@@ -60,7 +62,29 @@ struct DeviceInfo {
   std::uint8_t flags = 0;                         // kInfo* bits
   std::array<char, wire::kMaxBoardName> board{};  // board name, not NUL-terminated when full
   std::uint8_t board_len = 0;
+  std::uint8_t magnetometer = wire::kMagNone;  // wire::kMag*: the chip found at start-up (version 2 on)
+  std::uint32_t mag_rate_mhz = 0;              // mHz, the magnetometer's own output rate; 0 = not stated
 };
+
+// The name of a magnetometer id, for messages and log metadata.
+constexpr const char* magnetometer_name(std::uint8_t id) {
+  switch (id) {
+    case wire::kMagNone:
+      return "none";
+    case wire::kMagAk8963:
+      return "AK8963";
+    case wire::kMagAk09916:
+      return "AK09916";
+    case wire::kMagHmc5883l:
+      return "HMC5883L";
+    case wire::kMagQmc5883l:
+      return "QMC5883L";
+    case wire::kMagUnnamed:
+      return "unnamed";
+    default:
+      return "unknown";
+  }
+}
 
 // The 14 bytes of registers 0x3B..0x48 as the chip gives them (big-endian words).
 struct RawSample {
@@ -96,6 +120,19 @@ struct Status {
   std::uint32_t i2c_errors = 0;      // since power-up
   std::uint32_t fifo_overflows = 0;  // since power-up
   std::uint32_t tx_dropped = 0;      // samples not sent because the link was full, since power-up
+  std::uint32_t mag_overflows = 0;   // magnetometer readings dropped: the chip flagged overflow (version 2)
+};
+
+// One magnetometer reading (version 2 on), sent just before the raw sample it was taken with. Counts in
+// the accelerometer's axes (the firmware maps each chip's axes), times a scale that travels with them,
+// so the host needs no table of chips, ranges or fuse-ROM adjustments.
+struct Magnetometer {
+  std::uint16_t sample_sequence = 0;     // sequence of the raw-sample frame this reading belongs to
+  std::array<std::int16_t, 3> counts{};  // x, y, z in the accelerometer's axes
+  float uT_per_count = 0.0F;             // µT per count, finite and > 0
+  Vec3<double> field_uT() const {
+    return Vec3<double>(double(counts[0]), double(counts[1]), double(counts[2])) * double(uT_per_count);
+  }
 };
 
 struct Ack {
@@ -126,6 +163,7 @@ struct Message {
   Status status;
   Ack ack;
   Command command;
+  Magnetometer mag;
 };
 
 using FrameBuffer = std::array<std::uint8_t, wire::kMaxFrameBytes>;
@@ -148,9 +186,15 @@ inline std::size_t encode(const Message& m, FrameBuffer& out) {
       b[6] = i.dlpf_cfg, b[7] = i.smplrt_div;
       wire::put_u32(&b[8], i.rate_mhz);
       b[12] = i.estimator, b[13] = i.flags;
+      std::size_t fixed = wire::kDeviceInfoFixedBodyV1;
+      if (m.header.version >= 2) {
+        b[14] = i.magnetometer;
+        wire::put_u32(&b[15], i.mag_rate_mhz);
+        fixed = wire::kDeviceInfoFixedBody;
+      }
       const std::size_t len = i.board_len < wire::kMaxBoardName ? i.board_len : wire::kMaxBoardName;
-      for (std::size_t k = 0; k < len; ++k) b[wire::kDeviceInfoFixedBody + k] = std::uint8_t(i.board[k]);
-      n = wire::kDeviceInfoFixedBody + len;
+      for (std::size_t k = 0; k < len; ++k) b[fixed + k] = std::uint8_t(i.board[k]);
+      n = fixed + len;
       break;
     }
     case MsgType::RawSample:
@@ -167,7 +211,14 @@ inline std::size_t encode(const Message& m, FrameBuffer& out) {
       wire::put_u32(&b[1], m.status.i2c_errors);
       wire::put_u32(&b[5], m.status.fifo_overflows);
       wire::put_u32(&b[9], m.status.tx_dropped);
-      n = wire::kStatusBody;
+      n = wire::kStatusBodyV1;
+      if (m.header.version >= 2) wire::put_u32(&b[13], m.status.mag_overflows), n = wire::kStatusBody;
+      break;
+    case MsgType::Magnetometer:
+      wire::put_u16(&b[0], m.mag.sample_sequence);
+      for (std::size_t k = 0; k < 3; ++k) wire::put_u16(&b[2 + 2 * k], std::uint16_t(m.mag.counts[k]));
+      detail::put_f32(&b[8], m.mag.uT_per_count);
+      n = wire::kMagnetometerBody;
       break;
     case MsgType::Ack:
       wire::put_u16(&b[0], m.ack.command_sequence);
@@ -201,7 +252,7 @@ inline std::size_t encode(const Message& m, FrameBuffer& out) {
     }
   }
   return wire::encode_frame(std::uint8_t(m.header.type), m.header.sequence, m.header.device_time_us, b.data(),
-                            n, out.data());
+                            n, out.data(), m.header.version);
 }
 
 // Why a frame was dropped.
@@ -328,7 +379,7 @@ class Decoder {
     if (wire::crc16(p.data(), m - wire::kCrcBytes) != wire::get_u16(&p[m - wire::kCrcBytes]))
       return drop(DropReason::Crc, wire_bytes), false;
     const std::uint8_t version = p[0] >> 4U;
-    if (version != wire::kVersion) return drop(DropReason::Version, wire_bytes), false;
+    if (!wire::version_supported(version)) return drop(DropReason::Version, wire_bytes), false;
     Header h;
     h.version = version;
     h.sequence = wire::get_u16(&p[1]);
@@ -337,8 +388,8 @@ class Decoder {
     auto want = [&](std::size_t expected) { return body_len == expected; };
     switch (p[0] & 0x0FU) {
       case wire::kTypeDeviceInfo: {
-        if (body_len < wire::kDeviceInfoFixedBody ||
-            body_len > wire::kDeviceInfoFixedBody + wire::kMaxBoardName || (body[4] > 3) || (body[5] > 3))
+        const std::size_t fixed = version >= 2 ? wire::kDeviceInfoFixedBody : wire::kDeviceInfoFixedBodyV1;
+        if (body_len < fixed || body_len > fixed + wire::kMaxBoardName || (body[4] > 3) || (body[5] > 3))
           return drop(DropReason::BadLength, wire_bytes), false;
         h.type = MsgType::DeviceInfo;
         DeviceInfo& i = message_.info;
@@ -349,9 +400,12 @@ class Decoder {
         i.dlpf_cfg = body[6], i.smplrt_div = body[7];
         i.rate_mhz = wire::get_u32(&body[8]);
         i.estimator = body[12], i.flags = body[13];
-        i.board_len = std::uint8_t(body_len - wire::kDeviceInfoFixedBody);
+        // Version 1 boards had no magnetometer to tell of.
+        i.magnetometer = version >= 2 ? body[14] : wire::kMagNone;
+        i.mag_rate_mhz = version >= 2 ? wire::get_u32(&body[15]) : 0;
+        i.board_len = std::uint8_t(body_len - fixed);
         i.board = {};
-        for (std::size_t k = 0; k < i.board_len; ++k) i.board[k] = char(body[wire::kDeviceInfoFixedBody + k]);
+        for (std::size_t k = 0; k < i.board_len; ++k) i.board[k] = char(body[fixed + k]);
         break;
       }
       case wire::kTypeRawSample:
@@ -367,11 +421,25 @@ class Decoder {
         message_.orientation.estimator = body[16];
         break;
       case wire::kTypeStatus:
-        if (!want(wire::kStatusBody)) return drop(DropReason::BadLength, wire_bytes), false;
+        if (!want(version >= 2 ? wire::kStatusBody : wire::kStatusBodyV1))
+          return drop(DropReason::BadLength, wire_bytes), false;
         h.type = MsgType::Status;
-        message_.status = {body[0], wire::get_u32(body + 1), wire::get_u32(body + 5),
-                           wire::get_u32(body + 9)};
+        message_.status = {body[0], wire::get_u32(body + 1), wire::get_u32(body + 5), wire::get_u32(body + 9),
+                           version >= 2 ? wire::get_u32(body + 13) : 0};
         break;
+      case wire::kTypeMagnetometer: {
+        if (version < 2) return drop(DropReason::UnknownType, wire_bytes), false;
+        const float scale = detail::get_f32(body + 8);
+        // A scale that is not a positive finite number cannot come from any board: damage.
+        if (!want(wire::kMagnetometerBody) || !(scale > 0.0F && scale < 1e30F))
+          return drop(DropReason::BadLength, wire_bytes), false;
+        h.type = MsgType::Magnetometer;
+        message_.mag.sample_sequence = wire::get_u16(body);
+        for (std::size_t k = 0; k < 3; ++k)
+          message_.mag.counts[k] = std::int16_t(wire::get_u16(body + 2 + 2 * k));
+        message_.mag.uT_per_count = scale;
+        break;
+      }
       case wire::kTypeAck:
         if (!want(wire::kAckBody)) return drop(DropReason::BadLength, wire_bytes), false;
         h.type = MsgType::Ack;
@@ -456,6 +524,7 @@ class Decoder {
 
 // Wire size of a raw-sample frame and the sample rate a link of `baud` (8N1: 10 bits a byte) carries.
 inline constexpr std::size_t kRawSampleFrameBytes = 25;
+inline constexpr std::size_t kMagnetometerFrameBytes = 23;  // 7 + 12 + 2 payload, COBS byte, delimiter
 constexpr double max_sample_rate_hz(double baud) { return baud / 10.0 / double(kRawSampleFrameBytes); }
 
 }  // namespace imulab::protocol

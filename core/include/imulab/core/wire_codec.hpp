@@ -11,7 +11,11 @@
 namespace imulab {
 namespace wire {
 
-static const uint8_t kVersion = 1;       // protocol version, high nibble of the first payload byte
+// Protocol version, the high nibble of the first payload byte: 2 since firmware 0.7 (magnetometer frames,
+// device info and status with magnetometer fields). A decoder also takes every version from
+// kOldestVersion on, each with its own layouts, so logs and boards of version 1 still read.
+static const uint8_t kVersion = 2;
+static const uint8_t kOldestVersion = 1;
 static const size_t kHeaderBytes = 7;    // type/version byte, sequence u16, device time u32 (µs)
 static const size_t kCrcBytes = 2;       // CRC-16/CCITT-FALSE of header + body, little-endian
 static const size_t kMaxBodyBytes = 48;  // largest message body the protocol defines or accepts
@@ -20,19 +24,23 @@ static const size_t kMaxFrameBytes = kMaxPayloadBytes + kMaxPayloadBytes / 254 +
 static const size_t kCobsError = ~static_cast<size_t>(0);
 
 // Message types (low nibble of the first payload byte).
-static const uint8_t kTypeDeviceInfo = 0x1;   // device → host
-static const uint8_t kTypeRawSample = 0x2;    // device → host
-static const uint8_t kTypeOrientation = 0x3;  // device → host
-static const uint8_t kTypeStatus = 0x4;       // device → host
-static const uint8_t kTypeAck = 0x5;          // device → host, answer to a command
-static const uint8_t kTypeCommand = 0x8;      // host → device
+static const uint8_t kTypeDeviceInfo = 0x1;    // device → host
+static const uint8_t kTypeRawSample = 0x2;     // device → host
+static const uint8_t kTypeOrientation = 0x3;   // device → host
+static const uint8_t kTypeStatus = 0x4;        // device → host
+static const uint8_t kTypeAck = 0x5;           // device → host, answer to a command
+static const uint8_t kTypeMagnetometer = 0x6;  // device → host, version 2 on
+static const uint8_t kTypeCommand = 0x8;       // host → device
 
 // Body sizes in bytes (the device-info body carries 0..kMaxBoardName name bytes after its fixed part).
 static const size_t kRawSampleBody = 14;
-static const size_t kDeviceInfoFixedBody = 14;
+static const size_t kDeviceInfoFixedBody = 19;    // version 2: version 1's and magnetometer id, rate
+static const size_t kDeviceInfoFixedBodyV1 = 14;  // version 1
 static const size_t kMaxBoardName = 24;
 static const size_t kOrientationBody = 17;
-static const size_t kStatusBody = 13;
+static const size_t kStatusBody = 17;    // version 2: version 1's and magnetometer overflows
+static const size_t kStatusBodyV1 = 13;  // version 1
+static const size_t kMagnetometerBody = 12;
 static const size_t kAckBody = 4;
 static const size_t kCommandMaxBody = 6;
 
@@ -45,6 +53,16 @@ static const uint8_t kCmdSetDlpf = 5;            // u8 DLPF_CFG
 static const uint8_t kCmdSetEstimatorParam = 6;  // u8 parameter index, f32 value
 static const uint8_t kCmdGetInfo = 7;            // answer with a device-info frame
 static const uint8_t kCmdSetEstimator = 8;       // u8 estimator id (0 = off)
+
+// Magnetometer ids (device info, version 2): which chip the board found at start-up.
+static const uint8_t kMagNone = 0;        // no magnetometer: a 6-D board
+static const uint8_t kMagAk8963 = 1;      // AKM AK8963, the MPU-9250's die, behind its I²C bypass
+static const uint8_t kMagAk09916 = 2;     // AKM AK09916, the ICM-20948's die, behind its I²C bypass
+static const uint8_t kMagHmc5883l = 3;    // Honeywell HMC5883L (GY-271, GY-87 behind the MPU6050's bypass)
+static const uint8_t kMagQmc5883l = 4;    // QST QMC5883L (the chip on most "HMC5883L" modules sold now)
+static const uint8_t kMagUnnamed = 0xFF;  // one the board does not name (the simulated board)
+
+inline bool version_supported(uint8_t version) { return version >= kOldestVersion && version <= kVersion; }
 
 // CRC-16/CCITT-FALSE: polynomial 0x1021, initial 0xFFFF, no reflection, no final XOR
 // (check value of "123456789" is 0x29B1). Bitwise, so that small boards need no table.
@@ -117,12 +135,13 @@ inline uint32_t get_u32(const uint8_t* p) {
 }
 
 // One whole frame on the wire: COBS(header ‖ body ‖ CRC) then the 0x00 delimiter. `out` needs
-// kMaxFrameBytes. Returns the bytes to send, or 0 when the body is longer than kMaxBodyBytes.
+// kMaxFrameBytes. Returns the bytes to send, or 0 when the body is longer than kMaxBodyBytes. `version`
+// other than kVersion only to reproduce older boards' frames (tests, the simulated board).
 inline size_t encode_frame(uint8_t type, uint16_t seq, uint32_t device_time_us, const uint8_t* body,
-                           size_t body_len, uint8_t* out) {
+                           size_t body_len, uint8_t* out, uint8_t version = kVersion) {
   if (body_len > kMaxBodyBytes) return 0;
   uint8_t payload[kMaxPayloadBytes];
-  payload[0] = static_cast<uint8_t>((kVersion << 4) | (type & 0x0FU));
+  payload[0] = static_cast<uint8_t>((version << 4) | (type & 0x0FU));
   put_u16(payload + 1, seq);
   put_u32(payload + 3, device_time_us);
   for (size_t i = 0; i < body_len; ++i) payload[kHeaderBytes + i] = body[i];

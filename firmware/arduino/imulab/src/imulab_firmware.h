@@ -1,8 +1,9 @@
 // The logic of the imulab firmware, apart from the board: sample timing, framing (core's wire codec,
 // the same lines the host decodes with), the host → board commands, device info, status and the
 // optional on-board estimator. The example sketch (examples/imulab_stream) only supplies the I²C bus,
-// the serial port and the microsecond clock; the host tests (tests/firmware/) supply a register-level
-// MPU6050 fake, a byte buffer and a fake clock. C++11 without the standard library (avr-gcc 5.4, avr-libc).
+// the serial port and the microsecond clock; the host tests (tests/firmware/) supply register-level
+// fakes of the MPU6050 and the magnetometers, a byte buffer and a fake clock. C++11 without the standard
+// library (avr-gcc 5.4, avr-libc).
 //
 //   Port:      size_t room();  void write(const uint8_t* bytes, size_t n);
 //   Estimator: uint8_t id();  bool select(uint8_t id);  bool set_param(uint8_t index, float value);
@@ -15,12 +16,13 @@
 #include <stdint.h>
 
 #include "imulab/core/wire_codec.hpp"
+#include "mag_driver.h"
 #include "mpu6050_driver.h"
 
 namespace imulab {
 namespace fw {
 
-static const uint8_t kFirmwareVersion[3] = {0, 6, 0};
+static const uint8_t kFirmwareVersion[3] = {0, 7, 0};  // 0.7: magnetometers, protocol version 2
 
 // Device-info and status flags, as in docs/protocol.md (core/protocol.hpp names them for the host).
 static const uint8_t kInfoStreaming = 0x01;
@@ -49,13 +51,15 @@ struct FirmwareCounters {
   uint32_t tx_dropped;       // samples read but not sent because the serial buffer was full
   uint32_t commands;         // good command frames
   uint32_t bad_frames;       // received frames with broken stuffing, CRC, version or type
+  uint32_t mag_readings;     // magnetometer readings taken (each sent with the sample it came with)
+  uint32_t mag_tx_dropped;   // of those, not sent because the serial buffer was full
 };
 
 template <typename Bus, typename Port, typename Estimator = NoEstimator>
 class Firmware {
  public:
   Firmware(Bus& bus, Port& port, Estimator& est, const char* board_name)
-      : driver_(bus), port_(port), est_(est), board_(board_name) {}
+      : driver_(bus), mag_(bus), port_(port), est_(est), board_(board_name) {}
 
   // Power-up: a lone delimiter (so the host's decoder starts clean), the chip set-up, device info.
   void begin(const Mpu6050Config& config, uint32_t now_us, bool stream = true) {
@@ -116,13 +120,19 @@ class Firmware {
   bool streaming() const { return streaming_; }
   const FirmwareCounters& counters() const { return c_; }
   const Mpu6050Driver<Bus>& driver() const { return driver_; }
+  const MagDriver<Bus>& mag() const { return mag_; }
   IdKind id_kind() const { return id_kind_; }
+  // A board whose HMC5883L/QMC5883L module sits turned against the IMU states the mapping here, after
+  // begin() (which sets the chip's default, mag_driver.h).
+  void set_mag_axes(const MagAxes& axes) { mag_.set_axes(axes); }
 
  private:
   void setup_chip(uint32_t now_us) {
     last_retry_us_ = now_us;
     id_kind_ = driver_.begin(config_);
     if (!driver_.configured()) raise(kStatusI2cError);
+    mag_.begin(config_.address, driver_.who_am_i());
+    have_mag_reading_ = false;
     restart_timing(now_us);
   }
   void restart_timing(uint32_t now_us) {
@@ -144,6 +154,7 @@ class Firmware {
     ++c_.samples_taken;
     const uint16_t seq = sample_seq_;
     sample_seq_ = static_cast<uint16_t>(sample_seq_ + 1U);
+    if (mag_.present()) take_mag(seq, now_us);
     if (!send(wire::kTypeRawSample, seq, now_us, data, kDataBytes)) {
       ++c_.tx_dropped;
       raise(kStatusTxFull);
@@ -158,6 +169,34 @@ class Firmware {
     }
     have_last_sample_ = true;
     last_sample_us_ = now_us;
+  }
+
+  // The magnetometer at its own, slower rate: polled with the IMU's samples once a reading can be
+  // due, and a new reading goes out just before the raw sample it was taken with (its sequence in
+  // the frame), so the host attaches it to that sample.
+  void take_mag(uint16_t seq, uint32_t now_us) {
+    if (have_mag_reading_ && static_cast<uint32_t>(now_us - last_mag_us_) < mag_.min_poll_gap_us()) return;
+    int16_t v[3];
+    const uint32_t errors_before = mag_.i2c_errors();
+    const MagResult r = mag_.read_field(v);
+    if (r == kMagBusError && mag_.i2c_errors() != errors_before) raise(kStatusI2cError);
+    if (r == kMagNotReady || r == kMagBusError) return;
+    have_mag_reading_ = true;
+    last_mag_us_ = now_us;
+    if (r != kMagReading) return;  // overflowed: counted by the driver, in the status frame
+    ++c_.mag_readings;
+    uint8_t b[wire::kMagnetometerBody];
+    wire::put_u16(b, seq);
+    for (uint8_t k = 0; k < 3; ++k) wire::put_u16(b + 2 + 2 * k, static_cast<uint16_t>(v[k]));
+    const float scale = mag_.uT_per_count();
+    uint32_t u;
+    __builtin_memcpy(&u, &scale, 4);
+    wire::put_u32(b + 8, u);
+    if (!send(wire::kTypeMagnetometer, mag_seq_, now_us, b, sizeof b)) {
+      ++c_.mag_tx_dropped;
+      raise(kStatusTxFull);
+    }
+    ++mag_seq_;
   }
 
   // Frames and sends; false (nothing sent) when the port has no room for the whole frame, so a
@@ -180,6 +219,8 @@ class Firmware {
     b[12] = est_.id();
     b[13] = static_cast<uint8_t>((streaming_ ? kInfoStreaming : 0) |
                                  (driver_.who_am_i() != kWhoAmIGenuine ? kInfoWhoAmIUnknown : 0));
+    b[14] = mag_.chip();
+    wire::put_u32(b + 15, mag_.rate_mhz());
     size_t n = wire::kDeviceInfoFixedBody;
     for (const char* p = board_; p != 0 && *p != 0 && n < sizeof b; ++p) b[n++] = static_cast<uint8_t>(*p);
     send(wire::kTypeDeviceInfo, info_seq_++, now_us, b, n);
@@ -188,9 +229,10 @@ class Firmware {
   void send_status(uint32_t now_us) {
     uint8_t b[wire::kStatusBody];
     b[0] = pending_flags_;
-    wire::put_u32(b + 1, driver_.i2c_errors());
+    wire::put_u32(b + 1, driver_.i2c_errors() + mag_.i2c_errors());
     wire::put_u32(b + 5, c_.timer_overruns);
     wire::put_u32(b + 9, c_.tx_dropped);
+    wire::put_u32(b + 13, mag_.overflows());
     // A status that does not fit now goes out at the next poll, flags kept.
     if (send(wire::kTypeStatus, status_seq_, now_us, b, sizeof b)) {
       ++status_seq_;
@@ -222,7 +264,7 @@ class Firmware {
     const size_t m = wire::cobs_decode(rx_, n, p);
     if (m == wire::kCobsError || m < wire::kHeaderBytes + wire::kCrcBytes + 1 ||
         wire::crc16(p, m - wire::kCrcBytes) != wire::get_u16(p + m - wire::kCrcBytes) ||
-        (p[0] >> 4) != wire::kVersion || (p[0] & 0x0F) != wire::kTypeCommand) {
+        !wire::version_supported(static_cast<uint8_t>(p[0] >> 4)) || (p[0] & 0x0F) != wire::kTypeCommand) {
       ++c_.bad_frames;
       return;
     }
@@ -286,18 +328,20 @@ class Firmware {
   }
 
   Mpu6050Driver<Bus> driver_;
+  MagDriver<Bus> mag_;
   Port& port_;
   Estimator& est_;
   const char* board_;
   Mpu6050Config config_ = default_config();
   IdKind id_kind_ = kIdNoDevice;
-  FirmwareCounters c_ = {0, 0, 0, 0, 0, 0};
+  FirmwareCounters c_ = {0, 0, 0, 0, 0, 0, 0, 0};
   bool streaming_ = false;
   bool have_last_sample_ = false;
+  bool have_mag_reading_ = false;
   uint8_t pending_flags_ = 0;
-  uint16_t sample_seq_ = 0, info_seq_ = 0, status_seq_ = 0, ack_seq_ = 0, orientation_seq_ = 0;
+  uint16_t sample_seq_ = 0, info_seq_ = 0, status_seq_ = 0, ack_seq_ = 0, orientation_seq_ = 0, mag_seq_ = 0;
   uint32_t period_us_ = 5000, next_sample_us_ = 0, last_sample_us_ = 0, last_status_us_ = 0,
-           last_retry_us_ = 0;
+           last_retry_us_ = 0, last_mag_us_ = 0;
   uint8_t rx_[wire::kMaxFrameBytes];
   size_t rx_len_ = 0;
   bool rx_overlong_ = false;
