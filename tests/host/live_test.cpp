@@ -6,6 +6,7 @@
 #include <atomic>
 #include <cmath>
 #include <fstream>
+#include <memory>
 #include <numbers>
 #include <sstream>
 #include <thread>
@@ -54,6 +55,53 @@ TEST(SerialSource, ReadsTheSimulatedBoardOverAPtyInRealTime) {
   stop = true;
   t.join();
   EXPECT_GE(board.stats().commands, 2U);  // get info, start (the stop may arrive after the board stopped)
+}
+
+TEST(SerialSource, MagnetometerReadingsReachTheSampleTheyCameWith) {
+  // The simulated board replays 400 samples at 500 Hz, every fourth with a field (a 125 Hz
+  // magnetometer); it sends each reading just before its sample, the live source attaches it there
+  // and leaves the others NaN. The board quantises to 0.01 µT a count: half a count of error.
+  Recording rec;
+  rec.has_sequence = rec.has_device_time = true;
+  for (std::uint32_t i = 0; i < 400; ++i) {
+    ImuSampled s;
+    s.acc_sensor_mps2 = Vec3d(0.0, 0.0, earth::kStandardGravity_mps2);
+    s.sequence = i;
+    s.device_time_us = 1000 + 2000ULL * i;
+    if (i % 4 == 0) s.mag_sensor_uT = Vec3d(20.0 + 0.01 * i, -5.25, 40.0 - 0.02 * i);
+    rec.samples.push_back(s);
+  }
+  sim::PtyBoardOptions o;
+  o.replay = std::make_shared<const Recording>(rec);
+  o.config.rate_hz = 500.0;
+  sim::PtyBoard board(o);
+  std::atomic<bool> stop{false};
+  std::thread t([&] { board.run(stop); });
+  {
+    LiveOptions lo;
+    lo.port = board.path();
+    SerialSource src(lo);
+    std::vector<SourceSample> got;
+    const auto t0 = std::chrono::steady_clock::now();
+    while (got.size() < 400 && std::chrono::steady_clock::now() - t0 < std::chrono::seconds(5))
+      src.read(got, std::chrono::milliseconds(100));
+    ASSERT_EQ(got.size(), 400U);
+    for (std::size_t i = 0; i < got.size(); ++i) {
+      const ImuSampled& s = got[i].imu;
+      ASSERT_EQ(s.sequence, i);
+      ASSERT_EQ(s.has_mag(), i % 4 == 0) << i;
+      if (!s.has_mag()) {
+        EXPECT_TRUE(s.mag_sensor_uT.array().isNaN().all()) << i;
+        continue;
+      }
+      for (int a = 0; a < 3; ++a)
+        EXPECT_NEAR(s.mag_sensor_uT[a], rec.samples[i].mag_sensor_uT[a], 0.005 + 1e-6);
+    }
+    EXPECT_EQ(src.metadata().get("device_magnetometer").value_or(""), "unnamed");
+    EXPECT_EQ(src.counters().crc_errors, 0U);
+  }
+  stop = true;
+  t.join();
 }
 
 TEST(TextLines, CommonSketchFormats) {

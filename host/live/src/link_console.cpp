@@ -185,11 +185,15 @@ std::string describe_message(const protocol::Message& m) {
       return fmt::format(
           "info #{}: firmware {}.{}.{}, WHO_AM_I 0x{:02x}, ±{} g, ±{} °/s, DLPF {}, SMPLRT_DIV {}, {:.3f} "
           "Hz, "
-          "estimator {}, flags 0x{:02x}, board '{}'",
+          "estimator {}, flags 0x{:02x}, board '{}'{}",
           h.sequence, i.firmware[0], i.firmware[1], i.firmware[2], i.who_am_i,
           mpu6050::full_scale_g(i.accel_range), mpu6050::full_scale_dps(i.gyro_range), i.dlpf_cfg,
           i.smplrt_div, double(i.rate_mhz) * 1e-3, i.estimator, i.flags,
-          std::string_view(i.board.data(), i.board_len));
+          std::string_view(i.board.data(), i.board_len),
+          i.magnetometer == wire::kMagNone
+              ? std::string()
+              : fmt::format(", magnetometer {} at {:.3f} Hz", protocol::magnetometer_name(i.magnetometer),
+                            double(i.mag_rate_mhz) * 1e-3));
     }
     case protocol::MsgType::Orientation: {
       const auto& q = m.orientation.q;
@@ -210,6 +214,11 @@ std::string describe_message(const protocol::Message& m) {
     }
     case protocol::MsgType::Command:
       return fmt::format("command #{}: {}", h.sequence, command_text(m.command));
+    case protocol::MsgType::Magnetometer: {
+      const auto& g = m.mag;
+      return fmt::format("mag #{} for raw #{}: {} {} {} × {:.5f} µT", h.sequence, g.sample_sequence,
+                         g.counts[0], g.counts[1], g.counts[2], double(g.uT_per_count));
+    }
   }
   return fmt::format("frame of type {}", unsigned(h.type));
 }

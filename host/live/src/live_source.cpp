@@ -3,6 +3,7 @@
 
 #include <array>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 #include <thread>
 
@@ -165,6 +166,7 @@ void LiveSource::lose_link() {
   }
   add_counters(decoder_before_, decoder_.counters());
   decoder_.reset(true);
+  mag_.reset();  // its sample will not come on the new connection
   text_line_.clear();
 }
 
@@ -295,12 +297,18 @@ void LiveSource::on_message(const protocol::Message& m, std::vector<ImuSampled>&
   switch (m.header.type) {
     case protocol::MsgType::DeviceInfo:
       info_ = m.info;
-      for (const auto& [h, w] : pending_) emit_raw(h, w, out);
+      info_version_ = m.header.version;
+      for (const PendingRaw& p : pending_) emit_raw(p.header, p.words, p.mag_uT, out);
       pending_.clear();
       break;
-    case protocol::MsgType::RawSample:
+    case protocol::MsgType::Magnetometer:
+      if (mag_) ++stats_.mag_unmatched;  // the sample it came with was lost
+      mag_ = m.mag;
+      break;
+    case protocol::MsgType::RawSample: {
+      const Vec3d mag_uT = take_mag(m.header.sequence);
       if (!info_) {
-        if (pending_.size() < kMaxPending) pending_.emplace_back(m.header, m.raw.words());
+        if (pending_.size() < kMaxPending) pending_.push_back({m.header, m.raw.words(), mag_uT});
         ++stats_.samples_before_info;
         if (const auto now = std::chrono::steady_clock::now(); now >= next_info_request_) {
           next_info_request_ = now + std::chrono::milliseconds(200);  // the answer may have been damaged
@@ -311,8 +319,9 @@ void LiveSource::on_message(const protocol::Message& m, std::vector<ImuSampled>&
         }
         break;
       }
-      emit_raw(m.header, m.raw.words(), out);
+      emit_raw(m.header, m.raw.words(), mag_uT, out);
       break;
+    }
     case protocol::MsgType::Status:
       stats_.device_status = m.status;
       break;
@@ -321,7 +330,26 @@ void LiveSource::on_message(const protocol::Message& m, std::vector<ImuSampled>&
   }
 }
 
-void LiveSource::emit_raw(const protocol::Header& h, const mpu6050::RawWords& w,
+// The board sends a magnetometer reading just before the raw sample it was taken with, naming that
+// sample's sequence: a reading waits for its sample, and one whose sample was lost is counted, not
+// attached to another.
+Vec3d LiveSource::take_mag(std::uint16_t sample_sequence) {
+  constexpr double kNone = std::numeric_limits<double>::quiet_NaN();
+  if (!mag_) return Vec3d::Constant(kNone);
+  const auto ahead = std::uint16_t(mag_->sample_sequence - sample_sequence);
+  if (ahead == 0) {
+    Vec3d b = mag_->field_uT();
+    mag_.reset();
+    return b;
+  }
+  if (ahead >= 0x8000U) {  // its sample is behind this one: lost
+    ++stats_.mag_unmatched;
+    mag_.reset();
+  }
+  return Vec3d::Constant(kNone);
+}
+
+void LiveSource::emit_raw(const protocol::Header& h, const mpu6050::RawWords& w, const Vec3d& mag_uT,
                           std::vector<ImuSampled>& out) {
   const double period_us = info_ && info_->rate_mhz > 0 ? 1e9 / double(info_->rate_mhz) : 0.0;
   if (!have_last_) {
@@ -361,6 +389,8 @@ void LiveSource::emit_raw(const protocol::Header& h, const mpu6050::RawWords& w,
   const auto ar = info_ ? info_->accel_range : mpu6050::AccelRange::G2;
   const auto gr = info_ ? info_->gyro_range : mpu6050::GyroRange::Dps250;
   ImuSampled s = mpu6050::to_si<double>(w, ar, gr);
+  s.mag_sensor_uT = mag_uT;
+  if (s.has_mag()) ++stats_.mag_samples;
   s.sequence = std::uint32_t(seq_);
   s.device_time_us = time_us_;
   s.time_s = double(time_us_ - first_time_us_) * 1e-6;
@@ -389,7 +419,7 @@ Metadata LiveSource::metadata() const {
   }
   if (info_) {
     const auto& i = *info_;
-    m.set("protocol_version", fmt::format("{}", wire::kVersion));
+    m.set("protocol_version", fmt::format("{}", info_version_));
     m.set("device_board", std::string(i.board.data(), i.board_len));
     m.set("device_firmware", fmt::format("{}.{}.{}", i.firmware[0], i.firmware[1], i.firmware[2]));
     m.set("device_who_am_i", fmt::format("0x{:02X}{}", i.who_am_i,
@@ -401,6 +431,10 @@ Metadata LiveSource::metadata() const {
     m.set("dlpf_cfg", fmt::format("{}", i.dlpf_cfg));
     m.set("smplrt_div", fmt::format("{}", i.smplrt_div));
     m.set("device_estimator", fmt::format("{}", i.estimator));
+    if (i.magnetometer != wire::kMagNone) {
+      m.set("device_magnetometer", protocol::magnetometer_name(i.magnetometer));
+      if (i.mag_rate_mhz > 0) m.set("device_mag_rate_hz", fmt::format("{}", double(i.mag_rate_mhz) * 1e-3));
+    }
     m.set("time_source", "device clock (device_time_us)");
   }
   m.set("calibration_applied", "no");

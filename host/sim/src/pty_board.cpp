@@ -32,6 +32,19 @@ constexpr std::size_t kUartBuffer = 64;              // bytes: the Arduino core'
 constexpr std::size_t kUnlimitedBuffer = 1U << 20U;  // without UART emulation: what the pty will not take
 constexpr std::uint8_t kFirmware[3] = {0, 1, 0};
 
+// Counts and scale of a magnetometer frame for a field in µT: 0.01 µT a count (finer than any chip
+// imulab drives) while the field fits 16 bits, else the AK8963's 0.15 µT (±4915 µT).
+protocol::Magnetometer mag_frame(const Vec3d& b_uT, std::uint16_t sample_sequence) {
+  protocol::Magnetometer g;
+  g.sample_sequence = sample_sequence;
+  const double peak = b_uT.cwiseAbs().maxCoeff();
+  g.uT_per_count = peak < 327.0 ? 0.01F : 0.15F;
+  for (int a = 0; a < 3; ++a)
+    g.counts[std::size_t(a)] =
+        std::int16_t(std::clamp(std::lround(b_uT[a] / double(g.uT_per_count)), -32768L, 32767L));
+  return g;
+}
+
 }  // namespace
 
 std::string PtyBoardStats::json() const {
@@ -177,6 +190,9 @@ void PtyBoard::send_info() {
   i.smplrt_div = std::uint8_t(std::clamp(std::lround(base / opt_.config.rate_hz) - 1, 0L, 255L));
   i.rate_mhz = std::uint32_t(std::llround(opt_.config.rate_hz * 1000.0));
   i.flags = protocol::kInfoSimulated | (streaming_ ? protocol::kInfoStreaming : 0);
+  // The simulated magnetometer has no chip's name nor a rate the board knows before the samples
+  // show it: unnamed, rate not stated, once the first reading came.
+  i.magnetometer = mag_seen_ ? wire::kMagUnnamed : wire::kMagNone;
   constexpr std::string_view name = "imulab-sim";
   std::copy(name.begin(), name.end(), i.board.begin());
   i.board_len = std::uint8_t(name.size());
@@ -292,11 +308,26 @@ void PtyBoard::run(const std::atomic<bool>& stop, const std::function<void(const
           ++stats_.lost_while_away;
           continue;
         }
+        const auto sample_time_us =
+            opt_.replay ? std::uint32_t(s->measured.device_time_us) : std::uint32_t((due - boot_ns_) / 1000);
+        if (s->measured.has_mag() && s->measured.mag_sensor_uT.allFinite()) {
+          if (!mag_seen_) {
+            mag_seen_ = true;
+            send_info();
+          }
+          // Just before its raw sample, as the firmware sends it (docs/protocol.md).
+          protocol::Message g;
+          g.header.type = protocol::MsgType::Magnetometer;
+          g.header.sequence = mag_seq_++;
+          g.header.device_time_us = sample_time_us;
+          g.mag = mag_frame(s->measured.mag_sensor_uT, std::uint16_t(seq));
+          protocol::FrameBuffer gf{};
+          queue_frame(gf.data(), protocol::encode(g, gf), false, 0, due);
+        }
         protocol::Message m;
         m.header.type = protocol::MsgType::RawSample;
         m.header.sequence = std::uint16_t(seq);
-        m.header.device_time_us =
-            opt_.replay ? std::uint32_t(s->measured.device_time_us) : std::uint32_t((due - boot_ns_) / 1000);
+        m.header.device_time_us = sample_time_us;
         m.raw = protocol::raw_sample_from_words(s->raw);
         protocol::FrameBuffer f{};
         queue_frame(f.data(), protocol::encode(m, f), true, seq, due);

@@ -48,6 +48,8 @@ struct LiveStats {
   std::uint64_t reconnects = 0;
   std::uint64_t text_lines = 0;
   std::uint64_t text_lines_skipped = 0;
+  std::uint64_t mag_samples = 0;    // samples delivered with a magnetometer reading
+  std::uint64_t mag_unmatched = 0;  // magnetometer readings whose raw sample never came (lost on the link)
   std::vector<LinkGap> gaps;
   std::optional<protocol::Status> device_status;  // the board's last status frame
 };
@@ -88,7 +90,10 @@ class LiveSource {
   void connect_commands();
   void on_bytes(std::span<const std::uint8_t> bytes, std::vector<ImuSampled>& out);
   void on_message(const protocol::Message& m, std::vector<ImuSampled>& out);
-  void emit_raw(const protocol::Header& h, const mpu6050::RawWords& w, std::vector<ImuSampled>& out);
+  // A raw sample with the magnetometer reading that came with it (NaN: none).
+  void emit_raw(const protocol::Header& h, const mpu6050::RawWords& w, const Vec3d& mag_uT,
+                std::vector<ImuSampled>& out);
+  Vec3d take_mag(std::uint16_t sample_sequence);  // the pending reading when it belongs to that sample
   void on_text_line(std::string_view line, std::vector<ImuSampled>& out);
   void lose_link();
   double host_time_s() const;
@@ -111,7 +116,14 @@ class LiveSource {
   std::string text_line_;
   std::string detect_buffer_;
   std::optional<protocol::DeviceInfo> info_;
-  std::vector<std::pair<protocol::Header, mpu6050::RawWords>> pending_;  // raw samples before device info
+  std::uint8_t info_version_ = 0;  // protocol version of the device-info frame
+  struct PendingRaw {
+    protocol::Header header;
+    mpu6050::RawWords words;
+    Vec3d mag_uT;
+  };
+  std::vector<PendingRaw> pending_;            // raw samples before device info
+  std::optional<protocol::Magnetometer> mag_;  // the last magnetometer reading, until its sample
   LiveStats stats_;
   std::uint16_t command_seq_ = 0;
   std::mutex console_mutex_;  // console_ and outbox_: the console's calls come from other threads

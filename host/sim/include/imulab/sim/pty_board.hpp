@@ -1,5 +1,6 @@
 // The simulated board on a pseudo-terminal: behaves like the imulab firmware (speaks the wire
-// protocol, obeys its commands, streams in real time) with samples from the MPU6050 simulator. It can
+// protocol, obeys its commands, streams in real time) with samples from the MPU6050 simulator, and
+// a magnetometer frame before every sample that carries a finite mag_sensor_uT. It can
 // emulate a UART's byte rate, corrupt a fraction of the bytes it sends, and disappear for a while
 // (the pty closed, then a new one behind the same link path), so every failure of a real link can be
 // produced on demand.
@@ -91,7 +92,8 @@ class PtyBoard {
   std::uint64_t rng_ = 0;
   bool prev_delimiter_damaged_ = false;
   bool streaming_ = false;
-  std::uint16_t info_seq_ = 0, status_seq_ = 0, ack_seq_ = 0;
+  std::uint16_t info_seq_ = 0, status_seq_ = 0, ack_seq_ = 0, mag_seq_ = 0;
+  bool mag_seen_ = false;  // a sample carried a magnetometer reading: device info names one
   std::uint64_t sample_seq_ = 0;
   std::size_t replay_next_ = 0;  // next sample of opt_.replay
   struct Clock;
