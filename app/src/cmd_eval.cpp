@@ -1,5 +1,5 @@
 // imulab eval --dataset DIR --estimator NAME [--param KEY=VALUE ...] [--json] [--tune KEY=V1,V2,...]
-//             [--paired OTHER.json]
+//             [--paired OTHER.json] [--mag]
 // — an estimator over every BROAD-layout file of a folder, the benchmark's RMSE per trial and mean
 // (Laidig et al., Data 6(7) 2021), and the benchmark's grid search: one parameter set for all trials,
 // the one minimising the mean of the chosen metric; against another saved result, the paired
@@ -43,6 +43,7 @@ struct EvalArgs {
   std::string precision = "double";
   unsigned threads = 2;
   bool json = false;
+  bool mag = false;    // 9-D: the estimator gets the magnetometer readings
   std::string paired;  // an earlier `eval --json` result to compare with, trial by trial
 };
 
@@ -100,7 +101,7 @@ std::vector<std::vector<host::TrialErrors>> evaluate_grid(
         const std::size_t si = j / trials.size(), ti = j % trials.size();
         const Trial& t = trials[ti];
         auto est = host::make_estimator(args.estimator, sets[si], precision);
-        out[si][ti] = host::evaluate_trial(t.rec, *est);
+        out[si][ti] = host::evaluate_trial(t.rec, *est, args.mag);
       } catch (...) {
         const std::lock_guard lock(failure_mutex);
         if (!failure) failure = std::current_exception();
@@ -209,7 +210,9 @@ void run_eval(const EvalArgs& args) {
     host::Progress progress("reading " + args.dataset, files.size());
     for (const auto& f : files) {
       // Only what the metrics need: samples, reference orientation, movement flags.
-      Trial t{std::filesystem::path(f).stem().string(), host::load_benchmark_trial(f)};
+      Trial t{std::filesystem::path(f).stem().string(), host::load_benchmark_trial(f, args.mag)};
+      if (args.mag && !t.rec->has_mag)
+        throw std::invalid_argument(fmt::format("--mag: {} has no magnetometer readings (imu_mag)", f));
       if (auto why = host::reference_problem(*t.rec)) {
         fmt::print(stderr, "imulab eval: {}: skipped: {}\n", f, *why);
         skipped.emplace_back(t.name, std::move(*why));
@@ -256,6 +259,7 @@ void run_eval(const EvalArgs& args) {
   if (args.json) {
     nlohmann::json j;
     j["estimator"] = args.estimator;
+    j["magnetometer"] = args.mag;
     auto& jp = j["params"] = nlohmann::json::object();
     for (const auto& p : chosen) jp[p.name] = p.value;
     auto& jt = j["trials"] = nlohmann::json::object();
@@ -298,8 +302,8 @@ void run_eval(const EvalArgs& args) {
                  i == best ? "  <- best" : "");
     fmt::print("\n");
   }
-  fmt::print("{} with {} on {} trials of {}\n", args.estimator, params_text(chosen), trials.size(),
-             args.dataset);
+  fmt::print("{} ({}) with {} on {} trials of {}\n", args.estimator, args.mag ? "9-D" : "6-D",
+             params_text(chosen), trials.size(), args.dataset);
   fmt::print("  {:<48} {:>12} {:>12} {:>12}\n", "trial", "incl_deg", "head_deg", "total_deg");
   for (std::size_t t = 0; t < trials.size(); ++t) {
     const auto& e = results[best][t];
@@ -346,6 +350,9 @@ void add_eval_command(CLI::App& app) {
   cmd->add_option("--precision", args->precision, "Arithmetic of the estimator: double or float")
       ->check(CLI::IsMember({"double", "float"}));
   cmd->add_flag("--json", args->json, "Print the result as JSON");
+  cmd->add_flag("--mag", args->mag,
+                "9-D: give the estimator the magnetometer readings (imu_mag); without, it runs on gyro and "
+                "accelerometer alone");
   cmd->add_option("--paired", args->paired,
                   "An earlier `eval --json` result (another estimator, other parameters): per-trial "
                   "differences of --metric, their mean and a bootstrap 95 % interval")

@@ -1,5 +1,5 @@
-// imulab filter --in LOG --estimator NAME [--param KEY=VALUE ...] --out ORIENT.csv — one estimator over
-// a recording, the orientation per sample (time_s,qw,qx,qy,qz,roll_deg,pitch_deg,yaw_deg, or a TUM or
+// imulab filter --in LOG --estimator NAME [--param KEY=VALUE ...] [--mag] --out ORIENT.csv — one estimator
+// over a recording, the orientation per sample (time_s,qw,qx,qy,qz,roll_deg,pitch_deg,yaw_deg, or a TUM or
 // EuRoC trajectory with --trajectory-format, or geometry_msgs/msg/QuaternionStamped in an MCAP file
 // when ORIENT ends in .mcap).
 #include <cstdint>
@@ -33,6 +33,7 @@ struct FilterArgs {
   std::string precision = "double";
   std::string trajectory_format = "csv";
   std::string compression = "zstd";
+  bool mag = false;  // 9-D: the estimator gets the magnetometer readings
   InputOptions input;
 };
 
@@ -57,6 +58,9 @@ void add_filter_command(CLI::App& app) {
   cmd->add_option("--param", args->params, "Estimator parameter KEY=VALUE (repeatable)");
   cmd->add_option("--precision", args->precision, "Arithmetic of the estimator: double or float")
       ->check(CLI::IsMember({"double", "float"}));
+  cmd->add_flag("--mag", args->mag,
+                "9-D: give the estimator the recording's magnetometer readings; without, it runs on gyro "
+                "and accelerometer alone");
   add_trajectory_format_option(*cmd, args->trajectory_format, "orientation only: positions and velocities 0");
   const CLI::Option* compression = add_mcap_compression_option(*cmd, args->compression);
   args->input.add_to(*cmd);
@@ -73,8 +77,11 @@ void add_filter_command(CLI::App& app) {
     auto est = host::make_estimator(args->estimator, params, precision);  // a bad name or value fails first
     // The one road: the log streamed in chunks → calibration → the estimator → the orientation CSV.
     host::LogFileSource source(args->in, args->input.csv());
+    if (args->mag && !source.has_mag())
+      throw std::invalid_argument(fmt::format("--mag: {} has no magnetometer readings", args->in));
     host::Stages stages(source);
     stages.set_correction(args->input.correction());
+    stages.set_magnetometer(args->mag);
     host::Metadata meta = source.metadata();
     host::annotate_correction(meta, stages.correction().get(), args->in);  // refuses calibrating twice
     std::string note;

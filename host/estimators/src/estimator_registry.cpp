@@ -62,6 +62,7 @@ ImuSample<S> convert(const ImuSampled& s) {
     o.temperature_c = static_cast<S>(s.temperature_c);
     o.sequence = s.sequence;
     o.device_time_us = s.device_time_us;
+    o.mag_sensor_uT = s.mag_sensor_uT.cast<S>();
     return o;
   }
 }
@@ -121,6 +122,10 @@ est::Diagnostics<double> to_double(const est::Diagnostics<S>& d) {
   o.innovation = d.innovation.template cast<double>();
   o.gyr_bias_radps = d.gyr_bias_radps.template cast<double>();
   o.rest = d.rest;
+  o.mag_disturbed = d.mag_disturbed;
+  o.mag_rejected = d.mag_rejected;
+  o.mag_norm_uT = static_cast<double>(d.mag_norm_uT);
+  o.mag_dip_deg = static_cast<double>(d.mag_dip_deg);
   return o;
 }
 

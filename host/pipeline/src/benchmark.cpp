@@ -31,14 +31,18 @@ std::vector<std::string> benchmark_files(const std::string& dir) {
   return files;
 }
 
-std::shared_ptr<const Recording> load_benchmark_trial(const std::string& path) {
+std::shared_ptr<const Recording> load_benchmark_trial(const std::string& path, bool magnetometer) {
   return std::make_shared<const Recording>(
-      read_broad_hdf5(path, {.magnetometer = false, .position = false, .extra = false}));
+      read_broad_hdf5(path, {.magnetometer = magnetometer, .position = false, .extra = false}));
 }
 
-TrialErrors evaluate_trial(const std::shared_ptr<const Recording>& trial, AnyEstimator& estimator) {
+TrialErrors evaluate_trial(const std::shared_ptr<const Recording>& trial, AnyEstimator& estimator,
+                           bool magnetometer) {
+  if (magnetometer && !trial->has_mag)
+    throw std::invalid_argument(fmt::format("{}: no magnetometer readings (9-D evaluation)", trial->source));
   RecordingSource source(trial);
   Stages stages(source);
+  stages.set_magnetometer(magnetometer);
   BroadErrorSink errors;
   AnyEstimator* estimators[] = {&estimator};
   SampleSink* sinks[] = {&errors};

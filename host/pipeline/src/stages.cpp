@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 #include <utility>
 
@@ -19,6 +20,12 @@ void Stages::restart(std::optional<double> nominal_rate_hz, bool has_sequence) {
   has_sequence_ = has_sequence;
   sequence_ = SequenceCounter{};
   counters_ = StreamCounters{};
+}
+
+ImuSampled Stages::estimator_input(const ImuSampled& s) const {
+  ImuSampled o = s;
+  if (!magnetometer_) o.mag_sensor_uT.setConstant(std::numeric_limits<double>::quiet_NaN());
+  return o;
 }
 
 void Stages::process(std::span<const SourceSample> in, std::span<AnyEstimator* const> estimators,
@@ -41,9 +48,10 @@ void Stages::process(std::span<const SourceSample> in, std::span<AnyEstimator* c
     p.dt_s = clock_.step(s.imu.time_s);
     if (has_sequence_) sequence_.add(s.imu.sequence);
     p.estimators = estimators.size();
+    const ImuSampled in_est = estimator_input(p.corrected);
     for (std::size_t k = 0; k < estimators.size(); ++k) {
       if (estimators[k] == nullptr) continue;  // a smoother's slot, filled by run_to_end
-      const est::UpdateStatus st = estimators[k]->update(p.corrected, p.dt_s);
+      const est::UpdateStatus st = estimators[k]->update(in_est, p.dt_s);
       p.q_earth_sensor[k] = estimators[k]->orientation();
       const est::Diagnostics<double> d = estimators[k]->diagnostics();
       SampleDiagnostics& o = p.diag[k];
@@ -88,7 +96,8 @@ StreamCounters run_to_end(Source& source, Stages& stages, std::span<AnyEstimator
     std::vector<ImuSampled> samples(out.size());
     std::vector<double> dt(out.size());
     std::vector<Quatd> q(out.size());
-    for (std::size_t i = 0; i < out.size(); ++i) samples[i] = out[i].corrected, dt[i] = out[i].dt_s;
+    for (std::size_t i = 0; i < out.size(); ++i)
+      samples[i] = stages.estimator_input(out[i].corrected), dt[i] = out[i].dt_s;
     for (std::size_t k = 0; k < estimators.size(); ++k) {
       if (estimators[k] == nullptr || causal[k] != nullptr) continue;
       estimators[k]->run(samples, dt, q);

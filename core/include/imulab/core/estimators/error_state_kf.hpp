@@ -111,9 +111,20 @@ class ErrorStateKf {
     Scalar latency_s = Scalar(0);     // s, the output is extrapolated this far with the last rate
     Scalar update_s =
         Scalar(0.02);  // s, interval of the covariance prediction and corrections (0: every sample)
-    InputLimits<Scalar> limits{};  // dt and physical ranges (host-set, not by name)
+    // Magnetometer (9-D; samples without a reading leave all of it out, see the header).
+    Scalar mag_noise = Scalar(0.1);    // rad·√s, σ_m: noise density of the heading the field gives
+    Scalar mag_norm_th = Scalar(0.1);  // 1, disturbed: | |m| − learnt norm | above this share of it
+    Scalar mag_dip_th = deg_to_rad(Scalar(10));       // rad, disturbed: |dip − learnt dip| above this
+    Scalar mag_ref_tau_s = Scalar(20);                // s, time constant of learning the norm and dip
+    Scalar mag_current_tau_s = Scalar(0.05);          // s, low-pass of the current norm and dip
+    Scalar mag_min_undisturbed_s = Scalar(0.5);       // s, undisturbed this long before readings are used
+    Scalar mag_max_reject_s = Scalar(60);             // s, longest rejection; then used with σ_m²·factor
+    Scalar mag_reject_factor = Scalar(2);             // 1, σ_m² factor after the longest rejection
+    Scalar mag_new_s = Scalar(20);                    // s, a new steady field is learnt after this long
+    Scalar mag_new_min_gyr = deg_to_rad(Scalar(20));  // rad/s, … counted only while turning this fast
+    InputLimits<Scalar> limits{};                     // dt and physical ranges (host-set, not by name)
   };
-  static constexpr std::array<ParamInfo<Params, Scalar>, 21> kParams{{
+  static constexpr std::array<ParamInfo<Params, Scalar>, 31> kParams{{
       {"gyr_noise", "rad/s/sqrt(Hz)", "gyro noise density", &Params::gyr_noise, Scalar(1e-7), Scalar(10)},
       {"gyr_rate_noise", "1/sqrt(Hz)", "gyro error proportional to the rate (scale, misalignment)",
        &Params::gyr_rate_noise, Scalar(0), Scalar(10)},
@@ -156,6 +167,28 @@ class ErrorStateKf {
       {"update_s", "s",
        "filter step: covariance prediction and corrections at this interval (0: every sample)",
        &Params::update_s, Scalar(0), Scalar(0.1)},
+      {"mag_noise", "rad*sqrt(s)", "noise density of the heading the magnetometer gives (9-D)",
+       &Params::mag_noise, Scalar(1e-4), Scalar(100)},
+      {"mag_norm_th", "1", "magnetic disturbance: field norm off the learnt one by more than this share",
+       &Params::mag_norm_th, Scalar(0), Scalar(10)},
+      {"mag_dip_th", "rad", "magnetic disturbance: dip off the learnt one by more than this",
+       &Params::mag_dip_th, Scalar(0), Scalar(3.2)},
+      {"mag_ref_tau", "s", "time constant of learning the field's norm and dip", &Params::mag_ref_tau_s,
+       Scalar(1e-3), Scalar(1e4)},
+      {"mag_current_tau", "s", "low-pass time constant of the current field norm and dip",
+       &Params::mag_current_tau_s, Scalar(0), Scalar(10)},
+      {"mag_min_undisturbed", "s", "undisturbed this long before the readings are used again",
+       &Params::mag_min_undisturbed_s, Scalar(0), Scalar(100)},
+      {"mag_max_reject", "s",
+       "longest rejection of a disturbed field; then used with a variance times factor",
+       &Params::mag_max_reject_s, Scalar(0), Scalar(1e4)},
+      {"mag_reject_factor", "1",
+       "variance factor for a disturbed field used after the longest rejection (and its decay rate)",
+       &Params::mag_reject_factor, Scalar(1), Scalar(1e3)},
+      {"mag_new", "s", "a new steady field (norm and dip) is learnt after this long while turning",
+       &Params::mag_new_s, Scalar(0), Scalar(1e4)},
+      {"mag_new_min_gyr", "rad/s", "the new field's time counts only while turning faster than this",
+       &Params::mag_new_min_gyr, Scalar(0), Scalar(100)},
   }};
 
   // P in 3×3 blocks, [[a, b, c, g], [bᵀ, d, e, h], [cᵀ, eᵀ, f, k], [gᵀ, hᵀ, kᵀ, m]] for
@@ -190,6 +223,19 @@ class ErrorStateKf {
     int n_sum = 0;                                 // samples
     bool started = false;                          // the first usable accelerometer sample has set the tilt
     bool lp_started = false;                       // the rest detector's low-passes have their first sample
+    // Magnetometer (9-D): the readings used since the last filter step, and the disturbance detector.
+    Vec3<Scalar> mag_sum = Vec3<Scalar>::Zero();  // µT, Σ R·m (earth frame) of the readings used
+    int mag_used = 0;                             // readings used since the last filter step
+    int mag_seen = 0;                             // readings seen since the last filter step
+    bool mag_relaxed = false;                     // one was used after the longest rejection (σ_m·factor)
+    Scalar mag_norm_uT = Scalar(0), mag_dip_rad = Scalar(0);            // µT, rad: current, low-passed
+    Scalar mag_ref_norm_uT = Scalar(0), mag_ref_dip_rad = Scalar(0);    // µT, rad: learnt (0: none yet)
+    Scalar mag_cand_norm_uT = Scalar(0), mag_cand_dip_rad = Scalar(0);  // µT, rad: a new field's
+    Scalar mag_undisturbed_s = Scalar(0);  // s, how long the field has matched the learnt one
+    Scalar mag_cand_s = Scalar(0);         // s, how long (turning) the field has matched the candidate
+    Scalar mag_reject_s = Scalar(0);       // s, rejection time spent (decays while undisturbed)
+    bool mag_disturbed = false;            // the field differs from the learnt one
+    bool heading_set = false;              // the heading has been set from a first reading
   };
 
   // What one filter step leaves for a fixed-interval smoother (offline.hpp): the Φ and Q of the
@@ -237,8 +283,12 @@ class ErrorStateKf {
     }
     const bool rest = detect_rest(s, dt, acc.usable);
     propagate(s, dt, acc.usable);
+    if (s.has_mag() && st_.started) magnetometer(s, dt);
     if (step_due(st_.dt_sum, dt, params_.update_s)) filter_step(rest, rec);
     diag_.rest = rest;
+    diag_.mag_disturbed = st_.mag_disturbed;
+    diag_.mag_norm_uT = st_.mag_ref_norm_uT;
+    diag_.mag_dip_deg = rad_to_deg(st_.mag_ref_dip_rad);
     diag_.gyr_bias_radps = st_.bias_radps;
     diag_.innovation = -st_.vel_mps;
     const UpdateStatus out = acc.usable ? UpdateStatus::Ok : UpdateStatus::AccRejected;
@@ -311,6 +361,21 @@ class ErrorStateKf {
     m << k.a, k.b, k.c, k.g, k.b.transpose(), k.d, k.e, k.h, k.c.transpose(), k.e.transpose(), k.f, k.k,
         k.g.transpose(), k.h.transpose(), k.k.transpose(), k.m;
     return m;
+  }
+  // The blocks of a 12×12 matrix (the inverse of dense()).
+  static Cov blocks(const MatN& m) {
+    Cov k;
+    k.a = m.template block<3, 3>(0, 0);
+    k.b = m.template block<3, 3>(0, 3);
+    k.c = m.template block<3, 3>(0, 6);
+    k.g = m.template block<3, 3>(0, 9);
+    k.d = m.template block<3, 3>(3, 3);
+    k.e = m.template block<3, 3>(3, 6);
+    k.h = m.template block<3, 3>(3, 9);
+    k.f = m.template block<3, 3>(6, 6);
+    k.k = m.template block<3, 3>(6, 9);
+    k.m = m.template block<3, 3>(9, 9);
+    return k;
   }
   // Φ·P·Φᵀ + Q with Φ = [[I, 0, G, U], [H, I, 0, 0], [0, 0, I, 0], [0, 0, 0, I]] (H with Π applied)
   // and Q = diag(qa·I, qv·I, qb·I, qk·I), written out in blocks (16 products of 3×3 instead of two of
@@ -413,6 +478,7 @@ class ErrorStateKf {
     const Vec3<Scalar> excited = (st_.u2_sum.array() > th2).template cast<Scalar>();
     correct_velocity(sv * sv / n, excited);
     if (rest) correct_bias(st_.gyr_sum / n, params_.rest_gyr * params_.rest_gyr / n, Vec3<Scalar>::Zero());
+    if (st_.mag_used > 0) correct_heading(excited);
     cap_yaw();
     restart_sums();
     if (rec) {
@@ -434,6 +500,147 @@ class ErrorStateKf {
     st_.u2_sum.setZero();
     st_.qa_sum = st_.qv_sum = st_.dt_sum = Scalar(0);
     st_.n_sum = 0;
+    st_.mag_sum.setZero();
+    st_.mag_used = st_.mag_seen = 0;
+    st_.mag_relaxed = false;
+  }
+
+  // One magnetometer reading (µT, sensor frame), after the sample's propagation: the field in the
+  // earth frame by the current estimate, its norm and dip against the learnt ones (VQF's magnetic
+  // disturbance rejection, Laidig & Seel 2023, sec. 3.4), and, when it is used, its share of the next
+  // filter step's heading measurement.
+  void magnetometer(const ImuSample<Scalar>& s, Scalar dt) {
+    const Vec3<Scalar> m = to_rotation_matrix(st_.q_earth_sensor) * s.mag_sensor_uT;
+    const Scalar norm = m.norm();
+    const Scalar horiz = std::hypot(m.x(), m.y());
+    if (!(norm > Scalar(0)) || !std::isfinite(norm)) return;  // a zero or broken reading says nothing
+    ++st_.mag_seen;
+    const Scalar dip = std::atan2(-m.z(), horiz);  // down positive (north: the field points down)
+    const Params& p = params_;
+    if (!st_.heading_set) {
+      // The first reading: the heading from it, the norm and dip learnt from it (there is nothing
+      // else to compare it with; a start in a disturbed field is corrected by the new-field rule).
+      st_.heading_set = true;
+      st_.mag_norm_uT = st_.mag_ref_norm_uT = st_.mag_cand_norm_uT = norm;
+      st_.mag_dip_rad = st_.mag_ref_dip_rad = st_.mag_cand_dip_rad = dip;
+      st_.mag_undisturbed_s = p.mag_min_undisturbed_s;
+      if (horiz > Scalar(0)) set_heading(std::atan2(m.x(), m.y()));
+      return;
+    }
+    const Scalar kc =
+        p.mag_current_tau_s > Scalar(0) ? Scalar(1) - std::exp(-dt / p.mag_current_tau_s) : Scalar(1);
+    const Scalar kr = Scalar(1) - std::exp(-dt / p.mag_ref_tau_s);
+    st_.mag_norm_uT += kc * (norm - st_.mag_norm_uT);
+    st_.mag_dip_rad += kc * (dip - st_.mag_dip_rad);
+    const auto matches = [&](Scalar n0, Scalar d0) {
+      return std::fabs(st_.mag_norm_uT - n0) < p.mag_norm_th * n0 &&
+             std::fabs(st_.mag_dip_rad - d0) < p.mag_dip_th;
+    };
+    if (matches(st_.mag_ref_norm_uT, st_.mag_ref_dip_rad)) {
+      st_.mag_undisturbed_s += dt;
+      if (st_.mag_undisturbed_s >= p.mag_min_undisturbed_s) {
+        st_.mag_disturbed = false;
+        st_.mag_ref_norm_uT += kr * (st_.mag_norm_uT - st_.mag_ref_norm_uT);
+        st_.mag_ref_dip_rad += kr * (st_.mag_dip_rad - st_.mag_ref_dip_rad);
+      }
+    } else {
+      st_.mag_undisturbed_s = Scalar(0);
+      st_.mag_disturbed = true;
+    }
+    // A new homogeneous field (another room, a steel frame moved once): steady while the sensor turns,
+    // which a disturbance near the sensor is not, for mag_new_s; then it is the field to learn.
+    if (matches(st_.mag_cand_norm_uT, st_.mag_cand_dip_rad)) {
+      if (st_.rate_radps.norm() >= p.mag_new_min_gyr) st_.mag_cand_s += dt;
+      st_.mag_cand_norm_uT += kr * (st_.mag_norm_uT - st_.mag_cand_norm_uT);
+      st_.mag_cand_dip_rad += kr * (st_.mag_dip_rad - st_.mag_cand_dip_rad);
+      if (st_.mag_disturbed && st_.mag_cand_s >= p.mag_new_s) {
+        st_.mag_ref_norm_uT = st_.mag_cand_norm_uT;
+        st_.mag_ref_dip_rad = st_.mag_cand_dip_rad;
+        st_.mag_disturbed = false;
+        st_.mag_undisturbed_s = p.mag_min_undisturbed_s;
+      }
+    } else {
+      st_.mag_cand_s = Scalar(0);
+      st_.mag_cand_norm_uT = st_.mag_norm_uT;
+      st_.mag_cand_dip_rad = st_.mag_dip_rad;
+    }
+    bool use = !st_.mag_disturbed;
+    if (st_.mag_disturbed) {
+      // Rejected for at most mag_max_reject_s (the time spent decays at the factor's rate while
+      // undisturbed, as VQF's), then used with a larger noise: a heading is never held by the gyro alone
+      // for ever.
+      if (st_.mag_reject_s <= p.mag_max_reject_s) {
+        st_.mag_reject_s += dt;
+      } else {
+        use = true;
+        st_.mag_relaxed = true;
+      }
+    } else {
+      st_.mag_reject_s = std::max(st_.mag_reject_s - dt * p.mag_reject_factor, Scalar(0));
+    }
+    if (!use) {
+      ++diag_.mag_rejected;
+      return;
+    }
+    st_.mag_sum += m;
+    ++st_.mag_used;
+  }
+
+  // q turned about the vertical by ψ (rad), and the heading's variance restarted at p0_tilt without
+  // correlations: the first reading's heading replaces whatever the start had.
+  void set_heading(Scalar psi) {
+    st_.q_earth_sensor = detail::renormalised_or(
+        multiply(detail::exp_step(Vec3<Scalar>(Scalar(0), Scalar(0), psi)), st_.q_earth_sensor),
+        st_.q_earth_sensor);
+    Cov& k = st_.p;
+    k.a.row(2).setZero();
+    k.a.col(2).setZero();
+    k.b.row(2).setZero();
+    k.c.row(2).setZero();
+    k.g.row(2).setZero();
+    k.a(2, 2) = params_.p0_tilt;
+    restarted_ = true;  // for a smoother: the heading before it is not linked to the one after
+  }
+
+  // The heading measurement of a filter step: the horizontal direction of m = Σ R·m against north
+  // (ENU y), ψ = atan2(m_E, m_N). With q_true = Exp(δθ) ⊗ q, R·m = m_true − δθ × m_true to first
+  // order, and ψ = δθ_z + tan(dip)·(n·δθ), n the field's horizontal direction: a tilt error about n
+  // turns the large vertical component (dip ≈ 68° in Berlin, tan ≈ 2.5) into a heading error, so
+  // H = [tan(dip)·n_x, tan(dip)·n_y, 1, 0 …] on δθ, with variance σ_m²/T (T the step's time scaled by
+  // the share of its readings used; after the longest rejection σ_m²·factor/T: VQF divides its gain
+  // by the factor). The gain's tilt rows are zero (consider states, S. F. Schmidt 1966, as in
+  // apply()): the field never tilts the estimate, the inclination is the accelerometer's alone, as
+  // VQF's heading-only correction (Laidig & Seel 2023, sec. 3.3); the tilt's variance enters S all
+  // the same. Joseph form for that gain: P ← P − (p·pᵀ − E·p·pᵀ·E)/s, p = P·Hᵀ, s = H·P·Hᵀ + r, E
+  // selecting the tilt and the scale axes not excited.
+  void correct_heading(const Vec3<Scalar>& excited) {
+    const Vec3<Scalar>& m = st_.mag_sum;
+    if (!(std::hypot(m.x(), m.y()) > Scalar(1e-3) * m.norm())) return;  // field vertical: no heading
+    const Scalar h = std::hypot(m.x(), m.y());
+    const Scalar nu = std::atan2(m.x(), m.y());
+    const Scalar f = st_.mag_relaxed ? params_.mag_reject_factor : Scalar(1);
+    const Scalar t = st_.dt_sum * Scalar(st_.mag_used) / Scalar(st_.mag_seen);
+    const Scalar r = f * params_.mag_noise * params_.mag_noise / t;
+    MatN pd = dense(st_.p);
+    using VecN = Eigen::Matrix<Scalar, kN, 1>;
+    const Scalar tn = -m.z() / h;  // tan(dip)
+    const VecN pc = pd.col(2) + tn * (m.x() / h * pd.col(0) + m.y() / h * pd.col(1));
+    const Scalar sv = pc(2) + tn * (m.x() / h * pc(0) + m.y() / h * pc(1)) + r;
+    if (!(sv > Scalar(0)) || !std::isfinite(sv)) return;
+    VecN e = VecN::Zero();
+    e(0) = e(1) = Scalar(1);
+    for (int i = 0; i < 3; ++i) e(9 + i) = Scalar(1) - excited(i);
+    const VecN pe = e.cwiseProduct(pc);
+    const VecN dx = (VecN::Ones() - e).cwiseProduct(pc) * (nu / sv);
+    if (!dx.allFinite()) return;
+    pd -= (pc * pc.transpose() - pe * pe.transpose()) / sv;
+    store(blocks(pd));
+    st_.q_earth_sensor = detail::renormalised_or(
+        multiply(detail::exp_step(Vec3<Scalar>(dx.template segment<3>(0))), st_.q_earth_sensor),
+        st_.q_earth_sensor);
+    st_.vel_mps += dx.template segment<3>(3);
+    st_.bias_radps += dx.template segment<3>(6);
+    st_.gyr_scale = held_scale(Vec3<Scalar>(st_.gyr_scale + dx.template segment<3>(9)));
   }
 
   // Φ·P·Φᵀ + Q (predicted()) with G = −ΣR·dt, U = ΣR·diag(u)·dt, H = −[Σf·dt]×·Π.

@@ -71,6 +71,11 @@ struct Diagnostics {
   Vec3<Scalar> innovation = Vec3<Scalar>::Zero();      // last correction signal (estimator-specific, stated)
   Vec3<Scalar> gyr_bias_radps = Vec3<Scalar>::Zero();  // current bias estimate, rad/s (0 if none)
   bool rest = false;                                   // rest detected (estimators that detect it)
+  // 9-D estimators (magnetometer); 0 / false for the others and before the first reading.
+  bool mag_disturbed = false;      // the field differs from the learnt one: its readings are rejected
+  std::uint64_t mag_rejected = 0;  // magnetometer readings not used (disturbed)
+  Scalar mag_norm_uT = Scalar(0);  // µT, the learnt field norm
+  Scalar mag_dip_deg = Scalar(0);  // °, the learnt dip (the field's angle below the horizontal)
 };
 
 // The check every update() starts with; returns Ok or the Skipped* status to return at once.

@@ -7,10 +7,15 @@
 // twoKp = 2·Kp and twoKi = 2·Ki act on the half error: Kp here is the paper's k_P and equals the `k_P`
 // of the python `ahrs` package, so "Kp = 0.3" means the same in all three. Default Kp = 0.5, Ki = 0 as
 // MahonyAHRS.c (twoKpDef = 2·0.5, twoKiDef = 2·0). Integration: q ← (q + q̇·dt)/|·|, as that code.
+// MARG (9D) form, on samples with a magnetometer reading: eq. 32c with a second direction, the
+// field, ω_mes = â × v̂ + m̂ × ŵ, ŵ = R(q)ᵀ·b, b = (0, √(h_x² + h_y²), h_z) from h = R(q)·m̂ (north on y,
+// ENU), as MahonyAHRSupdate (whose b has north on x) and the `ahrs` package's Mahony with a
+// magnetometer: both directions weighted 1. Samples without a reading (NaN) run the IMU form, bit for bit.
 // Header only, Scalar = float or double, no heap, no exceptions.
 #pragma once
 
 #include <array>
+#include <cmath>
 #include <string_view>
 
 #include "imulab/core/estimators/estimator.hpp"
@@ -23,7 +28,8 @@ class Mahony {
  public:
   using ScalarType = Scalar;
   static constexpr std::string_view kName = "mahony";
-  static constexpr std::string_view kSummary = "Mahony 2008 explicit complementary filter (Kp, Ki), IMU";
+  static constexpr std::string_view kSummary =
+      "Mahony 2008 explicit complementary filter (Kp, Ki), IMU and MARG";
 
   struct Params {
     Scalar kp = Scalar(0.5);  // rad/s per unit error (|â × v̂| = sin of the tilt error), proportional
@@ -63,7 +69,14 @@ class Mahony {
       // v̂ = R(q)ᵀ e_z, the estimated up direction in the sensor frame; ω_mes = â × v̂ (eq. 32c).
       const Vec3<Scalar> v(Scalar(2) * (q.x * q.z - q.w * q.y), Scalar(2) * (q.w * q.x + q.y * q.z),
                            q.w * q.w - q.x * q.x - q.y * q.y + q.z * q.z);
-      const Vec3<Scalar> e = acc.dir.cross(v);
+      Vec3<Scalar> e = acc.dir.cross(v);
+      const Scalar mn = s.has_mag() ? s.mag_sensor_uT.norm() : Scalar(0);
+      if (mn > Scalar(0) && std::isfinite(mn)) {
+        const Vec3<Scalar> m = s.mag_sensor_uT / mn;
+        const Vec3<Scalar> h = rotate(q, m);
+        const Vec3<Scalar> b(Scalar(0), std::sqrt(h.x() * h.x() + h.y() * h.y()), h.z());
+        e += m.cross(rotate_inverse(q, b));  // m̂ × ŵ
+      }
       diag_.innovation = e;
       if (params_.ki > Scalar(0)) {
         state_.integral_radps += (params_.ki * dt) * e;  // eq. 32d (b̂̇ = −k_I ω_mes)

@@ -19,12 +19,15 @@ namespace imulab::host {
 std::vector<std::string> benchmark_files(const std::string& dir);
 
 // A trial with only what the metrics need: samples, reference orientation, movement flags (no
-// magnetometer, positions or extra columns: a third less decompression).
-std::shared_ptr<const Recording> load_benchmark_trial(const std::string& path);
+// positions or extra columns, and no magnetometer unless `magnetometer`: a third less decompression).
+std::shared_ptr<const Recording> load_benchmark_trial(const std::string& path, bool magnetometer = false);
 
 // `estimator` (reset by the caller, or fresh) over `trial`, unpaced through the stages, scored against
-// its reference in its movement phases.
-TrialErrors evaluate_trial(const std::shared_ptr<const Recording>& trial, AnyEstimator& estimator);
+// its reference in its movement phases. `magnetometer`: the stages give the estimator the trial's
+// magnetometer readings (9-D; Stages::set_magnetometer); std::invalid_argument naming the trial's
+// file when it has none.
+TrialErrors evaluate_trial(const std::shared_ptr<const Recording>& trial, AnyEstimator& estimator,
+                           bool magnetometer = false);
 
 // The mean of each RMSE over the trials; samples is their sum.
 TrialErrors mean_errors(std::span<const TrialErrors> trials);

@@ -92,6 +92,13 @@ class Stages {
     correction_ = std::move(correction);
   }
   const std::shared_ptr<const SampleCorrection>& correction() const { return correction_; }
+  // 9-D: the estimators get the samples' magnetometer readings. Off (the default) they get NaN
+  // readings, as from a board without one, and run 6-D whatever the source carries; the sinks see the
+  // readings either way (ProcessedSample::corrected keeps them).
+  void set_magnetometer(bool on) { magnetometer_ = on; }
+  bool magnetometer() const { return magnetometer_; }
+  // The sample as the estimators get it: `s`, without its magnetometer reading unless magnetometer().
+  ImuSampled estimator_input(const ImuSampled& s) const;
   // Appends one ProcessedSample per input sample to `out`; a null estimator's slot is left as it is.
   // At a sample that starts the stream again (SourceSample::restart) the clock and the sequence
   // start afresh and the estimators are reset, as for a new source; the counts go on.
@@ -107,6 +114,7 @@ class Stages {
   SequenceCounter sequence_;
   StreamCounters counters_;
   std::shared_ptr<const SampleCorrection> correction_;
+  bool magnetometer_ = false;
 };
 
 // The batch road: reads `source` to its end, unpaced, in chunks of at most `chunk` samples, through
