@@ -19,8 +19,9 @@
 namespace imulab::host {
 namespace {
 
-// 60 s at 100 Hz turning about every axis, exact accelerometer, a field of 49 µT with a 65° dip, and a
-// gyro bias of 0.5 °/s per axis that no rest phase reveals: without the magnetometer the heading drifts.
+// 60 s at 100 Hz turning about every axis from a heading of 60°, exact accelerometer, a field of 49 µT
+// with a 65° dip, and a gyro bias of 0.5 °/s per axis: without the magnetometer nothing tells the
+// filters the start's heading (they start at 0, from the accelerometer's tilt).
 Recording turning_trial(bool mag) {
   Recording r;
   r.source = "synthetic-turning.csv";
@@ -28,7 +29,7 @@ Recording turning_trial(bool mag) {
   r.has_mag = mag;
   const double dip = deg_to_rad(65.0);
   const Vec3d field(0.0, 49.0 * std::cos(dip), -49.0 * std::sin(dip));
-  Quatd q = Quatd::identity();
+  Quatd q = from_axis_angle<double>(Vec3d::UnitZ(), deg_to_rad(60.0)).q;
   for (int i = 0; i < 6000; ++i) {
     const double t = i / 100.0;
     const Vec3d w = 0.3 * Vec3d(0.8 * std::sin(0.7 * t), 0.9 * std::sin(1.1 * t + 1), std::sin(0.5 * t + 2));
@@ -59,9 +60,9 @@ TEST(NineDRoad, WithoutTheSwitchTheReadingsNeverReachTheEstimators) {
     EXPECT_EQ(a.inclination_deg, b.inclination_deg) << name;
     EXPECT_EQ(a.total_deg, b.total_deg) << name;
   }
-  // Switched on, the field holds the heading that the bias turns by 0.5 °/s·55 s ≈ 27° without it.
+  // Switched on, the field gives the heading the 6-D filter cannot know (60° off from the start).
   const TrialErrors six = run(with, "eskf", false), nine = run(with, "eskf", true);
-  EXPECT_GT(six.heading_deg, 5.0);
+  EXPECT_GT(six.heading_deg, 30.0);
   EXPECT_LT(nine.heading_deg, 1.5);  // the filter's own steady-state heading std is ≈ 1°
   EXPECT_LT(run(with, "offline", true).heading_deg, 1.5);
 }
