@@ -48,6 +48,13 @@
 //             slow constant turn about the vertical is not taken for a bias.
 //   update    K = P Hᵀ S⁻¹, δx = K·ν, q ← Exp(δθ) ⊗ q, v += δv, b += δb, P ← P − P Hᵀ S⁻¹ H P,
 //             symmetrised; all of it in 3×3 blocks (the dense 9×9 form is the tests' reference).
+//   magnet-   9-D, on samples with a reading (NaN: none, and nothing of this runs: 6-D bit for bit):
+//   ometer    the field turned into the earth frame, m = R·m_s, summed over the filter step; a heading
+//             measurement ψ = atan2(m_E, m_N) of δθ_z + tan(dip)·(n·δθ) with the tilt as consider
+//             states, so the field never tilts the estimate (correct_heading()). Disturbances as
+//             VQF's (Laidig & Seel 2023, sec. 3.4): norm and dip learnt, a reading off them beyond
+//             mag_norm_th / mag_dip_th rejected for at most mag_max_reject, a new steady field learnt
+//             after mag_new of turning (magnetometer()). The first reading sets the heading.
 //   caps      the variance about the vertical (heading, unobservable from gravity) is capped at
 //             yaw_var_max, so P stays well conditioned over a 24-hour run.
 //   rates     the nominal state (q, v) is propagated at every sample; the covariance prediction and
