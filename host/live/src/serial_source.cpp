@@ -40,6 +40,12 @@ std::optional<double> SerialSource::nominal_rate_hz() const {
   return double(i->rate_mhz) * 1e-3;
 }
 
+bool SerialSource::has_mag() const {
+  const std::lock_guard lock(mutex_);
+  const auto& i = live_.device_info();
+  return i && i->magnetometer != wire::kMagNone;
+}
+
 ReadStatus SerialSource::read(std::vector<SourceSample>& out, std::chrono::milliseconds timeout) {
   // Short slices, so that interrupt() takes effect within one of them.
   const auto deadline = std::chrono::steady_clock::now() + timeout;

@@ -23,6 +23,7 @@ class SerialSource final : public Source, public LinkConsole {
   std::string describe() const override;
   Metadata metadata() const override;
   std::optional<double> nominal_rate_hz() const override;
+  bool has_mag() const override;  // the board's device info names a magnetometer
   ReadStatus read(std::vector<SourceSample>& out, std::chrono::milliseconds timeout) override;
   void interrupt() override { interrupted_.store(true); }
   SourceCounters counters() const override;
