@@ -1,4 +1,4 @@
-// imulab calibrate gyro|accel|mounting|temperature — fit a calibration from a recording and write the JSON
+// imulab calibrate gyro|accel|mounting|temperature|mag — fit a calibration from a recording and write the JSON
 // file.
 #include <cmath>
 #include <filesystem>
@@ -16,6 +16,7 @@
 #include "commands.hpp"
 #include "imulab/calib/calibration.hpp"
 #include "imulab/calib/calibration_plots.hpp"
+#include "imulab/calib/mag_calibration.hpp"
 #include "imulab/io/calibration_file.hpp"
 #include "imulab/io/output_file.hpp"
 
@@ -34,6 +35,7 @@ struct CalArgs {
   double gravity = earth::kStandardGravity_mps2;
   double init_s = 2.0;
   std::size_t min_poses = 9;
+  host::MagFitParams mag;
   InputOptions input;
 };
 
@@ -215,7 +217,46 @@ void run_mounting(const CalArgs& a) {
   fmt::print("wrote {}\n", a.out);
 }
 
-// The one --in of gyro, accel and mounting.
+// Hard and soft iron from a recording turned through every orientation (host::fit_magnetometer).
+void run_mag(const CalArgs& a) {
+  const auto rec = load_raw(a);
+  if (!rec.has_mag) throw host::CalibrationError(a.in + ": the recording has no magnetometer columns");
+  const auto r = host::fit_magnetometer(rec.samples, a.mag);
+  auto f = start_file(a, rec);
+  f.cal.apply_mag = true;
+  f.mag_method = "ellipsoid";
+  f.cal.mag = r.cal;
+  f.mag_field_uT = r.field_uT;
+  put_report(f, "magnetometer", r.report_json());
+  host::save_calibration(a.out, f);
+  if (a.json) {
+    fmt::print("{}\n", nlohmann::json::parse(r.report_json()).dump(2));
+    return;
+  }
+  const auto& q = r.quality;
+  fmt::print("magnetometer: ellipsoid fit of {} readings, field {:.2f} µT (volume-preserving: as measured)\n",
+             q.readings, r.field_uT);
+  fmt::print("  coverage {:.0f} % ({} of 100 bins; gaps {:.0f} %), variance {:.2f} %, wobble {:.2f} %, fit error "
+             "{:.2f} %\n",
+             q.coverage_percent, q.bins_hit, q.gaps_percent, q.variance_percent, q.wobble_percent,
+             q.fit_error_percent);
+  fmt::print("  raw: variance {:.2f} % about their mean (the fit took it to {:.2f} %)\n",
+             r.raw_quality.variance_percent, q.variance_percent);
+  const Vec3<double>& h = r.cal.hard_iron_uT;
+  const Mat3<double>& m = r.cal.soft_iron;
+  fmt::print("  Fusion (calibrated = softIronMatrix · (uncalibrated − hardIronOffset)):\n");
+  fmt::print("    hardIronOffset = [{:.3f}, {:.3f}, {:.3f}] µT\n", h[0], h[1], h[2]);
+  for (int i = 0; i < 3; ++i)
+    fmt::print("    softIronMatrix {} [{:+.6f}, {:+.6f}, {:+.6f}]\n", i == 0 ? "=" : " ", m(i, 0), m(i, 1),
+               m(i, 2));
+  fmt::print("  MATLAB magcal (C = (D − b) · A, readings as rows):\n");
+  fmt::print("    b = [{:.3f}, {:.3f}, {:.3f}] µT, expmfs = {:.3f} µT\n", h[0], h[1], h[2], r.field_uT);
+  for (int i = 0; i < 3; ++i)
+    fmt::print("    A {} [{:+.6f}, {:+.6f}, {:+.6f}]\n", i == 0 ? "=" : " ", m(0, i), m(1, i), m(2, i));
+  fmt::print("wrote {}\n", a.out);
+}
+
+// The one --in of gyro, accel, mounting and mag.
 void one_input(CalArgs& a, const char* what) {
   if (a.ins.size() != 1)
     throw std::invalid_argument(fmt::format("calibrate {} takes one --in (got {})", what, a.ins.size()));
@@ -343,6 +384,24 @@ void add_calibrate_command(CLI::App& app) {
   add_common(*temp, *ta);
   temp->add_option("--plot", ta->plot, "Write offset against temperature with the model as an SVG plot");
   temp->callback([ta] { run_temperature(*ta); });
+
+  auto mg = std::make_shared<CalArgs>();
+  auto* mag = cal->add_subcommand(
+      "mag",
+      "Magnetometer hard and soft iron (ellipsoid fit) from a recording turned through every orientation");
+  add_common(*mag, *mg);
+  mag->add_option("--min-coverage", mg->mag.min_coverage_percent,
+                  "Least share of the sphere (100 equal-area bins) the readings must cover, %")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 100.0));
+  mag->add_option("--max-fit-error", mg->mag.max_fit_error_percent,
+                  "Largest fit error accepted, % of the field (a disturbance shows above it)")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 100.0));
+  mag->callback([mg] {
+    one_input(*mg, "mag");
+    run_mag(*mg);
+  });
 }
 
 }  // namespace imulab::app

@@ -126,6 +126,59 @@ TEST(CalibrateCli, GyroThenAccelMergeIntoOneFileThatInfoApplies) {
   EXPECT_EQ(j["metadata"]["calibration"].get<std::string>(), cal);
 }
 
+// The magnetometer end to end: simulate a tumbled MPU9250 → calibrate mag (both published forms printed
+// and in the file) → a still recording of the same board read through the file. Level and facing
+// north-east-up's x (yaw 0), the sensor frame is ENU: the calibrated mean must point along the
+// simulator's field (50° N, 10° E dipole) within 0.5° and have its strength within the soft iron's
+// unknown scale (the fit keeps the ellipsoid's volume; the board's soft iron is ±6 % per axis: 10 %).
+// A turn about one axis is refused with its reason.
+TEST(CalibrateCli, MagFromATumbleCalibratesTheMagnetometerOnTheRoad) {
+  imulab::test::TempDir dir;
+  const std::string tumble = dir.file("tumble.csv"), still = dir.file("still.csv"),
+                    cal = dir.file("cal.json"), planar = dir.file("planar.csv"), orient = dir.file("q.csv");
+  const std::string board = " --model mpu9250-datasheet --seed 2 --rate 100 --out ";
+  ASSERT_EQ(imulab("simulate --scenario mag-tumble" + board + quote(tumble)).status, 0);
+  ASSERT_EQ(imulab("simulate --scenario static-tilt --duration 5" + board + quote(still)).status, 0);
+  ASSERT_EQ(imulab("simulate --scenario mag-planar" + board + quote(planar)).status, 0);
+  const auto c = imulab("calibrate mag --in " + quote(tumble) + " --out " + quote(cal));
+  ASSERT_EQ(c.status, 0) << c.out;
+  EXPECT_NE(c.out.find("softIronMatrix"), std::string::npos) << c.out;
+  EXPECT_NE(c.out.find("MATLAB magcal"), std::string::npos) << c.out;
+  EXPECT_NE(c.out.find("coverage"), std::string::npos) << c.out;
+  std::ifstream in(cal);
+  const auto file = nlohmann::json::parse(in);
+  ASSERT_TRUE(file["magnetometer"].is_object());
+  EXPECT_TRUE(file["magnetometer"]["models"]["fusion"].is_object());
+  EXPECT_GE(file["report"]["magnetometer"]["quality"]["coverage_percent"].get<double>(), 70.0);
+
+  const auto info = imulab("info --json " + quote(still) + " --calibration " + quote(cal), false);
+  ASSERT_EQ(info.status, 0) << info.out;
+  const auto j = json_of(info.out);
+  const double m[3] = {j["mag_uT"]["x"]["mean"].get<double>(), j["mag_uT"]["y"]["mean"].get<double>(),
+                       j["mag_uT"]["z"]["mean"].get<double>()};
+  // WMM2025's dipole at 50° N 10° E (core/geomagnetic.hpp), east, north, up in µT.
+  const double theta = 40.0 * M_PI / 180.0, lam = 10.0 * M_PI / 180.0;
+  const double g1 = -1410.8 * std::cos(lam) + 4545.4 * std::sin(lam);
+  const double b[3] = {(-1410.8 * std::sin(lam) - 4545.4 * std::cos(lam)) * 1e-3,
+                       (29351.8 * std::sin(theta) + g1 * std::cos(theta)) * 1e-3,
+                       2.0 * (-29351.8 * std::cos(theta) + g1 * std::sin(theta)) * 1e-3};
+  const double nm = std::sqrt(m[0] * m[0] + m[1] * m[1] + m[2] * m[2]);
+  const double nb = std::sqrt(b[0] * b[0] + b[1] * b[1] + b[2] * b[2]);
+  const double angle_deg = std::acos((m[0] * b[0] + m[1] * b[1] + m[2] * b[2]) / (nm * nb)) * 180.0 / M_PI;
+  EXPECT_LT(angle_deg, 0.5) << m[0] << " " << m[1] << " " << m[2];
+  EXPECT_NEAR(nm / nb, 1.0, 0.1);
+  const auto f = imulab("filter --in " + quote(still) + " --estimator mahony --calibration " + quote(cal) +
+                        " --out " + quote(orient));
+  EXPECT_EQ(f.status, 0) << f.out;
+
+  const auto p = imulab("calibrate mag --in " + quote(planar) + " --out " + quote(dir.file("p.json")));
+  EXPECT_NE(p.status, 0);
+  EXPECT_NE(p.out.find("lie near a plane"), std::string::npos) << p.out;
+  const auto none = imulab("calibrate mag --in " + quote(still) + " --out " + quote(dir.file("n.json")));
+  EXPECT_NE(none.status, 0);  // a still board covers one point of the sphere
+  EXPECT_NE(none.out.find("the board did not turn"), std::string::npos) << none.out;
+}
+
 TEST(CalibrateCli, BadInputGivesAClearMessageNotAFit) {
   imulab::test::TempDir dir;
   const std::string six = dir.file("six.csv"), cal = dir.file("cal.json");

@@ -166,5 +166,36 @@ TYPED_TEST(CalibrationTest, NanReadingsStayNanAndSwitchesHold) {
   EXPECT_EQ(s.gyr_sensor_radps, Vec3<S>::Constant(S(1)));
 }
 
+// The magnetometer: m = S·(y − h) on a sample with a reading (the two published forms' one model),
+// then the mounting turns it with the other sensors; a sample without a reading (NaN) stays without,
+// and a board without the magnetometer section leaves the reading as it was.
+TYPED_TEST(CalibrationTest, MagnetometerHardSoftIronThenMounting) {
+  using S = TypeParam;
+  Calibration<S> cal;
+  cal.apply_acc = cal.apply_gyr = false;
+  ImuSample<S> s;
+  s.mag_sensor_uT = Vec3<S>(S(30), S(-5), S(-40));
+  ImuSample<S> untouched = s;
+  apply(cal, untouched);
+  EXPECT_EQ(untouched.mag_sensor_uT, s.mag_sensor_uT);
+  cal.apply_mag = true;
+  cal.mag.hard_iron_uT = Vec3<S>(S(10), S(-2), S(4));
+  cal.mag.soft_iron << S(1.02), S(0.01), S(0), S(0.01), S(0.97), S(0.02), S(0), S(0.02), S(1.01);
+  // y − h = (20, −3, −44); S·(y − h) by hand.
+  const Vec3<S> expected(S(1.02 * 20 - 0.01 * 3), S(0.01 * 20 - 0.97 * 3 - 0.02 * 44),
+                         S(-0.02 * 3 - 1.01 * 44));
+  ImuSample<S> m = s;
+  apply(cal, m);
+  EXPECT_LT(double((m.mag_sensor_uT - expected).norm()), 1e-4);
+  cal.apply_mounting = true;
+  cal.board_from_sensor << S(0), S(-1), S(0), S(1), S(0), S(0), S(0), S(0), S(1);  // 90° about z
+  ImuSample<S> turned = s;
+  apply(cal, turned);
+  EXPECT_LT(double((turned.mag_sensor_uT - Vec3<S>(-expected.y(), expected.x(), expected.z())).norm()), 1e-4);
+  ImuSample<S> none;  // no reading with this sample
+  apply(cal, none);
+  EXPECT_FALSE(none.has_mag());
+}
+
 }  // namespace
 }  // namespace imulab

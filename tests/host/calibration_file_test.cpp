@@ -8,6 +8,7 @@
 #include <string>
 
 #include <Eigen/Geometry>
+#include <nlohmann/json.hpp>
 
 namespace imulab::host {
 namespace {
@@ -113,6 +114,59 @@ TEST(CalibrationFile, TheMountingIsARotationAppliedToBothSensorsAfterTheirTriads
   // A mounting alone is something to apply.
   EXPECT_NO_THROW((void)parse_calibration_json(head + R"({"board_from_sensor": [[0,-1,0],[1,0,0],[0,0,1]]}})",
                                                "cal.json"));
+}
+
+// The magnetometer section: hard and soft iron round-trip exactly, the file carries both published
+// forms (Fusion's S·(u − h), MATLAB magcal's (m − b)·A with A = Sᵀ), and a section that is not a fit of a
+// working board (asymmetric, not positive definite, a hard iron beyond the range, missing keys) is refused
+// naming the field.
+TEST(CalibrationFile, TheMagnetometerSectionRoundTripsAndIsValidated) {
+  CalibrationFile a;
+  a.cal.apply_acc = a.cal.apply_gyr = false;
+  a.cal.apply_mag = true;
+  a.mag_method = "ellipsoid";
+  a.mag_field_uT = 49.7;
+  a.cal.mag.hard_iron_uT = Vec3d(12.5, -3.25, 40.125);
+  a.cal.mag.soft_iron << 1.02, 0.013, -0.004, 0.013, 0.97, 0.021, -0.004, 0.021, 1.01;
+  const std::string text = calibration_to_json(a);
+  const CalibrationFile b = parse_calibration_json(text, "m.json");
+  EXPECT_TRUE(b.cal.apply_mag);
+  EXPECT_EQ(b.mag_method, "ellipsoid");
+  EXPECT_EQ(b.mag_field_uT, 49.7);
+  EXPECT_EQ(b.cal.mag.hard_iron_uT, a.cal.mag.hard_iron_uT);
+  EXPECT_EQ(b.cal.mag.soft_iron, a.cal.mag.soft_iron);
+  EXPECT_EQ(CalibrationCorrection(b, "m").applied(), "magnetometer");
+  const auto j = nlohmann::json::parse(text);
+  EXPECT_EQ(j["magnetometer"]["models"]["fusion"]["hardIronOffset_uT"][2].get<double>(), 40.125);
+  EXPECT_EQ(j["magnetometer"]["models"]["fusion"]["softIronMatrix"][0][1].get<double>(), 0.013);
+  EXPECT_EQ(j["magnetometer"]["models"]["matlab_magcal"]["A"][1][2].get<double>(), 0.021);
+  EXPECT_EQ(j["magnetometer"]["models"]["matlab_magcal"]["b_uT"][0].get<double>(), 12.5);
+  EXPECT_EQ(j["magnetometer"]["models"]["matlab_magcal"]["expmfs_uT"].get<double>(), 49.7);
+
+  const std::string head = R"({"format": "imulab-calibration", "version": 1, "magnetometer": )";
+  const auto err = [&](const std::string& section) { return error_of(head + section + "}"); };
+  const std::string asym =
+      err(R"({"hard_iron_uT": [0, 0, 0], "soft_iron": [[1, 0.1, 0], [0, 1, 0], [0, 0, 1]]})");
+  EXPECT_NE(asym.find("magnetometer.soft_iron"), std::string::npos) << asym;
+  EXPECT_NE(asym.find("not symmetric"), std::string::npos) << asym;
+  const std::string indefinite =
+      err(R"({"hard_iron_uT": [0, 0, 0], "soft_iron": [[1, 0, 0], [0, -1, 0], [0, 0, 1]]})");
+  EXPECT_NE(indefinite.find("not positive definite"), std::string::npos) << indefinite;
+  const std::string far =
+      err(R"({"hard_iron_uT": [0, 6000, 0], "soft_iron": [[1, 0, 0], [0, 1, 0], [0, 0, 1]]})");
+  EXPECT_NE(far.find("magnetometer.hard_iron_uT[1]"), std::string::npos) << far;
+  EXPECT_NE(err(R"({"soft_iron": [[1, 0, 0], [0, 1, 0], [0, 0, 1]]})").find("hard_iron_uT"),
+            std::string::npos);
+  EXPECT_NE(err(R"({"hard_iron_uT": [0, 0, 0]})").find("soft_iron"), std::string::npos);
+  EXPECT_NE(err(R"({"hard_iron_uT": [0, "x", 0], "soft_iron": [[1, 0, 0], [0, 1, 0], [0, 0, 1]]})")
+                .find("magnetometer.hard_iron_uT[1]"),
+            std::string::npos);
+  EXPECT_NE(err(R"({"hard_iron_uT": [0, 0, 0], "soft_iron": [[1, 0, 0], [0, 1, 0], [0, 0, 1]], "scale": 2})")
+                .find("unknown key"),
+            std::string::npos);
+  // A magnetometer alone is something to apply.
+  EXPECT_NO_THROW((void)parse_calibration_json(
+      head + R"({"hard_iron_uT": [1, 2, 3], "soft_iron": [[1, 0, 0], [0, 1, 0], [0, 0, 1]]}})", "m.json"));
 }
 
 // A number beyond a double's range is an InputError naming the file and the number, not nlohmann's

@@ -11,6 +11,7 @@
 #include <string_view>
 
 #include <fmt/format.h>
+#include <Eigen/Eigenvalues>
 #include <Eigen/LU>
 #include <nlohmann/json.hpp>
 
@@ -171,7 +172,47 @@ void read_mounting(const json& j, const std::string& file, CalibrationFile& c) {
   c.cal.board_from_sensor = m;
 }
 
+// The magnetometer: finite, a hard iron the AK8963's range could measure, a soft iron symmetric
+// positive definite and near identity in scale (no axis stretched or squeezed more than 5 ×): anything
+// else is not a fit of a working board. "models" is derived (rewritten on save), not read.
+void read_magnetometer(const json& j, const std::string& file, CalibrationFile& c) {
+  const Reader r(j, file, "magnetometer", {"method", "hard_iron_uT", "soft_iron", "field_uT", "models"});
+  c.mag_method = r.string_or("method", "unspecified");
+  if (!r.has("hard_iron_uT")) fail(file, r.at("hard_iron_uT"), "", "missing");
+  if (!r.has("soft_iron")) fail(file, r.at("soft_iron"), "", "missing");
+  c.cal.mag.hard_iron_uT = r.vec3_or("hard_iron_uT", Vec3d::Zero());
+  for (Eigen::Index i = 0; i < 3; ++i)
+    if (!(std::fabs(c.cal.mag.hard_iron_uT[i]) <= 4912.0))
+      fail(file, fmt::format("{}[{}]", r.at("hard_iron_uT"), i), fmt::format("{}", c.cal.mag.hard_iron_uT[i]),
+           "beyond a magnetometer's range (±4912 µT)");
+  const Mat3<double> s = r.mat3_or("soft_iron", Mat3<double>::Identity());
+  const double asym = (s - s.transpose()).cwiseAbs().maxCoeff();
+  if (!(asym <= 1e-6 * std::max(1.0, s.cwiseAbs().maxCoeff())))
+    fail(file, r.at("soft_iron"), fmt::format("|S − Sᵀ| {:.3g}", asym), "not symmetric (to 1e-6)");
+  const Eigen::SelfAdjointEigenSolver<Mat3<double>> es(s);
+  const double lo = es.eigenvalues().minCoeff(), hi = es.eigenvalues().maxCoeff();
+  if (!(lo > 0.2 && hi < 5.0))
+    fail(file, r.at("soft_iron"), fmt::format("eigenvalues {:.4g} … {:.4g}", lo, hi),
+         "not positive definite near identity (eigenvalues must lie in (0.2, 5))");
+  c.cal.mag.soft_iron = s;
+  c.mag_field_uT = r.number_or("field_uT", 0.0);
+  if (!(c.mag_field_uT >= 0.0 && c.mag_field_uT <= 4912.0))
+    fail(file, r.at("field_uT"), fmt::format("{}", c.mag_field_uT), "must lie in [0, 4912] µT");
+}
+
 }  // namespace
+
+std::string mag_models_json(const MagCalibration<double>& cal, double field_uT) {
+  json j;
+  j["fusion"] = {{"formula", "calibrated = softIronMatrix · (uncalibrated − hardIronOffset)"},
+                 {"softIronMatrix", mat_json(cal.soft_iron)},
+                 {"hardIronOffset_uT", vec_json(cal.hard_iron_uT)}};
+  j["matlab_magcal"] = {{"formula", "C = (D − b) · A (readings as row vectors)"},
+                        {"A", mat_json(cal.soft_iron.transpose())},
+                        {"b_uT", vec_json(cal.hard_iron_uT)},
+                        {"expmfs_uT", field_uT}};
+  return j.dump();
+}
 
 CalibrationFile parse_calibration_json(std::string_view text, const std::string& file) {
   json j;
@@ -185,7 +226,7 @@ CalibrationFile parse_calibration_json(std::string_view text, const std::string&
   }
   const Reader r(j, file, "",
                  {"format", "version", "sensor", "sensor_id", "created_utc", "source", "temperature_range_c",
-                  "accelerometer", "gyroscope", "mounting", "report"});
+                  "accelerometer", "gyroscope", "mounting", "magnetometer", "report"});
   if (r.string_or("format", "") != "imulab-calibration")
     fail(file, "format", r.has("format") ? shown(j.at("format")) : "", "expected \"imulab-calibration\"");
   const double version = r.number("version");
@@ -214,8 +255,11 @@ CalibrationFile parse_calibration_json(std::string_view text, const std::string&
   if (c.cal.apply_gyr) read_triad(j.at("gyroscope"), file, "gyroscope", "radps", c.cal.gyr, c.gyr_method);
   c.cal.apply_mounting = r.has("mounting");
   if (c.cal.apply_mounting) read_mounting(j.at("mounting"), file, c);
-  if (!c.cal.apply_acc && !c.cal.apply_gyr && !c.cal.apply_mounting)
-    fail(file, "accelerometer", "", "no accelerometer, gyroscope or mounting section: nothing to apply");
+  c.cal.apply_mag = r.has("magnetometer");
+  if (c.cal.apply_mag) read_magnetometer(j.at("magnetometer"), file, c);
+  if (!c.cal.apply_acc && !c.cal.apply_gyr && !c.cal.apply_mounting && !c.cal.apply_mag)
+    fail(file, "accelerometer", "",
+         "no accelerometer, gyroscope, mounting or magnetometer section: nothing to apply");
   if (r.has("report")) {
     if (!j.at("report").is_object()) fail(file, "report", shown(j.at("report")), "expected a JSON object");
     c.report_json = j.at("report").dump();
@@ -247,6 +291,12 @@ std::string calibration_to_json(const CalibrationFile& c) {
   j["mounting"] = c.cal.apply_mounting ? json{{"method", c.mounting_method},
                                               {"board_from_sensor", mat_json(c.cal.board_from_sensor)}}
                                        : json(nullptr);
+  j["magnetometer"] = c.cal.apply_mag ? json{{"method", c.mag_method},
+                                              {"hard_iron_uT", vec_json(c.cal.mag.hard_iron_uT)},
+                                              {"soft_iron", mat_json(c.cal.mag.soft_iron)},
+                                              {"field_uT", c.mag_field_uT},
+                                              {"models", json::parse(mag_models_json(c.cal.mag, c.mag_field_uT))}}
+                                        : json(nullptr);
   j["report"] = json::parse(c.report_json.empty() ? std::string("{}") : c.report_json);
   return j.dump(2) + "\n";
 }
@@ -298,6 +348,7 @@ std::string CalibrationCorrection::applied() const {
   std::string a;
   if (file_.cal.apply_acc) a = "accelerometer";
   if (file_.cal.apply_gyr) a += a.empty() ? "gyroscope" : ",gyroscope";
+  if (file_.cal.apply_mag) a += a.empty() ? "magnetometer" : ",magnetometer";
   if (file_.cal.apply_mounting) a += a.empty() ? "mounting" : ",mounting";
   return a.empty() ? "no" : a;
 }

@@ -328,9 +328,8 @@ CsvLogWriter::CsvLogWriter(const std::string& path, const Metadata& meta, Layout
                            std::chrono::milliseconds flush_interval)
     : path_(path), layout_(std::move(layout)), flush_interval_(flush_interval) {
   const CsvRowColumns& l = layout_.columns;
-  if (l.mag || l.movement)
-    throw std::invalid_argument(
-        fmt::format("CsvLogWriter {}: a live log has no magnetometer or movement columns", path_));
+  if (l.movement)
+    throw std::invalid_argument(fmt::format("CsvLogWriter {}: a live log has no movement column", path_));
   buffer_ = metadata_block(meta);
   for (const auto& [key, width] : layout_.live_meta) {
     if (meta.get(key))
@@ -369,6 +368,12 @@ void CsvLogWriter::append_with_truth(const ImuSampled& sample, const Truth& trut
   const CsvRowColumns& c = layout_.columns;
   check_sample(sample, c.temperature, rows_);
   append_sample(buffer_, sample, c.sequence, c.device_time, c.temperature, true);
+  if (c.mag) {  // empty fields between the magnetometer's readings (NaN)
+    for (int k = 0; k < 3; ++k) {
+      buffer_ += ',';
+      append_number(buffer_, sample.mag_sensor_uT[k]);
+    }
+  }
   append_truth(buffer_, c.truth_q ? &truth.q_earth_sensor : nullptr, c.truth_pos ? &truth.pos_m : nullptr);
   for (double v : extra) {
     buffer_ += ',';

@@ -26,6 +26,7 @@ RecorderSink::Options RecorderSink::options_for(const Source& source, bool truth
   c.sequence = source.has_sequence();
   c.device_time = source.has_device_time();
   c.temperature = source.has_temperature();
+  c.mag = source.has_mag();
   c.truth_q = truth_q;
   c.truth_pos = truth_pos;
   c.extra = source.extra_columns();

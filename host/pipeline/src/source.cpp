@@ -118,8 +118,15 @@ SimulatedSource::SimulatedSource(const sim::Scenario& scenario, const sim::Senso
 
 std::vector<std::string> SimulatedSource::extra_columns() const {
   const auto& names = sim::sim_extra_column_names();
-  return {names.begin(), names.end()};
+  std::vector<std::string> all(names.begin(), names.end());
+  if (has_mag()) {
+    const auto& mag = sim::sim_mag_extra_column_names();
+    all.insert(all.end(), mag.begin(), mag.end());
+  }
+  return all;
 }
+
+bool SimulatedSource::has_mag() const { return sim_->chip_simulator(0).model().mag.present; }
 
 std::string SimulatedSource::describe() const {
   return fmt::format("simulated MPU6050 ({}, model {}, seed {}, {} Hz{})", options_.scenario, options_.model,
@@ -172,6 +179,12 @@ ReadStatus SimulatedSource::read(std::vector<SourceSample>& out, std::chrono::mi
       sim::sim_extra_values(*pending_,
                             std::span<double, sim::kSimExtraColumns>(s.extra.data(), sim::kSimExtraColumns));
       s.n_extra = static_cast<std::uint8_t>(sim::kSimExtraColumns);
+      if (has_mag()) {
+        static_assert(sim::kSimExtraColumns + sim::kSimMagExtraColumns <= kMaxSourceExtra);
+        sim::sim_mag_extra_values(*pending_, std::span<double, sim::kSimMagExtraColumns>(
+                                                 s.extra.data() + sim::kSimExtraColumns, sim::kSimMagExtraColumns));
+        s.n_extra = static_cast<std::uint8_t>(sim::kSimExtraColumns + sim::kSimMagExtraColumns);
+      }
       pending_.reset();
       if (out.size() - before >= (options_.paced ? kMaxBacklogSamples : kUnpacedBatch)) return ReadStatus::Ok;
       continue;

@@ -13,6 +13,7 @@
 #include <nlohmann/json.hpp>
 
 #include "imulab/core/earth.hpp"
+#include "imulab/core/geomagnetic.hpp"
 #include "imulab/sim/scenario.hpp"
 
 namespace imulab::host::sim {
@@ -34,6 +35,11 @@ double TemperatureProfile::at(double t_s, double total_s) const {
 
 double gravity_mps2(const EarthModel& model) {
   return model.latitude_deg ? earth::normal_gravity_mps2(*model.latitude_deg) : earth::kStandardGravity_mps2;
+}
+
+Vec3d Scenario::mag_field_enu_uT() const {
+  const double lat = magnetic.latitude_deg.value_or(earth.latitude_deg.value_or(50.0));
+  return geomagnetic::dipole_field_enu_uT(lat, magnetic.longitude_deg.value_or(10.0));
 }
 
 double Scenario::duration_s(double g) const {
@@ -118,6 +124,21 @@ class ObjectReader {
       fail(file_, sub(key), shown(v), "expected three numbers [x, y, z]");
     return Vec3d(v[0].get<double>(), v[1].get<double>(), v[2].get<double>());
   }
+  std::optional<Mat3<double>> mat3(const char* key) const {
+    if (!has(key)) return std::nullopt;
+    const json& v = j_.at(key);
+    Mat3<double> m;
+    bool ok = v.is_array() && v.size() == 3;
+    for (std::size_t r = 0; ok && r < 3; ++r) {
+      ok = v[r].is_array() && v[r].size() == 3;
+      for (std::size_t c = 0; ok && c < 3; ++c) {
+        ok = v[r][c].is_number() && std::isfinite(v[r][c].get<double>());
+        if (ok) m(Eigen::Index(r), Eigen::Index(c)) = v[r][c].get<double>();
+      }
+    }
+    if (!ok) fail(file_, sub(key), shown(v), "expected a 3×3 array of numbers (3 rows)");
+    return m;
+  }
   const std::string& file() const { return file_; }
 
  private:
@@ -129,6 +150,45 @@ class ObjectReader {
 std::optional<EulerZyxDeg<double>> read_pose(const ObjectReader& r) {
   if (!r.has("roll") && !r.has("pitch") && !r.has("yaw")) return std::nullopt;
   return EulerZyxDeg<double>{r.number_or("roll", 0.0), r.number_or("pitch", 0.0), r.number_or("yaw", 0.0)};
+}
+
+MagneticModel read_magnetic(const json& j, const std::string& file) {
+  const ObjectReader r(j, file, "magnetic", {"latitude_deg", "longitude_deg", "disturbances"});
+  MagneticModel m;
+  m.latitude_deg = r.number("latitude_deg");
+  m.longitude_deg = r.number("longitude_deg");
+  if (!r.has("disturbances")) return m;
+  const json& list = r.at("disturbances");
+  if (!list.is_array()) fail(file, "magnetic.disturbances", shown(list), "expected an array");
+  for (std::size_t i = 0; i < list.size(); ++i) {
+    const std::string path = fmt::format("magnetic.disturbances[{}]", i);
+    const json& d = list[i];
+    if (!d.is_object() || !d.contains("type") || !d.at("type").is_string())
+      fail(file, path + ".type", shown(d), "expected an object with \"type\": \"magnet\" or \"table\"");
+    const std::string type = d.at("type").get<std::string>();
+    MagDisturbance x;
+    x.where = path;
+    if (type == "magnet") {
+      const ObjectReader o(d, file, path, {"type", "start_s", "end_s", "moment_Am2", "from_m", "to_m"});
+      x.kind = MagDisturbanceKind::Magnet;
+      x.start_s = o.required_number("start_s", "when the magnet appears, s");
+      x.end_s = o.required_number("end_s", "when it is gone, s");
+      x.moment_Am2 = o.vec3("moment_Am2").value_or(x.moment_Am2);
+      x.from_m = o.vec3("from_m").value_or(x.from_m);
+      x.to_m = o.vec3("to_m").value_or(x.to_m);
+    } else if (type == "table") {
+      const ObjectReader o(d, file, path, {"type", "start_s", "end_s", "hard_iron_uT", "soft_iron"});
+      x.kind = MagDisturbanceKind::Table;
+      x.start_s = o.required_number("start_s", "when the board is put on the table, s");
+      x.end_s = o.required_number("end_s", "when it is lifted off, s");
+      x.hard_iron_uT = o.vec3("hard_iron_uT").value_or(x.hard_iron_uT);
+      x.soft_iron = o.mat3("soft_iron").value_or(x.soft_iron);
+    } else {
+      fail(file, path + ".type", type, "expected \"magnet\" or \"table\"");
+    }
+    m.disturbances.push_back(x);
+  }
+  return m;
 }
 
 Segment read_segment(const json& j, const std::string& file, const std::string& path) {
@@ -300,6 +360,21 @@ EulerZyxDeg<double> pose_with_up(const Vec3d& u, double yaw_deg) {
   return {std::atan2(n.y(), n.z()) * r2d, std::atan2(-n.x(), std::hypot(n.y(), n.z())) * r2d, yaw_deg};
 }
 
+// A board turned by hand through every orientation for a magnetometer calibration: the random
+// segment's band-limited rotation, fast and slow enough that the field's direction in the sensor frame
+// sweeps the sphere (≥ 90 % of its bins in 60 s with the default seed; docs/simulator.md), with
+// little translation.
+Segment tumble(double duration_s) {
+  Segment r;
+  r.type = SegmentType::Random;
+  r.duration_s = duration_s;
+  r.gyro_rms_dps = 90.0;
+  r.acc_rms_mps2 = 0.3;
+  r.bandwidth_hz = 1.0;
+  r.min_frequency_hz = 0.02;
+  return r;
+}
+
 // Stance and stride times that vary from step to step without a seed (the scenario is the same for
 // every seed): the fractional parts of k·φ (golden ratio) spread evenly over [0, 1).
 double spread(int k, double offset) {
@@ -426,6 +501,35 @@ void validate(const Scenario& sc, const std::string& file) {
   if (sc.accel_range_g && !(*sc.accel_range_g == 2 || *sc.accel_range_g == 4 || *sc.accel_range_g == 8 ||
                             *sc.accel_range_g == 16))
     fail(file, "accel_range_g", fmt::format("{}", *sc.accel_range_g), "must be 2, 4, 8 or 16 (g)");
+  const MagneticModel& m = sc.magnetic;
+  if (m.latitude_deg)
+    check_range(file, "magnetic.latitude_deg", *m.latitude_deg, -90.0, 90.0, "must be within ±90°");
+  if (m.longitude_deg)
+    check_range(file, "magnetic.longitude_deg", *m.longitude_deg, -360.0, 360.0, "must be within ±360°");
+  for (std::size_t i = 0; i < m.disturbances.size(); ++i) {
+    const MagDisturbance& d = m.disturbances[i];
+    const std::string p = d.where.empty() ? fmt::format("magnetic.disturbances[{}]", i) : d.where;
+    check_range(file, p + ".start_s", d.start_s, 0.0, 1e7, "must be in [0, 1e7] s");
+    if (!(d.end_s > d.start_s && d.end_s <= 1e7))
+      fail(file, p + ".end_s", fmt::format("{}", d.end_s), "must exceed start_s (and be ≤ 1e7 s)");
+    const auto finite_within = [&](const Vec3d& v, double limit, const std::string& key, const char* unit) {
+      if (!(v.allFinite() && v.cwiseAbs().maxCoeff() <= limit))
+        fail(file, p + "." + key, fmt::format("[{}, {}, {}]", v.x(), v.y(), v.z()),
+             fmt::format("each component must be finite and within ±{} {}", limit, unit));
+    };
+    if (d.kind == MagDisturbanceKind::Magnet) {
+      finite_within(d.moment_Am2, 1e3, "moment_Am2", "A·m²");
+      finite_within(d.from_m, 1e3, "from_m", "m");
+      finite_within(d.to_m, 1e3, "to_m", "m");
+    } else {
+      finite_within(d.hard_iron_uT, 1e3, "hard_iron_uT", "µT");
+      // A table bends the field, it does not invert or erase it: I + soft_iron stays well conditioned.
+      const double det = (Mat3<double>::Identity() + d.soft_iron).determinant();
+      if (!(d.soft_iron.allFinite() && d.soft_iron.cwiseAbs().maxCoeff() <= 1.0 && det > 0.1))
+        fail(file, p + ".soft_iron", fmt::format("det(I + soft_iron) = {:.3g}", det),
+             "each element must lie within ±1 and det(I + soft_iron) above 0.1");
+    }
+  }
   if (sc.gyro_range_dps && !(*sc.gyro_range_dps == 250 || *sc.gyro_range_dps == 500 ||
                              *sc.gyro_range_dps == 1000 || *sc.gyro_range_dps == 2000))
     fail(file, "gyro_range_dps", fmt::format("{}", *sc.gyro_range_dps),
@@ -442,7 +546,8 @@ Scenario parse_scenario_json(std::string_view text, const std::string& file) {
     throw InputError({file, 0, 0, "", ""}, fmt::format("a number out of range ({})", e.what()));
   }
   const ObjectReader top(
-      j, file, "", {"name", "segments", "temperature", "earth_rate", "accel_range_g", "gyro_range_dps"});
+      j, file, "",
+      {"name", "segments", "temperature", "earth_rate", "accel_range_g", "gyro_range_dps", "magnetic"});
   Scenario sc;
   sc.name = top.string("name").value_or(file);
   if (!top.has("segments") || !top.at("segments").is_array())
@@ -464,6 +569,7 @@ Scenario parse_scenario_json(std::string_view text, const std::string& file) {
     sc.earth.earth_rate = r.boolean("enabled").value_or(true);
     sc.earth.latitude_deg = r.number("latitude_deg");
   }
+  if (top.has("magnetic")) sc.magnetic = read_magnetic(top.at("magnetic"), file);
   validate(sc, file);
   return sc;
 }
@@ -479,7 +585,8 @@ Scenario load_scenario_file(const std::string& path) {
 const std::vector<std::string>& builtin_scenario_names() {
   static const std::vector<std::string> names{"static-tilt",    "constant-rate", "cooling", "six-position",
                                               "multi-position", "cube-26",       "drop",    "random-motion",
-                                              "walk",           "foot-walk",     "mounting"};
+                                              "walk",           "foot-walk",     "mounting",
+                                              "mag-tumble",     "mag-planar",    "mag-disturbed"};
   return names;
 }
 
@@ -592,6 +699,43 @@ Scenario builtin_scenario(std::string_view name, const ScenarioOptions& o) {
       sc.segments.push_back(hold(2.0));
     }
     sc.segments.push_back(hold(7.0));
+  } else if (name == "mag-tumble" || name == "mag-disturbed") {  // magnetometer calibration: all faces
+    refuse(o.height_m.has_value(), "height");
+    sc.segments = {hold(2.0, pose), tumble(o.duration_s.value_or(60.0)), hold(2.0)};
+    if (name == "mag-disturbed") {
+      // A magnet (a 10 mm N42 cube, ≈ 1 A·m²) brought from 1 m to 8 cm and taken away again (≈ 390 µT
+      // on its axis at the closest, 0.2 µT at 1 m), then 10 s on a steel table (a field bent by ~20 %,
+      // 15 µT of remanence): both during the tumble, so a calibration sees them.
+      MagDisturbance in, out, table;
+      in.start_s = 20.0;
+      in.end_s = 25.0;
+      in.moment_Am2 = Vec3d(1.0, 0.0, 0.0);
+      in.from_m = Vec3d(1.0, 0.0, 0.0);
+      in.to_m = Vec3d(0.08, 0.0, 0.0);
+      out = in;
+      out.start_s = 25.0;
+      out.end_s = 30.0;
+      std::swap(out.from_m, out.to_m);
+      table.kind = MagDisturbanceKind::Table;
+      table.start_s = 40.0;
+      table.end_s = 50.0;
+      table.hard_iron_uT = Vec3d(5.0, -8.0, 12.0);
+      table.soft_iron = Vec3d(0.15, 0.15, 0.25).asDiagonal();
+      table.soft_iron(0, 2) = table.soft_iron(2, 0) = 0.05;
+      sc.magnetic.disturbances = {in, out, table};
+      for (std::size_t i = 0; i < 3; ++i)
+        sc.magnetic.disturbances[i].where = fmt::format("magnetic.disturbances[{}]", i);
+    }
+  } else if (name == "mag-planar") {  // a turn about the vertical only: a magnetometer fit must refuse it
+    refuse(o.height_m.has_value(), "height");
+    if (pose_given) sc.initial_pose_deg = pose;
+    Segment r;
+    r.type = SegmentType::Rotate;
+    r.duration_s = o.duration_s.value_or(24.0);  // two turns at 30 °/s
+    r.rate_dps = 30.0;
+    r.axis = Vec3d(0.0, 0.0, 1.0);
+    r.frame = RotateFrame::Earth;
+    sc.segments = {hold(2.0), r, hold(2.0)};
   } else if (name == "foot-walk") {  // a foot-mounted sensor walking two closed laps (docs/simulator.md)
     refuse(o.height_m.has_value(), "height");
     refuse(o.duration_s.has_value(), "duration");

@@ -108,7 +108,48 @@ SensorModel ideal_model() {
   return m;
 }
 
+// An MPU9250: the MPU6050's gyroscope and accelerometer (the MPU9250's own differ little) with the
+// AK8963 magnetometer beside them. MPU-9250 Product Specification rev 1.1, table 3: 16-bit output at
+// 0.15 µT/LSB, ±4800 µT full scale (the output words reach ±32760 LSB = ±4912 µT); continuous mode 2 at
+// 100 Hz (AK8963 datasheet, section 6.4). Neither gives a noise figure: 0.4 µT rms per axis is an
+// assumption, within the 0.3–0.6 µT (2–4 LSB) that measurements of such boards report. The board's
+// hard iron (its magnetised parts, the battery, screws) is taken as ±30 µT per axis (3σ) and its soft
+// iron as ±6 % on the diagonal (which holds the AK8963's sensitivity tolerance after its factory
+// adjustment) and ±3 % off it: an ellipsoid of axis ratio up to ~1.2, as a hand-held board shows.
+SensorModel mpu9250_datasheet_model() {
+  SensorModel m = mpu6050_model();
+  m.name = "mpu9250-datasheet";
+  m.mag.present = true;
+  m.mag.rate_hz = 100.0;
+  m.mag.noise_uT = 0.4;
+  m.mag.lsb_uT = 0.15;
+  m.mag.range_uT = 4912.0;
+  m.mag.hard_iron_limit_uT = Vec3d::Constant(30.0);
+  m.mag.soft_iron_scale_limit = 0.06;
+  m.mag.soft_iron_cross_limit = 0.03;
+  return m;
+}
+
+// The ideal IMU with an ideal magnetometer at 100 Hz: the truth field, no iron, no noise, no steps.
+SensorModel mpu9250_ideal_model() {
+  SensorModel m = ideal_model();
+  m.name = "mpu9250-ideal";
+  m.mag.present = true;
+  return m;
+}
+
 double limited(Rng& rng, double limit) { return limit / 3.0 * std::clamp(rng.normal(), -3.0, 3.0); }
+
+void draw_mag(const SensorModel& model, std::uint64_t seed, std::uint32_t chip_index, MagChip& c) {
+  // Its own stream: the gyro and accelerometer of a seed stay the chip they were without it.
+  Rng rng(seed, Stream::MagChip, chip_index);
+  const MagErrorParams& p = model.mag;
+  for (int k = 0; k < 3; ++k) c.hard_iron_uT[k] = limited(rng, p.hard_iron_limit_uT[k]);
+  c.soft_iron.setIdentity();
+  for (int k = 0; k < 3; ++k) c.soft_iron(k, k) += limited(rng, p.soft_iron_scale_limit);
+  for (int i = 0; i < 3; ++i)
+    for (int j = i + 1; j < 3; ++j) c.soft_iron(i, j) = c.soft_iron(j, i) = limited(rng, p.soft_iron_cross_limit);
+}
 
 void draw_sensor(Rng& rng, const SensorErrorParams& p, SensorChip& c) {
   for (int k = 0; k < 3; ++k) c.bias[k] = limited(rng, p.bias_limit[k]);
@@ -271,11 +312,58 @@ void read_sensor_json(const nlohmann::json& j, const std::string& file, const st
                "must exceed bias_instability_tau_min_s > 0");
 }
 
+nlohmann::json mag_json(const MagErrorParams& p) {
+  return {{"present", p.present},
+          {"rate_hz", p.rate_hz},
+          {"noise_uT", p.noise_uT},
+          {"lsb_uT", p.lsb_uT},
+          {"range_uT", p.range_uT},
+          {"hard_iron_limit_uT", {p.hard_iron_limit_uT[0], p.hard_iron_limit_uT[1], p.hard_iron_limit_uT[2]}},
+          {"soft_iron_scale_limit", p.soft_iron_scale_limit},
+          {"soft_iron_cross_limit", p.soft_iron_cross_limit}};
+}
+
+void read_mag_json(const nlohmann::json& j, const std::string& file, MagErrorParams& p) {
+  if (!j.is_object()) model_fail(file, "mag", j, "expected an object");
+  for (const auto& item : j.items()) {
+    const std::string& key = item.key();
+    const nlohmann::json& v = item.value();
+    const std::string where = "mag." + key;
+    if (key == "present") {
+      if (!v.is_boolean()) model_fail(file, where, v, "expected true or false");
+      p.present = v.get<bool>();
+    } else if (key == "hard_iron_limit_uT") {
+      if (!v.is_array() || v.size() != 3) model_fail(file, where, v, "expected [x, y, z] (each ≥ 0)");
+      for (std::size_t k = 0; k < 3; ++k) {
+        if (!v[k].is_number() || !(v[k].get<double>() >= 0.0 && v[k].get<double>() <= 1e4))
+          model_fail(file, where, v, "expected [x, y, z] (each in [0, 1e4] µT)");
+        p.hard_iron_limit_uT[Eigen::Index(k)] = v[k].get<double>();
+      }
+    } else if (key == "rate_hz" || key == "noise_uT" || key == "lsb_uT" || key == "range_uT" ||
+               key == "soft_iron_scale_limit" || key == "soft_iron_cross_limit") {
+      if (!v.is_number() || !(v.get<double>() >= 0.0) || !std::isfinite(v.get<double>()))
+        model_fail(file, where, v, "expected a number ≥ 0");
+      const double d = v.get<double>();
+      if ((key == "rate_hz" || key == "range_uT") && !(d > 0.0)) model_fail(file, where, v, "must be > 0");
+      if ((key == "soft_iron_scale_limit" || key == "soft_iron_cross_limit") && !(d < 0.5))
+        model_fail(file, where, v, "must be below 0.5 (a soft iron near identity)");
+      (key == "rate_hz"                 ? p.rate_hz
+       : key == "noise_uT"              ? p.noise_uT
+       : key == "lsb_uT"                ? p.lsb_uT
+       : key == "range_uT"              ? p.range_uT
+       : key == "soft_iron_scale_limit" ? p.soft_iron_scale_limit
+                                        : p.soft_iron_cross_limit) = d;
+    } else {
+      model_fail(file, where, v, "unknown field");
+    }
+  }
+}
+
 }  // namespace
 
 const std::vector<std::string>& named_model_names() {
-  static const std::vector<std::string> names{"ideal", "mpu6050", "thesis-unit", "mpu6050-calibrated",
-                                              "tactical"};
+  static const std::vector<std::string> names{"ideal",    "mpu6050",       "thesis-unit",      "mpu6050-calibrated",
+                                              "tactical", "mpu9250-ideal", "mpu9250-datasheet"};
   return names;
 }
 
@@ -290,8 +378,12 @@ SensorModel named_model(std::string_view name) {
   }
   if (name == "tactical") return tactical_model();
   if (name == "mpu6050-calibrated") return mpu6050_calibrated_model();
-  throw std::invalid_argument(fmt::format(
-      "unknown model '{}' (ideal, mpu6050, thesis-unit, mpu6050-calibrated, tactical, or FILE.json)", name));
+  if (name == "mpu9250-ideal") return mpu9250_ideal_model();
+  if (name == "mpu9250-datasheet") return mpu9250_datasheet_model();
+  throw std::invalid_argument(
+      fmt::format("unknown model '{}' (ideal, mpu6050, thesis-unit, mpu6050-calibrated, tactical, mpu9250-ideal, "
+                  "mpu9250-datasheet, or FILE.json)",
+                  name));
 }
 
 Chip draw_chip(const SensorModel& model, std::uint64_t seed, std::uint32_t chip_index) {
@@ -325,6 +417,7 @@ Chip draw_chip(const SensorModel& model, std::uint64_t seed, std::uint32_t chip_
     c.acc.bias.x() = 0.21 + 0.0088 * (kReferenceTemperatureC - 24.0) - ideal_out.x();
     c.temp_offset_c = 0.0;  // the thesis' temperatures are its chip's own readings
   }
+  if (model.mag.present) draw_mag(model, seed, chip_index, c.mag);
   return c;
 }
 
@@ -332,6 +425,10 @@ void write_chip_metadata(const Chip& chip, Metadata& meta) {
   write_sensor(chip.gyr, kGyrKeys, meta);
   write_sensor(chip.acc, kAccKeys, meta);
   meta.set("chip_temp_offset_c", fmt::format("{:.17g}", chip.temp_offset_c + 0.0));
+  if (chip.mag.hard_iron_uT != Vec3d::Zero() || chip.mag.soft_iron != Mat3d::Identity()) {
+    meta.set("chip_mag_hard_iron_uT", vec_text(chip.mag.hard_iron_uT));
+    meta.set("chip_mag_soft_iron", mat_text(chip.mag.soft_iron));
+  }
 }
 
 Chip read_chip_metadata(const Metadata& meta) {
@@ -339,6 +436,10 @@ Chip read_chip_metadata(const Metadata& meta) {
   c.gyr = read_sensor(meta, kGyrKeys);
   c.acc = read_sensor(meta, kAccKeys);
   c.temp_offset_c = meta_json(meta, "chip_temp_offset_c").get<double>();
+  if (meta.get("chip_mag_hard_iron_uT") || meta.get("chip_mag_soft_iron")) {
+    c.mag.hard_iron_uT = meta_vec(meta, "chip_mag_hard_iron_uT");
+    c.mag.soft_iron = meta_mat(meta, "chip_mag_soft_iron");
+  }
   return c;
 }
 
@@ -354,6 +455,7 @@ std::string model_to_json(const SensorModel& m, int indent) {
   j["clock_drift_ppm"] = m.clock_drift_ppm;
   j["drop_probability"] = m.drop_probability;
   j["thesis_unit"] = m.thesis_unit;
+  if (m.mag.present) j["mag"] = mag_json(m.mag);  // only then: the models without one stay as they were
   return j.dump(indent);
 }
 
@@ -379,6 +481,8 @@ SensorModel parse_model_json(std::string_view text, const std::string& file) {
       read_sensor_json(v, file, key, m.gyr);
     } else if (key == "acc") {
       read_sensor_json(v, file, key, m.acc);
+    } else if (key == "mag") {
+      read_mag_json(v, file, m.mag);
     } else if (key == "quantise" || key == "dlpf" || key == "thesis_unit") {
       if (!v.is_boolean()) model_fail(file, key, v, "expected true or false");
       (key == "quantise" ? m.quantise : key == "dlpf" ? m.dlpf : m.thesis_unit) = v.get<bool>();

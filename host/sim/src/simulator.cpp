@@ -52,7 +52,8 @@ Simulator::Simulator(const Scenario& scenario, const SensorModel& model, const C
       chip_(chip),
       motion_((validate(scenario, scenario.name), scenario), config.seed, gravity_for(scenario, config)),
       noise_(config.seed, Stream::Noise, config.chip_index),
-      timing_(config.seed, Stream::Timing) {
+      timing_(config.seed, Stream::Timing),
+      mag_noise_(config.seed, Stream::MagNoise, config.chip_index) {
   setup(scenario);
 }
 
@@ -130,6 +131,54 @@ void Simulator::setup(const Scenario& sc) {
   };
   coeffs(model_.gyr, chip_.gyr, fs_gyr, d.gyro_bandwidth_hz, gyr_c_, gyr_s_);
   coeffs(model_.acc, chip_.acc, fs_acc, d.accel_bandwidth_hz, acc_c_, acc_s_);
+
+  mag_on_ = model_.mag.present;
+  if (mag_on_) {
+    if (!(model_.mag.rate_hz > 0.0 && model_.mag.rate_hz <= 100000.0))
+      throw std::invalid_argument(
+          fmt::format("magnetometer rate must be in (0, 100000] Hz (got {})", model_.mag.rate_hz));
+    Scenario where = sc;
+    if (c.latitude_deg) where.earth.latitude_deg = c.latitude_deg;
+    mag_field_enu_uT_ = where.mag_field_enu_uT();
+    mag_disturbances_ = sc.magnetic.disturbances;
+  }
+}
+
+// The local field at the board: the earth's, bent by a table and added to by magnets (ENU, µT).
+void Simulator::sense_mag(SimSample& s, const MotionState& now) {
+  const double t = s.true_time_s;
+  Vec3d local = mag_field_enu_uT_;
+  for (const MagDisturbance& d : mag_disturbances_) {
+    if (!(t >= d.start_s && t < d.end_s)) continue;
+    s.true_mag_disturbed = true;
+    if (d.kind == MagDisturbanceKind::Table) {
+      local += d.soft_iron * mag_field_enu_uT_ + d.hard_iron_uT;
+      continue;
+    }
+    // A point dipole (μ0/4π = 1e-7 T·m/A; 1e6 µT per T) along its path; within 1 cm the point model
+    // means nothing (and the field would overflow): the distance is held there.
+    const double u = (t - d.start_s) / (d.end_s - d.start_s);
+    const Vec3d r = now.pos_earth_m - (d.from_m + u * (d.to_m - d.from_m));
+    const double dist = std::max(r.norm(), 0.01);
+    const Vec3d rhat = r.norm() > 0.0 ? Vec3d(r / r.norm()) : Vec3d::UnitX();
+    local += 1e-7 * 1e6 * (3.0 * rhat * rhat.dot(d.moment_Am2) - d.moment_Am2) / (dist * dist * dist);
+  }
+  s.true_mag_disturbance_uT = (local - mag_field_enu_uT_).norm();
+  s.true_mag_sensor_uT = rotate_inverse(now.q_earth_sensor, mag_field_enu_uT_);
+  // The AK8963 samples on its own clock: a reading with the first IMU sample of each of its periods.
+  const auto tick = static_cast<std::int64_t>(std::floor(t * model_.mag.rate_hz + 1e-9));
+  if (tick == mag_tick_) return;
+  mag_tick_ = tick;
+  const MagErrorParams& p = model_.mag;
+  Vec3d b = rotate_inverse(now.q_earth_sensor, local);
+  if (p.noise_uT > 0.0)
+    for (int a = 0; a < 3; ++a) b[a] += p.noise_uT * mag_noise_.normal();
+  Vec3d m = chip_.mag.soft_iron * b + chip_.mag.hard_iron_uT;
+  for (int a = 0; a < 3; ++a) {
+    if (p.lsb_uT > 0.0) m[a] = std::round(m[a] / p.lsb_uT) * p.lsb_uT;
+    m[a] = std::clamp(m[a], -p.range_uT, p.range_uT);
+  }
+  s.measured.mag_sensor_uT = m;
 }
 
 Vec3d Simulator::sense(const SensorChip& chip, const SensorErrorParams& p, const Coeffs& c, State& s,
@@ -211,6 +260,7 @@ std::optional<SimSample> Simulator::next() {
     s.measured.device_time_us =
         static_cast<std::uint64_t>(std::llround(static_cast<double>(k) * dt_nominal_ * 1e6));
     s.measured.time_s = t;
+    if (mag_on_) sense_mag(s, now);
     if (model_.time_jitter_s > 0.0) s.measured.time_s += model_.time_jitter_s * timing_.normal();
     if (model_.drop_probability > 0.0 && timing_.uniform() < model_.drop_probability) continue;
     return s;
@@ -221,7 +271,7 @@ std::optional<SimSample> Simulator::next() {
 Metadata Simulator::metadata() const {
   Metadata m;
   const auto& d = mpu6050::kDlpf[std::size_t(config_.dlpf_cfg)];
-  m.set("sensor", "MPU6050");
+  m.set("sensor", mag_on_ ? "MPU9250" : "MPU6050");
   m.set("source", "simulator");
   m.set("model", model_.name);
   m.set("seed", std::to_string(config_.seed));
@@ -239,6 +289,14 @@ Metadata Simulator::metadata() const {
   m.set("calibration", "none");
   m.set("model_params", model_to_json(model_, -1));
   write_chip_metadata(chip_, m);
+  if (mag_on_) {
+    m.set("magnetometer", fmt::format("AK8963 (simulated), {} Hz", model_.mag.rate_hz));
+    m.set("mag_rate_hz", fmt::format("{:.17g}", model_.mag.rate_hz));
+    m.set("mag_field_enu_uT", fmt::format("[{:.17g}, {:.17g}, {:.17g}]", mag_field_enu_uT_.x(),
+                                          mag_field_enu_uT_.y(), mag_field_enu_uT_.z()));
+    m.set("mag_field_model", "WMM2025 degree 1 (dipole) at 2025.0");
+    m.set("mag_disturbances", std::to_string(mag_disturbances_.size()));
+  }
   return m;
 }
 
@@ -261,6 +319,18 @@ void sim_extra_values(const SimSample& s, std::span<double, kSimExtraColumns> ou
   }
   out[6] = s.raw.temp;
   out[16] = s.true_temperature_c;
+}
+
+const std::array<std::string, kSimMagExtraColumns>& sim_mag_extra_column_names() {
+  static const std::array<std::string, kSimMagExtraColumns> names{
+      "true_mag_x_uT", "true_mag_y_uT", "true_mag_z_uT", "true_mag_disturbance_uT", "true_mag_disturbed"};
+  return names;
+}
+
+void sim_mag_extra_values(const SimSample& s, std::span<double, kSimMagExtraColumns> out) {
+  for (std::size_t a = 0; a < 3; ++a) out[a] = s.true_mag_sensor_uT[Eigen::Index(a)];
+  out[3] = s.true_mag_disturbance_uT;
+  out[4] = s.true_mag_disturbed ? 1.0 : 0.0;
 }
 
 RedundantSimulator::RedundantSimulator(const Scenario& scenario, const SensorModel& model,
@@ -329,22 +399,28 @@ Recording simulate(const Scenario& scenario, const SensorModel& model, const Sim
   r.has_sequence = true;
   r.has_device_time = true;
   r.has_temperature = true;
+  r.has_mag = model.mag.present;
   const std::size_t n = sim.total_ticks();
+  const std::size_t columns = kSimExtraColumns + (r.has_mag ? kSimMagExtraColumns : 0);
   r.samples.reserve(n);
   r.truth_q_earth_sensor.reserve(n);
   r.truth_pos_m.reserve(n);
-  r.extra.resize(kSimExtraColumns);
-  for (std::size_t c = 0; c < kSimExtraColumns; ++c) {
-    r.extra[c].name = sim_extra_column_names()[c];
+  r.extra.resize(columns);
+  for (std::size_t c = 0; c < columns; ++c) {
+    r.extra[c].name = c < kSimExtraColumns ? sim_extra_column_names()[c]
+                                           : sim_mag_extra_column_names()[c - kSimExtraColumns];
     r.extra[c].values.reserve(n);
   }
-  std::array<double, kSimExtraColumns> row{};
+  std::array<double, kSimExtraColumns + kSimMagExtraColumns> row{};
   while (auto s = sim.next()) {
     r.samples.push_back(s->measured);
     r.truth_q_earth_sensor.push_back(s->true_q_earth_sensor);
     r.truth_pos_m.push_back(s->true_pos_earth_m);
-    sim_extra_values(*s, row);
-    for (std::size_t c = 0; c < kSimExtraColumns; ++c) r.extra[c].values.push_back(row[c]);
+    sim_extra_values(*s, std::span<double, kSimExtraColumns>(row.data(), kSimExtraColumns));
+    if (r.has_mag)
+      sim_mag_extra_values(*s, std::span<double, kSimMagExtraColumns>(row.data() + kSimExtraColumns,
+                                                                      kSimMagExtraColumns));
+    for (std::size_t c = 0; c < columns; ++c) r.extra[c].values.push_back(row[c]);
     if (progress && (sim.ticks_done() & 0x3FFFU) == 0) progress(sim.ticks_done(), n);
   }
   if (progress) progress(n, n);

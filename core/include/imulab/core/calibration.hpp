@@ -8,7 +8,12 @@
 //     u    = correction · (y − b(T))            correction = T·K of imu_tk (misalignment · scale)
 //     u_i ← u_i · negative_scale_i   if u_i < 0 (the thesis' piecewise three-point correction; 1 = off)
 //     x_i solves x + cubic_i·x³ = u_i              (the chip's y = x + k·x³; two Newton steps; 0 = off)
-// and then, for both triads, the chip's mounting on its board:
+// The magnetometer (µT, in the accelerometer's axes) has its own, simpler model: hard iron h (an offset
+// the board's magnetised parts add, µT) and soft iron (the field its ferrous parts bend: a symmetric
+// matrix near identity), corrected as
+//     m = soft_iron · (y − hard_iron)               (Fusion's S·(u − h); MATLAB magcal's (y − b)·A)
+// on samples that carry a reading (ImuSample::has_mag()).
+// And then, for every sensor, the chip's mounting on its board:
 //     x_board = board_from_sensor · x                (a rotation; identity and skipped unless measured)
 // The triad model fixes the sensor's own frame (imu_tk's: the accelerometer's x axis, its xy plane), not
 // the board's: a chip soldered 1° off, or an accelerometer whose axes lean against the package, reads
@@ -37,6 +42,14 @@ struct TriadCalibration {
   Scalar reference_c = Scalar(25);                             // °C, temperature the bias refers to
 };
 
+// The magnetometer's hard and soft iron (µT). soft_iron is symmetric positive definite (the ellipsoid
+// fit's; a file is validated on load).
+template <typename Scalar>
+struct MagCalibration {
+  Vec3<Scalar> hard_iron_uT = Vec3<Scalar>::Zero();       // µT, subtracted from the raw reading
+  Mat3<Scalar> soft_iron = Mat3<Scalar>::Identity();      // 1, maps the offset-free reading to the field
+};
+
 // Temperature range over which a temperature model was fitted; outside it apply() flags the sample.
 template <typename Scalar>
 struct TemperatureRange {
@@ -52,8 +65,11 @@ struct Calibration {
   TemperatureRange<Scalar> temperature;
   bool apply_acc = true;  // false: accelerometer passes through untouched
   bool apply_gyr = true;  // false: gyroscope passes through untouched
-  // 1, a rotation: a vector in the sensor's (calibrated) axes to the board's; applied to both sensors
-  // after their triads when apply_mounting (even to a sensor whose triad is not applied).
+  MagCalibration<Scalar> mag;
+  bool apply_mag = false;  // false: the magnetometer passes through untouched
+  // 1, a rotation: a vector in the sensor's (calibrated) axes to the board's; applied to every sensor
+  // after its own correction when apply_mounting (even to a sensor whose correction is not applied):
+  // the magnetometer reads in the accelerometer's axes, so it turns with them.
   Mat3<Scalar> board_from_sensor = Mat3<Scalar>::Identity();
   bool apply_mounting = false;
 };
@@ -118,9 +134,12 @@ constexpr CalibrationStatus apply(const Calibration<Scalar>& cal, ImuSample<Scal
   }
   if (cal.apply_acc) s.acc_sensor_mps2 = apply_triad(cal.acc, s.acc_sensor_mps2, t_acc);
   if (cal.apply_gyr) s.gyr_sensor_radps = apply_triad(cal.gyr, s.gyr_sensor_radps, t_gyr);
+  const bool mag = s.has_mag();  // NaN (no reading with this sample) stays NaN
+  if (cal.apply_mag && mag) s.mag_sensor_uT = cal.mag.soft_iron * (s.mag_sensor_uT - cal.mag.hard_iron_uT);
   if (cal.apply_mounting) {
     s.acc_sensor_mps2 = cal.board_from_sensor * s.acc_sensor_mps2;
     s.gyr_sensor_radps = cal.board_from_sensor * s.gyr_sensor_radps;
+    if (mag) s.mag_sensor_uT = cal.board_from_sensor * s.mag_sensor_uT;
   }
   return status;
 }

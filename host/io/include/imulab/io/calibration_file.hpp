@@ -23,6 +23,8 @@ struct CalibrationFile {
   std::string acc_method = "none";  // "none", "multi-position", "three-point"
   std::string gyr_method = "none";  // "none", "rest"
   std::string mounting_method;      // "reference-poses" when cal.apply_mounting
+  std::string mag_method;           // "ellipsoid" when cal.apply_mag
+  double mag_field_uT = 0.0;        // µT, the calibrated field's strength (the fit's; 0 = unknown)
   Calibrationd cal;                 // the parameters (SI units); apply_acc/apply_gyr follow the methods
   std::string report_json = "{}";   // one JSON object: residuals, uncertainties, per-pose details
 };
@@ -33,6 +35,12 @@ CalibrationFile parse_calibration_json(std::string_view text, const std::string&
 CalibrationFile load_calibration(const std::string& path);
 std::string calibration_to_json(const CalibrationFile& cal);  // pretty, SI units in the key names
 void save_calibration(const std::string& path, const CalibrationFile& cal);
+
+// The two published forms of a magnetometer calibration (one JSON object, written into the file's
+// magnetometer section and printed by calibrate mag): Fusion's FusionCalibrationMagnetic,
+// softIronMatrix · (uncalibrated − hardIronOffset) with column vectors, and MATLAB's magcal,
+// C = (D − b)·A with readings as row vectors, so A = soft_ironᵀ.
+std::string mag_models_json(const MagCalibration<double>& cal, double field_uT);
 
 // Current UTC time as ISO 8601 (seconds).
 std::string utc_now_iso8601();

@@ -128,9 +128,9 @@ class CsvRecordingWriter {
 class CsvLogWriter {
  public:
   struct Layout {
-    // The row's columns: sequence, device time, temperature, the reference orientation
-    // (true_qw..true_qz) and position (true_pos_x_m..), extra columns. No magnetometer or movement
-    // columns (the constructor refuses them).
+    // The row's columns: sequence, device time, temperature, the magnetometer (empty fields on the
+    // samples without a reading), the reference orientation (true_qw..true_qz) and position
+    // (true_pos_x_m..), extra columns. No movement column (the constructor refuses it).
     CsvRowColumns columns{.sequence = true,
                           .device_time = true,
                           .temperature = true,

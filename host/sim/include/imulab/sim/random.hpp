@@ -22,7 +22,7 @@ constexpr std::uint64_t mix_seed(std::uint64_t seed, std::uint64_t stream) {
 
 // Stream numbers, so that each use of the seed draws from its own sequence: the chip does not change
 // when the scenario (and with it the number of noise draws) does.
-enum class Stream : std::uint64_t { Chip = 1, Noise = 2, Motion = 3, Timing = 4 };
+enum class Stream : std::uint64_t { Chip = 1, Noise = 2, Motion = 3, Timing = 4, MagChip = 5, MagNoise = 6 };
 
 class Rng {
  public:

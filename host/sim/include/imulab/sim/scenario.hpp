@@ -83,6 +83,34 @@ struct EarthModel {
   std::optional<double> latitude_deg;  // °, north positive; required for earth_rate
 };
 
+// What disturbs a magnetometer (docs/simulator.md, "Magnetometer"), active over [start_s, end_s).
+enum class MagDisturbanceKind { Magnet, Table };
+struct MagDisturbance {
+  MagDisturbanceKind kind = MagDisturbanceKind::Magnet;
+  double start_s = 0.0;  // s
+  double end_s = 0.0;    // s
+  // magnet: a point dipole of moment moment_Am2 (A·m², ENU; a 10 mm N42 cube ≈ 1 A·m²) moving on a
+  // straight line from from_m to to_m (m, ENU, in the frame of the truth position: from the start
+  // point) over [start_s, end_s); its field μ0/(4π)·(3·r̂(r̂·m) − m)/r³ at the board (r ≥ 1 cm).
+  Vec3d moment_Am2{0.0, 0.0, 1.0};
+  Vec3d from_m{1.0, 0.0, 0.0};
+  Vec3d to_m{0.1, 0.0, 0.0};
+  // table: a ferrous table under the board distorts the local field, fixed in the earth frame:
+  // B_local = (I + soft_iron)·B_earth + hard_iron_uT (the table's induced and remanent magnetisation).
+  Vec3d hard_iron_uT = Vec3d::Zero();            // µT, ENU
+  Mat3<double> soft_iron = Mat3<double>::Zero();  // 1, ENU, added to the identity
+  std::string where;                              // "magnetic.disturbances[1]", for messages
+};
+
+// The earth's field at the scenario's place (imulab/core/geomagnetic.hpp: WMM2025's dipole, 2025.0) and
+// what disturbs it. Used only by a model with a magnetometer.
+struct MagneticModel {
+  // °, geocentric, north positive; unset: the earth model's latitude, else 50° N (central Europe)
+  std::optional<double> latitude_deg;
+  std::optional<double> longitude_deg;  // °, east positive; unset: 10° E
+  std::vector<MagDisturbance> disturbances;
+};
+
 struct Scenario {
   std::string name;  // built-in name or file path
   std::vector<Segment> segments;
@@ -90,6 +118,9 @@ struct Scenario {
   std::optional<EulerZyxDeg<double>> initial_pose_deg;
   TemperatureProfile temperature;
   EarthModel earth;
+  MagneticModel magnetic;
+  // µT, ENU: the undisturbed field at the scenario's place
+  Vec3d mag_field_enu_uT() const;
   double duration_s(double gravity_mps2) const;  // sum of the segments (free falls depend on g)
   // The full-scale ranges the motion needs (a foot's swing and heel strikes exceed the MPU6050's
   // default ±250 °/s and ±2 g); unset: the thesis' ±2 g, ±250 °/s. apply_ranges() puts them into a
@@ -117,7 +148,9 @@ struct ScenarioOptions {
 };
 
 // The ready scenarios (docs/simulator.md): static-tilt, constant-rate, cooling, six-position,
-// multi-position, cube-26, drop, random-motion, walk, foot-walk, mounting. Throws std::invalid_argument for
+// multi-position, cube-26, drop, random-motion, walk, foot-walk, mounting, and for the magnetometer
+// mag-tumble (the sphere covered), mag-planar (a turn about one axis) and mag-disturbed (a tumble with a
+// magnet passing and a ferrous table). Throws std::invalid_argument for
 // an unknown name or option.
 Scenario builtin_scenario(std::string_view name, const ScenarioOptions& options = {});
 const std::vector<std::string>& builtin_scenario_names();

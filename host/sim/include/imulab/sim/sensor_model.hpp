@@ -36,6 +36,21 @@ struct SensorErrorParams {
   double g_sensitivity_limit = 0.0;  // gyroscope only: (rad/s) per (m/s²), each element of the 3×3
 };
 
+// A magnetometer beside the IMU (an AK8963 as on an MPU9250), its axes those of the accelerometer (the
+// driver has turned its own: on the MPU9250 the AK8963's x and y are swapped and z inverted). It reads
+// m = S·(B + noise) + h, quantised and clipped, at its own rate; between readings the samples carry
+// none (NaN). S is the board's soft iron (symmetric, near identity), h its hard iron (µT).
+struct MagErrorParams {
+  bool present = false;  // false: no magnetometer (every MPU6050 model; the outputs stay as they were)
+  double rate_hz = 100.0;  // Hz, output data rate (AK8963 continuous measurement mode 2)
+  double noise_uT = 0.0;   // µT, white noise σ per axis and reading
+  double lsb_uT = 0.0;     // µT, quantisation step (16-bit output: 0.15 µT/LSB); 0 = none
+  double range_uT = 4912.0;                  // µT, ±full scale where the output clips (32760 LSB)
+  Vec3d hard_iron_limit_uT = Vec3d::Zero();  // µT, board's hard iron per axis (3σ, as every "limit")
+  double soft_iron_scale_limit = 0.0;        // fraction, each diagonal element of S − I
+  double soft_iron_cross_limit = 0.0;        // fraction, each off-diagonal element (S symmetric)
+};
+
 // A population of chips plus the behaviour of the digital side.
 struct SensorModel {
   std::string name = "custom";
@@ -47,9 +62,12 @@ struct SensorModel {
   double clock_drift_ppm = 0.0;  // ppm, device clock error: its µs counter runs this much fast
   double drop_probability = 0.0;  // per sample; a dropped sample leaves a gap in the sequence
   bool thesis_unit = false;       // after drawing, pin the x-axis offsets to the thesis' figures
+  MagErrorParams mag;             // the magnetometer, if the board has one
 };
 
-// The named models: "ideal", "mpu6050", "thesis-unit", "mpu6050-calibrated", "tactical". Throws
+// The named models: "ideal", "mpu6050", "thesis-unit", "mpu6050-calibrated", "tactical", and with a
+// magnetometer (an MPU9250: the MPU6050's gyro and accelerometer with an AK8963) "mpu9250-ideal" and
+// "mpu9250-datasheet". Throws
 // std::invalid_argument otherwise.
 SensorModel named_model(std::string_view name);
 const std::vector<std::string>& named_model_names();
@@ -71,9 +89,15 @@ struct SensorChip {
   Vec3d nonlinearity = Vec3d::Zero();        // signed fraction of full scale (k = 4·NL/FS²)
   Mat3d g_sensitivity = Mat3d::Zero();       // gyroscope: (rad/s)/(m/s²), times specific force
 };
+// The drawn magnetometer of one board.
+struct MagChip {
+  Vec3d hard_iron_uT = Vec3d::Zero();         // µT
+  Mat3d soft_iron = Mat3d::Identity();        // 1, symmetric
+};
 struct Chip {
   SensorChip gyr, acc;
   double temp_offset_c = 0.0;  // °C, added to the true die temperature by the on-chip sensor
+  MagChip mag;                 // drawn (its own stream) only when the model has a magnetometer
 };
 
 // The reference temperature of biases, scale factors and their coefficients.
@@ -85,7 +109,8 @@ inline constexpr double kReferenceTemperatureC = 25.0;
 // sub-stream; index 0 is the single chip of every earlier run.
 Chip draw_chip(const SensorModel& model, std::uint64_t seed, std::uint32_t chip_index = 0);
 
-// Writes the chip into metadata as chip_* keys (one-line JSON arrays, SI units), and reads it back.
+// Writes the chip into metadata as chip_* keys (one-line JSON arrays, SI units; chip_mag_* only with a
+// magnetometer), and reads it back (the magnetometer's keys when present).
 void write_chip_metadata(const Chip& chip, Metadata& meta);
 Chip read_chip_metadata(const Metadata& meta);  // throws InputError for a missing or bad key
 

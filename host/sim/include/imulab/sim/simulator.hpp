@@ -72,6 +72,10 @@ struct SimSample {
   Vec3d true_vel_earth_mps = Vec3d::Zero();
   double true_temperature_c = 25.0;
   double true_time_s = 0.0;  // s, true time of the sample (host time_s adds the jitter)
+  // With a magnetometer (SensorModel::mag.present), at every sample, reading or not:
+  Vec3d true_mag_sensor_uT = Vec3d::Zero();  // µT, the earth's undisturbed field in the sensor frame
+  double true_mag_disturbance_uT = 0.0;      // µT, |local field − earth's field| at the board
+  bool true_mag_disturbed = false;           // a scheduled disturbance is active (start ≤ t < end)
 };
 
 class Simulator {
@@ -110,6 +114,7 @@ class Simulator {
     std::array<Butterworth2, 3> lp{};
     bool primed = false;
   };
+  void sense_mag(SimSample& s, const MotionState& now);
   Vec3d sense(const SensorChip& chip, const SensorErrorParams& p, const Coeffs& c, State& s,
               const Vec3d& truth, double temp_c, const Vec3d* g_term);
   void setup(const Scenario& scenario);
@@ -133,6 +138,12 @@ class Simulator {
   State gyr_s_, acc_s_;
   bool dlpf_applied_ = false;
   Rng noise_, timing_;
+  // The magnetometer (its own noise stream: the IMU's draws do not change with it).
+  bool mag_on_ = false;
+  Vec3d mag_field_enu_uT_ = Vec3d::Zero();
+  std::vector<MagDisturbance> mag_disturbances_;
+  std::int64_t mag_tick_ = -1;  // the last magnetometer period that gave a reading
+  Rng mag_noise_;
 };
 
 // Several chips of one model on one board, read at the same instants and fused into one stream by
@@ -160,6 +171,12 @@ class RedundantSimulator {
 inline constexpr std::size_t kSimExtraColumns = 17;
 const std::array<std::string, kSimExtraColumns>& sim_extra_column_names();
 void sim_extra_values(const SimSample& s, std::span<double, kSimExtraColumns> out);
+
+// With a magnetometer, after those: true_mag_x_uT, true_mag_y_uT, true_mag_z_uT (the earth's field in
+// the sensor frame), true_mag_disturbance_uT, true_mag_disturbed (1 while a disturbance is scheduled).
+inline constexpr std::size_t kSimMagExtraColumns = 5;
+const std::array<std::string, kSimMagExtraColumns>& sim_mag_extra_column_names();
+void sim_mag_extra_values(const SimSample& s, std::span<double, kSimMagExtraColumns> out);
 
 // Runs the whole scenario (config.chips chips, fused) into a Recording (samples, truth orientation and
 // position, the extra columns, metadata). `progress(done, total)` is called every few thousand ticks if
