@@ -161,9 +161,10 @@ TEST(MagCalibration, QualityFiguresOnAnExactSphere) {
   EXPECT_NEAR(q.fit_error_percent, 0.0, 1e-9);
   EXPECT_LT(q.wobble_percent, 1.0);
   EXPECT_NEAR(q.mean_field_uT, 48.0, 1e-9);
-  // Shifted by 5 % of the field: the wobble sees the offset.
+  // Shifted by d = 5 % of the field along z: binned by direction, a point at u lies at ≈ (F + d·u_z)·u,
+  // so a bin's offset is radial, d·u_z·u, and their mean d·E[u_z·u] = d/3 along z: 1.67 %.
   for (auto& v : m) v += Vec3d(0.0, 0.0, 2.4);
-  EXPECT_GT(mag_quality(m, 48.0).wobble_percent, 4.0);
+  EXPECT_NEAR(mag_quality(m, 48.0).wobble_percent, 100.0 * 2.4 / 3.0 / 48.0, 0.1);
 }
 
 }  // namespace

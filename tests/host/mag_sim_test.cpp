@@ -219,8 +219,8 @@ TEST(SimMagnetometer, ScenarioFileMagneticSectionParsesAndRefusesNonsense) {
       head +
           R"({"disturbances": [{"type": "table", "start_s": 0, "end_s": 1, "soft_iron": [[-1, 0, 0], [0, 0, 0], [0, 0, 0]]}]}})",
       "det");
-  refused(head + R"({"latitude_deg": 95})", "±90");
-  refused(head + R"({"declination": 3})", "unknown key");
+  refused(head + R"({"latitude_deg": 95}})", "±90");
+  refused(head + R"({"declination": 3}})", "unknown key");
 }
 
 }  // namespace
