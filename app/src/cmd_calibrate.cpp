@@ -1,5 +1,5 @@
-// imulab calibrate gyro|accel|mounting|temperature|mag — fit a calibration from a recording and write the JSON
-// file.
+// imulab calibrate gyro|accel|mounting|temperature|mag — fit a calibration from a recording and write the
+// JSON file.
 #include <cmath>
 #include <filesystem>
 #include <limits>
@@ -236,10 +236,11 @@ void run_mag(const CalArgs& a) {
   const auto& q = r.quality;
   fmt::print("magnetometer: ellipsoid fit of {} readings, field {:.2f} µT (volume-preserving: as measured)\n",
              q.readings, r.field_uT);
-  fmt::print("  coverage {:.0f} % ({} of 100 bins; gaps {:.0f} %), variance {:.2f} %, wobble {:.2f} %, fit error "
-             "{:.2f} %\n",
-             q.coverage_percent, q.bins_hit, q.gaps_percent, q.variance_percent, q.wobble_percent,
-             q.fit_error_percent);
+  fmt::print(
+      "  coverage {:.0f} % ({} of 100 bins; gaps {:.0f} %), variance {:.2f} %, wobble {:.2f} %, fit error "
+      "{:.2f} %\n",
+      q.coverage_percent, q.bins_hit, q.gaps_percent, q.variance_percent, q.wobble_percent,
+      q.fit_error_percent);
   fmt::print("  raw: variance {:.2f} % about their mean (the fit took it to {:.2f} %)\n",
              r.raw_quality.variance_percent, q.variance_percent);
   const Vec3<double>& h = r.cal.hard_iron_uT;

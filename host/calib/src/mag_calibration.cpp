@@ -33,10 +33,14 @@ json mat_json(const Mat3<double>& m) {
 }
 
 json quality_json(const MagQuality& q) {
-  return {{"readings", q.readings},           {"bins_hit", q.bins_hit},
-          {"coverage_percent", q.coverage_percent}, {"gaps_percent", q.gaps_percent},
-          {"variance_percent", q.variance_percent}, {"wobble_percent", q.wobble_percent},
-          {"fit_error_percent", q.fit_error_percent}, {"field_uT", q.field_uT},
+  return {{"readings", q.readings},
+          {"bins_hit", q.bins_hit},
+          {"coverage_percent", q.coverage_percent},
+          {"gaps_percent", q.gaps_percent},
+          {"variance_percent", q.variance_percent},
+          {"wobble_percent", q.wobble_percent},
+          {"fit_error_percent", q.fit_error_percent},
+          {"field_uT", q.field_uT},
           {"mean_field_uT", q.mean_field_uT}};
 }
 

@@ -291,12 +291,13 @@ std::string calibration_to_json(const CalibrationFile& c) {
   j["mounting"] = c.cal.apply_mounting ? json{{"method", c.mounting_method},
                                               {"board_from_sensor", mat_json(c.cal.board_from_sensor)}}
                                        : json(nullptr);
-  j["magnetometer"] = c.cal.apply_mag ? json{{"method", c.mag_method},
-                                              {"hard_iron_uT", vec_json(c.cal.mag.hard_iron_uT)},
-                                              {"soft_iron", mat_json(c.cal.mag.soft_iron)},
-                                              {"field_uT", c.mag_field_uT},
-                                              {"models", json::parse(mag_models_json(c.cal.mag, c.mag_field_uT))}}
-                                        : json(nullptr);
+  j["magnetometer"] = c.cal.apply_mag
+                          ? json{{"method", c.mag_method},
+                                 {"hard_iron_uT", vec_json(c.cal.mag.hard_iron_uT)},
+                                 {"soft_iron", mat_json(c.cal.mag.soft_iron)},
+                                 {"field_uT", c.mag_field_uT},
+                                 {"models", json::parse(mag_models_json(c.cal.mag, c.mag_field_uT))}}
+                          : json(nullptr);
   j["report"] = json::parse(c.report_json.empty() ? std::string("{}") : c.report_json);
   return j.dump(2) + "\n";
 }

@@ -181,8 +181,9 @@ ReadStatus SimulatedSource::read(std::vector<SourceSample>& out, std::chrono::mi
       s.n_extra = static_cast<std::uint8_t>(sim::kSimExtraColumns);
       if (has_mag()) {
         static_assert(sim::kSimExtraColumns + sim::kSimMagExtraColumns <= kMaxSourceExtra);
-        sim::sim_mag_extra_values(*pending_, std::span<double, sim::kSimMagExtraColumns>(
-                                                 s.extra.data() + sim::kSimExtraColumns, sim::kSimMagExtraColumns));
+        sim::sim_mag_extra_values(
+            *pending_, std::span<double, sim::kSimMagExtraColumns>(s.extra.data() + sim::kSimExtraColumns,
+                                                                   sim::kSimMagExtraColumns));
         s.n_extra = static_cast<std::uint8_t>(sim::kSimExtraColumns + sim::kSimMagExtraColumns);
       }
       pending_.reset();

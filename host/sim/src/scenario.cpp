@@ -362,7 +362,7 @@ EulerZyxDeg<double> pose_with_up(const Vec3d& u, double yaw_deg) {
 
 // A board turned by hand through every orientation for a magnetometer calibration: the random
 // segment's band-limited rotation, fast and slow enough that the field's direction in the sensor frame
-// sweeps the sphere (≥ 90 % of its bins in 60 s with the default seed; docs/simulator.md), with
+// sweeps the sphere (89–99 % of its 100 bins in 60 s over seeds 1–8; docs/calibration.md), with
 // little translation.
 Segment tumble(double duration_s) {
   Segment r;
@@ -583,10 +583,10 @@ Scenario load_scenario_file(const std::string& path) {
 }
 
 const std::vector<std::string>& builtin_scenario_names() {
-  static const std::vector<std::string> names{"static-tilt",    "constant-rate", "cooling", "six-position",
-                                              "multi-position", "cube-26",       "drop",    "random-motion",
-                                              "walk",           "foot-walk",     "mounting",
-                                              "mag-tumble",     "mag-planar",    "mag-disturbed"};
+  static const std::vector<std::string> names{"static-tilt",    "constant-rate", "cooling",  "six-position",
+                                              "multi-position", "cube-26",       "drop",     "random-motion",
+                                              "walk",           "foot-walk",     "mounting", "mag-tumble",
+                                              "mag-planar",     "mag-disturbed"};
   return names;
 }
 

@@ -148,7 +148,8 @@ void draw_mag(const SensorModel& model, std::uint64_t seed, std::uint32_t chip_i
   c.soft_iron.setIdentity();
   for (int k = 0; k < 3; ++k) c.soft_iron(k, k) += limited(rng, p.soft_iron_scale_limit);
   for (int i = 0; i < 3; ++i)
-    for (int j = i + 1; j < 3; ++j) c.soft_iron(i, j) = c.soft_iron(j, i) = limited(rng, p.soft_iron_cross_limit);
+    for (int j = i + 1; j < 3; ++j)
+      c.soft_iron(i, j) = c.soft_iron(j, i) = limited(rng, p.soft_iron_cross_limit);
 }
 
 void draw_sensor(Rng& rng, const SensorErrorParams& p, SensorChip& c) {
@@ -362,8 +363,9 @@ void read_mag_json(const nlohmann::json& j, const std::string& file, MagErrorPar
 }  // namespace
 
 const std::vector<std::string>& named_model_names() {
-  static const std::vector<std::string> names{"ideal",    "mpu6050",       "thesis-unit",      "mpu6050-calibrated",
-                                              "tactical", "mpu9250-ideal", "mpu9250-datasheet"};
+  static const std::vector<std::string> names{
+      "ideal",    "mpu6050",       "thesis-unit",      "mpu6050-calibrated",
+      "tactical", "mpu9250-ideal", "mpu9250-datasheet"};
   return names;
 }
 
@@ -380,10 +382,10 @@ SensorModel named_model(std::string_view name) {
   if (name == "mpu6050-calibrated") return mpu6050_calibrated_model();
   if (name == "mpu9250-ideal") return mpu9250_ideal_model();
   if (name == "mpu9250-datasheet") return mpu9250_datasheet_model();
-  throw std::invalid_argument(
-      fmt::format("unknown model '{}' (ideal, mpu6050, thesis-unit, mpu6050-calibrated, tactical, mpu9250-ideal, "
-                  "mpu9250-datasheet, or FILE.json)",
-                  name));
+  throw std::invalid_argument(fmt::format(
+      "unknown model '{}' (ideal, mpu6050, thesis-unit, mpu6050-calibrated, tactical, mpu9250-ideal, "
+      "mpu9250-datasheet, or FILE.json)",
+      name));
 }
 
 Chip draw_chip(const SensorModel& model, std::uint64_t seed, std::uint32_t chip_index) {

@@ -418,8 +418,8 @@ Recording simulate(const Scenario& scenario, const SensorModel& model, const Sim
     r.truth_pos_m.push_back(s->true_pos_earth_m);
     sim_extra_values(*s, std::span<double, kSimExtraColumns>(row.data(), kSimExtraColumns));
     if (r.has_mag)
-      sim_mag_extra_values(*s, std::span<double, kSimMagExtraColumns>(row.data() + kSimExtraColumns,
-                                                                      kSimMagExtraColumns));
+      sim_mag_extra_values(
+          *s, std::span<double, kSimMagExtraColumns>(row.data() + kSimExtraColumns, kSimMagExtraColumns));
     for (std::size_t c = 0; c < columns; ++c) r.extra[c].values.push_back(row[c]);
     if (progress && (sim.ticks_done() & 0x3FFFU) == 0) progress(sim.ticks_done(), n);
   }

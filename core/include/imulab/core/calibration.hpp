@@ -46,8 +46,8 @@ struct TriadCalibration {
 // fit's; a file is validated on load).
 template <typename Scalar>
 struct MagCalibration {
-  Vec3<Scalar> hard_iron_uT = Vec3<Scalar>::Zero();       // µT, subtracted from the raw reading
-  Mat3<Scalar> soft_iron = Mat3<Scalar>::Identity();      // 1, maps the offset-free reading to the field
+  Vec3<Scalar> hard_iron_uT = Vec3<Scalar>::Zero();   // µT, subtracted from the raw reading
+  Mat3<Scalar> soft_iron = Mat3<Scalar>::Identity();  // 1, maps the offset-free reading to the field
 };
 
 // Temperature range over which a temperature model was fitted; outside it apply() flags the sample.

@@ -24,10 +24,10 @@ inline constexpr double kWmm2025H11_nT = 4545.4;
 inline constexpr double kWmmReferenceRadius_m = 6371200.0;  // a
 
 // The dipole field at a latitude, longitude and height above the reference sphere (r = a + h; the
-// WMM's reference radius a = 6371.2 km), µT, ENU (x east, y north, z up). From V = a·(a/r)²·(g10·cos θ + (g11·cos λ + h11·sin λ)·
-// sin θ) with θ the colatitude: north X = (1/r)·∂V/∂θ, east Y = −(1/(r·sin θ))·∂V/∂λ, down Z = ∂V/∂r
-// (the WMM report's field components, for n = 1 only). The latitude is taken as geocentric (the geodetic–geocentric
-// difference, ≤ 0.19°, is far below the degree-1 truncation's error).
+// WMM's reference radius a = 6371.2 km), µT, ENU (x east, y north, z up). From V = a·(a/r)²·(g10·cos θ +
+// (g11·cos λ + h11·sin λ)· sin θ) with θ the colatitude: north X = (1/r)·∂V/∂θ, east Y = −(1/(r·sin
+// θ))·∂V/∂λ, down Z = ∂V/∂r (the WMM report's field components, for n = 1 only). The latitude is taken as
+// geocentric (the geodetic–geocentric difference, ≤ 0.19°, is far below the degree-1 truncation's error).
 inline Vec3<double> dipole_field_enu_uT(double latitude_deg, double longitude_deg, double height_m = 0.0) {
   constexpr double kDeg = std::numbers::pi / 180.0;
   const double theta = (90.0 - latitude_deg) * kDeg;

@@ -182,7 +182,7 @@ class SimulatedSource final : public Source {
   void interrupt() override;
   SourceCounters counters() const override { return {.dropped_backlog = dropped_.load()}; }
   std::vector<std::string> extra_columns() const override;  // the simulator's truth and raw words
-  bool has_mag() const override;                             // the model has a magnetometer
+  bool has_mag() const override;                            // the model has a magnetometer
   std::size_t ticks_done() const { return sim_->ticks_done(); }
   std::size_t total_ticks() const { return sim_->total_ticks(); }
 

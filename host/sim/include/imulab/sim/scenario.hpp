@@ -97,7 +97,7 @@ struct MagDisturbance {
   Vec3d to_m{0.1, 0.0, 0.0};
   // table: a ferrous table under the board distorts the local field, fixed in the earth frame:
   // B_local = (I + soft_iron)·B_earth + hard_iron_uT (the table's induced and remanent magnetisation).
-  Vec3d hard_iron_uT = Vec3d::Zero();            // µT, ENU
+  Vec3d hard_iron_uT = Vec3d::Zero();             // µT, ENU
   Mat3<double> soft_iron = Mat3<double>::Zero();  // 1, ENU, added to the identity
   std::string where;                              // "magnetic.disturbances[1]", for messages
 };

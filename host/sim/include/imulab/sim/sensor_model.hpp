@@ -41,11 +41,11 @@ struct SensorErrorParams {
 // m = S·(B + noise) + h, quantised and clipped, at its own rate; between readings the samples carry
 // none (NaN). S is the board's soft iron (symmetric, near identity), h its hard iron (µT).
 struct MagErrorParams {
-  bool present = false;  // false: no magnetometer (every MPU6050 model; the outputs stay as they were)
-  double rate_hz = 100.0;  // Hz, output data rate (AK8963 continuous measurement mode 2)
-  double noise_uT = 0.0;   // µT, white noise σ per axis and reading
-  double lsb_uT = 0.0;     // µT, quantisation step (16-bit output: 0.15 µT/LSB); 0 = none
-  double range_uT = 4912.0;                  // µT, ±full scale where the output clips (32760 LSB)
+  bool present = false;      // false: no magnetometer (every MPU6050 model; the outputs stay as they were)
+  double rate_hz = 100.0;    // Hz, output data rate (AK8963 continuous measurement mode 2)
+  double noise_uT = 0.0;     // µT, white noise σ per axis and reading
+  double lsb_uT = 0.0;       // µT, quantisation step (16-bit output: 0.15 µT/LSB); 0 = none
+  double range_uT = 4912.0;  // µT, ±full scale where the output clips (32760 LSB)
   Vec3d hard_iron_limit_uT = Vec3d::Zero();  // µT, board's hard iron per axis (3σ, as every "limit")
   double soft_iron_scale_limit = 0.0;        // fraction, each diagonal element of S − I
   double soft_iron_cross_limit = 0.0;        // fraction, each off-diagonal element (S symmetric)
@@ -91,8 +91,8 @@ struct SensorChip {
 };
 // The drawn magnetometer of one board.
 struct MagChip {
-  Vec3d hard_iron_uT = Vec3d::Zero();         // µT
-  Mat3d soft_iron = Mat3d::Identity();        // 1, symmetric
+  Vec3d hard_iron_uT = Vec3d::Zero();   // µT
+  Mat3d soft_iron = Mat3d::Identity();  // 1, symmetric
 };
 struct Chip {
   SensorChip gyr, acc;
