@@ -56,9 +56,8 @@ bool li_griffiths(const std::vector<Vec3d>& p, Eigen::Matrix<double, 10, 1>& v) 
     Eigen::Matrix<double, 10, 1> d;
     const double x = q.x(), y = q.y(), z = q.z();
     d << x * x, y * y, z * z, 2.0 * y * z, 2.0 * x * z, 2.0 * x * y, 2.0 * x, 2.0 * y, 2.0 * z, 1.0;
-    s.selfadjointView<Eigen::Lower>().rankUpdate(d);
+    s.noalias() += d * d.transpose();
   }
-  s = s.selfadjointView<Eigen::Lower>();
   const Mat6 s11 = s.topLeftCorner<6, 6>();
   const Mat64 s12 = s.topRightCorner<6, 4>();
   const Mat4 s22 = s.bottomRightCorner<4, 4>();
