@@ -514,7 +514,7 @@ void validate(const Scenario& sc, const std::string& file) {
       fail(file, p + ".end_s", fmt::format("{}", d.end_s), "must exceed start_s (and be ≤ 1e7 s)");
     const auto finite_within = [&](const Vec3d& v, double limit, const std::string& key, const char* unit) {
       if (!(v.allFinite() && v.cwiseAbs().maxCoeff() <= limit))
-        fail(file, p + "." + key, fmt::format("[{}, {}, {}]", v.x(), v.y(), v.z()),
+        fail(file, fmt::format("{}.{}", p, key), fmt::format("[{}, {}, {}]", v.x(), v.y(), v.z()),
              fmt::format("each component must be finite and within ±{} {}", limit, unit));
     };
     if (d.kind == MagDisturbanceKind::Magnet) {
