@@ -94,8 +94,13 @@ TEST(SerialSource, MagnetometerReadingsReachTheSampleTheyCameWith) {
         EXPECT_TRUE(s.mag_sensor_uT.array().isNaN().all()) << i;
         continue;
       }
-      for (int a = 0; a < 3; ++a)
+      // The simulated board sends counts of 0.01 µT: the reading is a whole number of counts times
+      // the decimal 0.01 (not the float 0.0099999998 it travelled as), within one rounding.
+      for (int a = 0; a < 3; ++a) {
         EXPECT_NEAR(s.mag_sensor_uT[a], rec.samples[i].mag_sensor_uT[a], 0.005 + 1e-6);
+        const double counts = std::round(s.mag_sensor_uT[a] / 0.01);
+        EXPECT_NEAR(s.mag_sensor_uT[a], counts * 0.01, 1e-14 * std::abs(counts * 0.01)) << i;
+      }
     }
     EXPECT_EQ(src.metadata().get("device_magnetometer").value_or(""), "unnamed");
     EXPECT_EQ(src.counters().crc_errors, 0U);
