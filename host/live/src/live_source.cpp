@@ -354,7 +354,7 @@ Vec3d LiveSource::take_mag(std::uint16_t sample_sequence) {
   if (ahead == 0) {
     const double scale = decimal_scale(mag_->uT_per_count);
     const auto& c = mag_->counts;
-    const Vec3d b{double(c[0]) * scale, double(c[1]) * scale, double(c[2]) * scale};
+    Vec3d b{double(c[0]) * scale, double(c[1]) * scale, double(c[2]) * scale};
     mag_.reset();
     return b;
   }
