@@ -224,7 +224,9 @@ class MagDriver {
   uint32_t rate_mhz() const {
     return chip_ == wire::kMagNone ? 0 : chip_ == wire::kMagHmc5883l ? 75000UL : 100000UL;
   }
-  uint32_t period_us() const { return rate_mhz() == 0 ? 0 : 1000000000UL / rate_mhz(); }
+  uint32_t period_us() const {
+    return rate_mhz() == 0 ? 0 : static_cast<uint32_t>(1000000000UL / rate_mhz());
+  }
   // The AKM chips and the QMC5883L clear their ready bit when the data are read, so polling may start
   // early (three quarters of a period after the last reading) and takes each reading once. The
   // HMC5883L's RDY stays set until the chip writes the next reading (datasheet, status register), so
