@@ -261,7 +261,12 @@ TEST(RecordPty, Above115200BaudCapacityTheLossIsCounted) {
   const double rate = double(rec.size()) / rec.samples.back().time_s;
   EXPECT_LE(rate, 460.8 * 1.02);
   EXPECT_GE(rate, 400.0);
-  EXPECT_EQ(double(rec.size()) + meta_number(rec, "link_samples_lost"), 1200.0);
+  // Every sample of the 2 s arrived or is counted lost, but for one the board dropped after the last
+  // that arrived: no later sample shows its gap (the drops at the link's capacity put one there on a
+  // quiet machine, under the sanitizers too).
+  const double seen = double(rec.size()) + meta_number(rec, "link_samples_lost");
+  EXPECT_LE(seen, 1200.0);
+  EXPECT_GE(seen, 1199.0);
 }
 
 // A pseudo-terminal a test writes a sketch's lines into, standing for the board's serial port.
