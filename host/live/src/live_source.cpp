@@ -2,13 +2,14 @@
 #include "imulab/live/live_source.hpp"
 
 #include <array>
-#include <charconv>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
 #include <thread>
 
 #include <fmt/format.h>
+
+#include "imulab/io/float_decimal.hpp"
 
 namespace imulab::host {
 
@@ -331,19 +332,6 @@ void LiveSource::on_message(const protocol::Message& m, std::vector<ImuSampled>&
   }
 }
 
-namespace {
-// The scale travels as a float: 0.15 µT per count arrives as 0.1500000059604645. Its shortest decimal
-// form (0.15) is the sensitivity the board meant, so counts × that decimal give 4.8 µT, not
-// 4.799999892711639, in every log written from them.
-double decimal_scale(float s) {
-  std::array<char, 32> text{};
-  const auto end = std::to_chars(text.data(), text.data() + text.size(), s).ptr;
-  double d = double(s);
-  std::from_chars(text.data(), end, d);
-  return d;
-}
-}  // namespace
-
 // The board sends a magnetometer reading just before the raw sample it was taken with, naming that
 // sample's sequence: a reading waits for its sample, and one whose sample was lost is counted, not
 // attached to another.
@@ -352,7 +340,8 @@ Vec3d LiveSource::take_mag(std::uint16_t sample_sequence) {
   if (!mag_) return Vec3d::Constant(kNone);
   const auto ahead = std::uint16_t(mag_->sample_sequence - sample_sequence);
   if (ahead == 0) {
-    const double scale = decimal_scale(mag_->uT_per_count);
+    // The scale travels as a float: 0.15 µT a count, not 0.1500000059604645, gives 4.8 µT in the logs.
+    const double scale = float_as_decimal(mag_->uT_per_count);
     const auto& c = mag_->counts;
     Vec3d b{double(c[0]) * scale, double(c[1]) * scale, double(c[2]) * scale};
     mag_.reset();

@@ -13,6 +13,7 @@
 #include <fmt/format.h>
 
 #include "imulab/core/rotation.hpp"
+#include "imulab/io/float_decimal.hpp"
 #include "imulab/rosbag/ros_bag.hpp"
 
 namespace imulab::host {
@@ -58,16 +59,6 @@ CsvLogWriter::Layout with_estimator_columns(CsvLogWriter::Layout layout,
   return layout;
 }
 
-// A float as the double its shortest decimal form reads as: 0.0012F is written 0.0012, not
-// 0.0012000000569969416 (the float's exact value), and reads back as the same float.
-double as_printed(float v) {
-  if (!std::isfinite(v)) return static_cast<double>(v);
-  std::array<char, 32> text{};
-  const auto end = std::to_chars(text.data(), text.data() + text.size(), v).ptr;
-  double d = 0.0;
-  std::from_chars(text.data(), end, d);
-  return d;
-}
 }  // namespace
 
 RecorderSink::RecorderSink(const std::string& path, const Metadata& meta, Options options)
@@ -108,10 +99,10 @@ void RecorderSink::on_samples(std::span<const ProcessedSample> samples) {
       const Quatd& q = p.q_earth_sensor[j];
       const SampleDiagnostics& d = p.diag[j];
       e[0] = q.w, e[1] = q.x, e[2] = q.y, e[3] = q.z;
-      for (std::size_t a = 0; a < 3; ++a) e[4 + a] = as_printed(d.gyr_bias_radps[a]);
+      for (std::size_t a = 0; a < 3; ++a) e[4 + a] = float_as_decimal(d.gyr_bias_radps[a]);
       e[7] = d.rest ? 1.0 : 0.0;
       e[8] = d.acc_rejected() ? 1.0 : 0.0;
-      e[9] = as_printed(d.acc_norm_rel_error);
+      e[9] = float_as_decimal(d.acc_norm_rel_error);
     }
     const std::span<const double> extra(row_);
     if (truth) {
