@@ -49,7 +49,7 @@ def estimator_figure(imulab, build, broad):
 
     def run_all():
         for t in trials:
-            imulab.Estimator("eskf", t["rate_hz"]).run(t["gyr"], t["acc"], t["t"])
+            imulab.Estimator("eskf", t["rate_hz"]).run(t["gyr"], t["acc"], t=t["t"])
 
     py_wall, py_cpu = (x / samples * 1e9 for x in best_of(3, run_all))
     print(f"estimator: Estimator('eskf').run over {len(files)} BROAD trials ({samples} samples), ns/sample: "

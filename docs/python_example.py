@@ -28,7 +28,7 @@ print(f"{args.trial}: {len(data['t'])} samples at {data['rate_hz']:.1f} Hz")
 fig, ax = plt.subplots(figsize=(9, 4), layout="constrained")
 for name, params in (("mahony", {"kp": 1.0}), ("madgwick", {"beta": 0.05}), ("eskf", {})):  # the best last, on top
     est = imulab.Estimator(name, data["rate_hz"], **params)
-    q = est.run(data["gyr"], data["acc"], data["t"])  # N×4 [w x y z], sensor to earth (ENU)
+    q = est.run(data["gyr"], data["acc"], t=data["t"])  # N×4 [w x y z], sensor to earth (ENU)
     incl_deg = np.degrees(imulab.error_angles(q, data["truth_q"])["inclination_rad"])
     rmse = imulab.broad_errors(q, data["truth_q"], data["movement"])["inclination_deg"]
     print(f"  {name:9} inclination RMSE {rmse:.2f}° (the benchmark's, over the movement phase)")

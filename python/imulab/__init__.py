@@ -69,6 +69,6 @@ def to_dataframe(data):
 
 def estimator_for(data, name=DEFAULT_ESTIMATOR, *, precision="double", **params):
     """An Estimator set up for a recording dict as `imulab filter` sets it up: its rate, and from its
-    metadata the sensor's delay and ranges. Then `est.run(data["gyr"], data["acc"], data["t"])` gives
-    `imulab filter`'s orientations."""
+    metadata the sensor's delay and ranges. Then `est.run(data["gyr"], data["acc"], t=data["t"])` gives
+    `imulab filter`'s orientations (with `mag=data["mag"]`, those of `imulab filter --mag`)."""
     return Estimator(name, data["rate_hz"], precision=precision, meta=data["meta"], **params)

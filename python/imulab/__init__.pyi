@@ -52,13 +52,14 @@ class Estimator:
     """An orientation estimator of imulab's registry (estimators())."""
     def __init__(self, name: str = ..., rate_hz: Optional[float] = None, *, precision: Literal["double", "float"] = "double",
                  meta: Optional[dict[str, str]] = None, **params: float) -> None: ...
-    def update(self, gyr: ArrayLike, acc: ArrayLike, t: Optional[float] = None) -> Array:
-        """One sample (rad/s, m/s², s); returns the orientation after it, [w x y z]."""
+    def update(self, gyr: ArrayLike, acc: ArrayLike, mag: Optional[ArrayLike] = None,
+               t: Optional[float] = None) -> Array:
+        """One sample (rad/s, m/s², µT or None/NaN: no reading, s); returns the orientation after it, [w x y z]."""
     @overload
-    def run(self, gyr: ArrayLike, acc: ArrayLike, t: Optional[ArrayLike] = None, *,
+    def run(self, gyr: ArrayLike, acc: ArrayLike, mag: Optional[ArrayLike] = None, t: Optional[ArrayLike] = None, *,
             diagnostics: Literal[False] = False) -> Array: ...
     @overload
-    def run(self, gyr: ArrayLike, acc: ArrayLike, t: Optional[ArrayLike] = None, *,
+    def run(self, gyr: ArrayLike, acc: ArrayLike, mag: Optional[ArrayLike] = None, t: Optional[ArrayLike] = None, *,
             diagnostics: Literal[True]) -> Tuple[Array, Diagnostics]: ...
     def reset(self, q: Optional[ArrayLike] = None) -> None: ...
     def set_param(self, key: str, value: float) -> None: ...
@@ -102,7 +103,7 @@ def simulate(scenario: PathLike = "random-motion", model: str = "mpu6050", seed:
 def stats(data: Recording) -> dict[str, Any]: ...
 
 def evaluate(dataset: Union[PathLike, Sequence[PathLike]], estimator: str = ..., *,
-             precision: Literal["double", "float"] = "double", **params: float) -> dict[str, Any]: ...
+             precision: Literal["double", "float"] = "double", mag: bool = False, **params: float) -> dict[str, Any]: ...
 def error_angles(q_est: ArrayLike, q_ref: ArrayLike) -> dict[str, Array]:
     """Per sample: inclination_rad, heading_rad, total_rad."""
 def broad_errors(q_est: ArrayLike, q_ref: ArrayLike, movement: Optional[ArrayLike] = None) -> dict[str, float]:

@@ -42,9 +42,10 @@ py::array_t<double> mat(const Mat3<double>& m) {
 
 py::object parse_json(const std::string& text) { return py::module_::import("json").attr("loads")(text); }
 
-// evaluate(dataset, estimator, precision, **params): `imulab eval --json`'s result without --tune.
+// evaluate(dataset, estimator, precision, mag, **params): `imulab eval [--mag] --json`'s result
+// without --tune.
 py::dict evaluate(const py::object& dataset, const std::string& estimator, const std::string& precision,
-                  const py::kwargs& kw) {
+                  bool mag, const py::kwargs& kw) {
   if (precision != "double" && precision != "float")
     throw std::invalid_argument(
         fmt::format("evaluate: precision '{}': expected 'double' or 'float'", precision));
@@ -68,13 +69,16 @@ py::dict evaluate(const py::object& dataset, const std::string& estimator, const
     const py::gil_scoped_release unlocked;
     for (const auto& f : files) {
       const std::string name = std::filesystem::path(f).stem().string();
-      const auto trial = host::load_benchmark_trial(f);
+      const auto trial = host::load_benchmark_trial(f, mag);
+      if (mag && !trial->has_mag)
+        throw std::invalid_argument(
+            fmt::format("evaluate: mag=True: {} has no magnetometer readings (imu_mag)", f));
       if (auto why = host::reference_problem(*trial)) {
         skipped.emplace_back(name, std::move(*why));
         continue;
       }
       auto est = host::make_estimator(estimator, params, prec);
-      scored.emplace_back(name, host::evaluate_trial(trial, *est));
+      scored.emplace_back(name, host::evaluate_trial(trial, *est, mag));
     }
   }
   if (scored.empty())
@@ -89,6 +93,7 @@ py::dict evaluate(const py::object& dataset, const std::string& estimator, const
   for (const auto& [name, why] : skipped) skip[py::str(name)] = why;
   for (const auto& v : chosen) p[py::str(v.name)] = v.value;
   out["estimator"] = estimator;
+  out["magnetometer"] = mag;
   out["params"] = p;
   out["trials"] = trials;
   out["mean"] = errors_dict(host::mean_errors(all));
@@ -217,10 +222,11 @@ py::dict temperature(const py::dict& data) {
 void bind_analysis(py::module_& m) {
   m.def(
       "evaluate", &evaluate, py::arg("dataset"), py::arg("estimator") = std::string(host::kDefaultEstimator),
-      py::kw_only(), py::arg("precision") = "double",
+      py::kw_only(), py::arg("precision") = "double", py::arg("mag") = false,
       R"(The BROAD benchmark as `imulab eval --json` scores it (the same code): `estimator` with **params over
-every BROAD-layout file of the folder `dataset` (or one file, or a list of files). Returns a dict:
-estimator, params (every value, defaults included), trials (name → inclination_deg, heading_deg,
+every BROAD-layout file of the folder `dataset` (or one file, or a list of files); mag=True: 9-D, the
+estimator also gets the magnetometer readings (`eval --mag`). Returns a dict: estimator, magnetometer,
+params (every value, defaults included), trials (name → inclination_deg, heading_deg,
 total_deg RMSE in degrees over the movement phases, samples), mean, skipped (name → why).)");
   m.def("error_angles", &error_angles, py::arg("q_est"), py::arg("q_ref"),
         "Per sample, the benchmark's error angles (rad) between two N×4 [w x y z] orientations: "

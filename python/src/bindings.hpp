@@ -35,12 +35,14 @@ host::Recording from_dict(const py::dict& data, const char* what);
 Array column(const py::handle& value, const char* name, std::size_t cols, const char* what);
 // The rows of gyr, acc (and t when given), checked to agree; and rows first … first + out.size() of
 // them as samples (t = i / rate_hz without t), for a caller that goes through them in pieces.
-std::size_t rows_of(const Array& gyr, const Array& acc, const Array* t, const char* what);
+std::size_t rows_of(const Array& gyr, const Array& acc, const Array* t, const char* what,
+                    const Array* mag = nullptr);
+// Samples first… of the arrays into `out`; `mag` (µT, N×3; a row of NaN: no reading) may be None.
 void fill_samples(const Array& gyr, const Array& acc, const Array* t, double rate_hz, std::size_t first,
-                  std::span<ImuSampled> out);
+                  std::span<ImuSampled> out, const Array* mag = nullptr);
 // N×3 arrays as samples; `t` (s) may be None: then t = i / rate_hz.
 std::vector<ImuSampled> samples_of(const Array& gyr, const Array& acc, const Array* t, double rate_hz,
-                                   const char* what);
+                                   const char* what, const Array* mag = nullptr);
 // N×4 [w x y z] array of quaternions, and back.
 py::array_t<double> quat_array(const std::vector<Quatd>& q);
 std::vector<Quatd> quats_of(const Array& q, const char* name, const char* what);

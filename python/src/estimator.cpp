@@ -76,12 +76,20 @@ class Estimator {
     clock_ = host::StepClock(rate_hz_);
   }
 
-  py::array_t<double> update(const Array& gyr, const Array& acc, std::optional<double> t) {
+  py::array_t<double> update(const Array& gyr, const Array& acc, const py::object& mag,
+                             std::optional<double> t) {
     if (gyr.size() != 3 || acc.size() != 3)
       throw std::invalid_argument("Estimator.update: gyr and acc are 3 values each");
     ImuSampled s;
     s.gyr_sensor_radps = {gyr.data()[0], gyr.data()[1], gyr.data()[2]};
     s.acc_sensor_mps2 = {acc.data()[0], acc.data()[1], acc.data()[2]};
+    if (!mag.is_none()) {
+      const Array m = Array::ensure(mag);
+      if (!m || m.size() != 3)
+        throw std::invalid_argument(
+            "Estimator.update: mag is 3 values (µT; NaN: no reading) or None; the time goes as t=");
+      s.mag_sensor_uT = {m.data()[0], m.data()[1], m.data()[2]};
+    }
     s.time_s = t.value_or(double(steps_) * nominal_step("update"));
     const double dt = t ? clock_.step(*t) : nominal_step("update");
     last_ = est_->update(s, dt);
@@ -89,20 +97,30 @@ class Estimator {
     return quat_array({est_->orientation()});
   }
 
-  py::object run(const Array& gyr, const Array& acc, const py::object& t_obj, bool diagnostics) {
+  py::object run(const Array& gyr, const Array& acc, const py::object& mag_obj, const py::object& t_obj,
+                 bool diagnostics) {
     std::optional<Array> t;
     if (!t_obj.is_none()) t = column(t_obj, "t", 0, "Estimator.run");
+    std::optional<Array> mag;
+    if (!mag_obj.is_none()) {
+      const Array m = Array::ensure(mag_obj);
+      if (m && m.ndim() == 1)
+        throw std::invalid_argument(
+            "Estimator.run: 'mag' must be N×3 (µT), not one-dimensional: the times go as t=");
+      mag = column(mag_obj, "mag", 3, "Estimator.run");
+    }
+    const Array* m = mag ? &*mag : nullptr;
     const Array g = column(gyr, "gyr", 3, "Estimator.run");
     const Array a = column(acc, "acc", 3, "Estimator.run");
     const double step = t ? 0.0 : nominal_step("run");
-    if (!diagnostics && !est_->smoother()) return run_filter(g, a, t ? &*t : nullptr, step);
-    auto samples = samples_of(g, a, t ? &*t : nullptr, t ? 0.0 : *rate_hz_, "Estimator.run");
+    if (!diagnostics && !est_->smoother()) return run_filter(g, a, t ? &*t : nullptr, m, step);
+    auto samples = samples_of(g, a, t ? &*t : nullptr, t ? 0.0 : *rate_hz_, "Estimator.run", m);
     const std::size_t n = samples.size();
     std::vector<double> dt(n);
     std::vector<Quatd> q(n);
     std::vector<est::UpdateStatus> status;
-    std::vector<double> bias, acc_err;
-    std::vector<bool> rest;
+    std::vector<double> bias, acc_err, mag_norm, mag_dip;
+    std::vector<bool> rest, mag_disturbed;
     {
       const py::gil_scoped_release unlocked;
       for (std::size_t i = 0; i < n; ++i) {
@@ -119,6 +137,11 @@ class Estimator {
         bias.resize(3 * n);
         acc_err.resize(n);
         rest.resize(n);
+        if (m != nullptr) {
+          mag_disturbed.resize(n);
+          mag_norm.resize(n);
+          mag_dip.resize(n);
+        }
         for (std::size_t i = 0; i < n; ++i) {
           status[i] = e.update(samples[i], dt[i]);
           if (!forward) q[i] = e.orientation();
@@ -126,6 +149,11 @@ class Estimator {
           for (int k = 0; k < 3; ++k) bias[3 * i + std::size_t(k)] = d.gyr_bias_radps[k];
           acc_err[i] = d.acc_norm_rel_error;
           rest[i] = d.rest;
+          if (m != nullptr) {
+            mag_disturbed[i] = d.mag_disturbed;
+            mag_norm[i] = d.mag_norm_uT;
+            mag_dip[i] = d.mag_dip_deg;
+          }
         }
       }
     }
@@ -148,6 +176,19 @@ class Estimator {
     d["gyr_bias"] = b;
     d["acc_norm_rel_error"] = ae;
     d["rest"] = r;
+    if (m != nullptr) {
+      py::array_t<bool> md(static_cast<py::ssize_t>(n));
+      py::array_t<double> mn(static_cast<py::ssize_t>(n));
+      py::array_t<double> mp(static_cast<py::ssize_t>(n));
+      for (std::size_t i = 0; i < n; ++i) {
+        md.mutable_data()[i] = mag_disturbed[i];
+        mn.mutable_data()[i] = mag_norm[i];
+        mp.mutable_data()[i] = mag_dip[i];
+      }
+      d["mag_disturbed"] = md;
+      d["mag_norm_uT"] = mn;
+      d["mag_dip_deg"] = mp;
+    }
     return py::make_tuple(qa, d);
   }
 
@@ -155,8 +196,9 @@ class Estimator {
   // cache and the binding's memory does not grow with the log, so that it adds no per-sample cost to
   // the estimator's own (a smoother needs the whole log at once). The same updates in the same order
   // as one run over all of it.
-  py::array_t<double> run_filter(const Array& g, const Array& a, const Array* t, double step) {
-    const std::size_t n = rows_of(g, a, t, "Estimator.run");
+  py::array_t<double> run_filter(const Array& g, const Array& a, const Array* t, const Array* mag,
+                                 double step) {
+    const std::size_t n = rows_of(g, a, t, "Estimator.run", mag);
     py::array_t<double> out({static_cast<py::ssize_t>(n), py::ssize_t{4}});
     double* o = out.mutable_data();
     {
@@ -168,7 +210,7 @@ class Estimator {
       for (std::size_t first = 0; first < n; first += kPiece) {
         const std::size_t m = std::min(kPiece, n - first);
         const std::span<ImuSampled> piece = std::span(samples).first(m);
-        fill_samples(g, a, t, 1.0, first, piece);
+        fill_samples(g, a, t, 1.0, first, piece, mag);
         for (std::size_t k = 0; k < m; ++k) {
           if (t == nullptr) piece[k].time_s = double(steps_ + first + k) * step;
           dt[k] = t != nullptr ? clock_.step(piece[k].time_s) : step;
@@ -280,17 +322,22 @@ estimator, the key, the value and the valid range.)")
                     const py::kwargs&>(),
            py::arg("name") = std::string(host::kDefaultEstimator), py::arg("rate_hz") = py::none(),
            py::kw_only(), py::arg("precision") = "double", py::arg("meta") = py::none())
-      .def("update", &Estimator::update, py::arg("gyr"), py::arg("acc"), py::arg("t") = py::none(),
-           "One sample: gyr (rad/s, 3), acc (m/s², 3), t (s; None: one nominal step after the last). "
-           "Returns the orientation after it, [w x y z].")
-      .def("run", &Estimator::run, py::arg("gyr"), py::arg("acc"), py::arg("t") = py::none(), py::kw_only(),
-           py::arg("diagnostics") = false,
-           R"(Every sample of gyr (rad/s, N×3) and acc (m/s², N×3), with times t (s, N; None: the nominal
-step), continuing from the current state: bit for bit what update() per sample gives, in one C++ loop.
-Returns the N×4 orientations [w x y z]; a smoother's result over the whole of the arrays. With
-diagnostics=True, a tuple (q, dict) with per sample: status (uint8: 0 ok, 1 acc_rejected,
-2 skipped_nonfinite, 3 skipped_dt, 4 skipped_range), gyr_bias (rad/s, N×3), acc_norm_rel_error
-(| |a| − g | / g), rest (bool); a smoother's are those of its forward filter.)")
+      .def("update", &Estimator::update, py::arg("gyr"), py::arg("acc"), py::arg("mag") = py::none(),
+           py::arg("t") = py::none(),
+           "One sample: gyr (rad/s, 3), acc (m/s², 3), mag (µT, 3, sensor frame; None or NaN: no "
+           "reading with this sample), t (s; None: one nominal step after the last). Returns the "
+           "orientation after it, [w x y z].")
+      .def("run", &Estimator::run, py::arg("gyr"), py::arg("acc"), py::arg("mag") = py::none(),
+           py::arg("t") = py::none(), py::kw_only(), py::arg("diagnostics") = false,
+           R"(Every sample of gyr (rad/s, N×3) and acc (m/s², N×3), with magnetometer readings mag (µT,
+N×3, sensor frame; a row of NaN: no reading with that sample, as read() gives a slower magnetometer;
+None: 6-D) and times t (s, N; None: the nominal step), continuing from the current state: bit for bit
+what update() per sample gives, in one C++ loop (with mag, `imulab filter --mag`). Returns the N×4
+orientations [w x y z]; a smoother's result over the whole of the arrays. With diagnostics=True, a
+tuple (q, dict) with per sample: status (uint8: 0 ok, 1 acc_rejected, 2 skipped_nonfinite,
+3 skipped_dt, 4 skipped_range), gyr_bias (rad/s, N×3), acc_norm_rel_error (| |a| − g | / g), rest
+(bool), and with mag: mag_disturbed (bool), mag_norm_uT (µT) and mag_dip_deg (°), the learnt field;
+a smoother's are those of its forward filter.)")
       .def("reset", &Estimator::reset, py::arg("q") = py::none(),
            "Back to the start (or to orientation q, [w x y z]); the time starts again.")
       .def(

@@ -12,6 +12,7 @@
 #include <vector>
 
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 #include <pybind11/stl.h>
 #include <pybind11/stl/filesystem.h>
 
@@ -228,6 +229,12 @@ py::dict stats(const py::dict& data) {
 
 }  // namespace
 
+// "(3, 2)", as numpy prints a shape: also for a list, which has none of its own.
+std::string shape_of(const Array& a) {
+  std::vector<py::ssize_t> dims(a.shape(), a.shape() + a.ndim());
+  return dims.size() == 1 ? fmt::format("({},)", dims[0]) : fmt::format("({})", fmt::join(dims, ", "));
+}
+
 Array column(const py::handle& value, const char* name, std::size_t cols, const char* what) {
   Array a = Array::ensure(value);
   if (!a) {
@@ -239,38 +246,41 @@ Array column(const py::handle& value, const char* name, std::size_t cols, const 
     throw std::invalid_argument(
         cols == 0
             ? fmt::format("{}: '{}' must be one-dimensional (N), not of {} dimensions", what, name, a.ndim())
-            : fmt::format("{}: '{}' must be N×{}, not of shape {}", what, name, cols,
-                          py::str(py::object(value.attr("shape"))).cast<std::string>()));
+            : fmt::format("{}: '{}' must be N×{}, not of shape {}", what, name, cols, shape_of(a)));
   return a;
 }
 
-std::size_t rows_of(const Array& gyr, const Array& acc, const Array* t, const char* what) {
+std::size_t rows_of(const Array& gyr, const Array& acc, const Array* t, const char* what, const Array* mag) {
   const auto n = std::size_t(gyr.shape(0));
-  if (std::size_t(acc.shape(0)) != n || (t != nullptr && std::size_t(t->shape(0)) != n))
+  if (std::size_t(acc.shape(0)) != n || (t != nullptr && std::size_t(t->shape(0)) != n) ||
+      (mag != nullptr && std::size_t(mag->shape(0)) != n))
     throw std::invalid_argument(
-        fmt::format("{}: gyr has {} rows, acc {}{}", what, n, acc.shape(0),
-                    t != nullptr ? fmt::format(", t {}", t->shape(0)) : std::string{}));
+        fmt::format("{}: gyr has {} rows, acc {}{}{}", what, n, acc.shape(0),
+                    t != nullptr ? fmt::format(", t {}", t->shape(0)) : std::string{},
+                    mag != nullptr ? fmt::format(", mag {}", mag->shape(0)) : std::string{}));
   return n;
 }
 
 void fill_samples(const Array& gyr, const Array& acc, const Array* t, double rate_hz, std::size_t first,
-                  std::span<ImuSampled> out) {
+                  std::span<ImuSampled> out, const Array* mag) {
   const double* g = gyr.data();
   const double* a = acc.data();
   const double* ts = t != nullptr ? t->data() : nullptr;
+  const double* m = mag != nullptr ? mag->data() : nullptr;
   for (std::size_t k = 0; k < out.size(); ++k) {
     const std::size_t i = first + k;
     ImuSampled& s = out[k];
     s.time_s = ts != nullptr ? ts[i] : double(i) / rate_hz;
     s.gyr_sensor_radps = {g[3 * i], g[3 * i + 1], g[3 * i + 2]};
     s.acc_sensor_mps2 = {a[3 * i], a[3 * i + 1], a[3 * i + 2]};
+    if (m != nullptr) s.mag_sensor_uT = {m[3 * i], m[3 * i + 1], m[3 * i + 2]};
   }
 }
 
 std::vector<ImuSampled> samples_of(const Array& gyr, const Array& acc, const Array* t, double rate_hz,
-                                   const char* what) {
-  std::vector<ImuSampled> out(rows_of(gyr, acc, t, what));
-  fill_samples(gyr, acc, t, rate_hz, 0, out);
+                                   const char* what, const Array* mag) {
+  std::vector<ImuSampled> out(rows_of(gyr, acc, t, what, mag));
+  fill_samples(gyr, acc, t, rate_hz, 0, out, mag);
   return out;
 }
 

@@ -31,10 +31,24 @@ def test_evaluate_is_eval(dataset):
         assert ours["mean"][key] == theirs["mean"][key], key
 
 
+def test_evaluate_with_mag_is_eval_mag(dataset, tmp_path):
+    trial = tmp_path / "tumble.hdf5"  # a folder of one trial, as `eval --dataset` takes it
+    cli("simulate", "--scenario", "mag-tumble", "--model", "mpu9250-datasheet", "--duration", 15, "--rate", 200,
+        "--seed", 2, "--out", trial)
+    ours = imulab.evaluate(trial, "eskf", mag=True)
+    theirs = cli_json("eval", "--dataset", tmp_path, "--estimator", "eskf", "--mag", "--json")
+    assert ours["magnetometer"] and theirs["magnetometer"]
+    for key in ("inclination_deg", "heading_deg", "total_deg"):
+        assert ours["mean"][key] == theirs["mean"][key], key
+    assert ours["mean"]["heading_deg"] != imulab.evaluate(trial, "eskf")["mean"]["heading_deg"]
+    with pytest.raises(ValueError, match="no magnetometer readings"):
+        imulab.evaluate(dataset / "trial_1.hdf5", "eskf", mag=True)
+
+
 def test_evaluate_is_the_metric_over_the_run(dataset):
     # The benchmark's RMSE over a run is broad_errors of the estimator's output (RMS of the same angles).
     data = imulab.read(dataset / "trial_1.hdf5")
-    q = imulab.Estimator("eskf", data["rate_hz"]).run(data["gyr"], data["acc"], data["t"])
+    q = imulab.Estimator("eskf", data["rate_hz"]).run(data["gyr"], data["acc"], t=data["t"])
     e = imulab.broad_errors(q, data["truth_q"], data.get("movement"))
     scored = imulab.evaluate(dataset / "trial_1.hdf5", "eskf")["trials"]["trial_1"]
     assert e["inclination_deg"] == pytest.approx(scored["inclination_deg"], rel=1e-12)

@@ -8,8 +8,8 @@ import imulab
 from conftest import broad_trial, cli
 
 
-def filter_output(log, out, estimator, *params):
-    args = ["filter", "--in", log, "--out", out, "--estimator", estimator]
+def filter_output(log, out, estimator, *params, mag=False):
+    args = ["filter", "--in", log, "--out", out, "--estimator", estimator] + (["--mag"] if mag else [])
     for p in params:
         args += ["--param", p]
     cli(*args)
@@ -22,7 +22,7 @@ def test_run_is_filter_on_a_simulated_log(sim_log, tmp_path, name):
     data = imulab.read(sim_log)
     t, q_cli = filter_output(sim_log, tmp_path / "q.csv", name)
     est = imulab.estimator_for(data, name)
-    q = est.run(data["gyr"], data["acc"], data["t"])
+    q = est.run(data["gyr"], data["acc"], t=data["t"])
     assert q.shape == (len(data["t"]), 4)
     np.testing.assert_array_equal(t, data["t"])
     np.testing.assert_array_equal(q, q_cli)
@@ -32,7 +32,7 @@ def test_run_is_filter_with_parameters_on_a_broad_trial(tmp_path):
     trial = broad_trial()
     data = imulab.read(trial)
     _, q_cli = filter_output(trial, tmp_path / "q.csv", "eskf", "acc_noise=0.5", "rest_min=2")
-    q = imulab.estimator_for(data, "eskf", acc_noise=0.5, rest_min=2).run(data["gyr"], data["acc"], data["t"])
+    q = imulab.estimator_for(data, "eskf", acc_noise=0.5, rest_min=2).run(data["gyr"], data["acc"], t=data["t"])
     np.testing.assert_array_equal(q, q_cli)
 
 
@@ -47,17 +47,17 @@ def test_every_estimator_runs_as_its_updates(sim_log):
         batch = imulab.Estimator(name, data["rate_hz"])
         if batch.smoother:
             continue  # its run() is the smoothed result over the whole stream, not its causal updates
-        q = batch.run(data["gyr"][:n], data["acc"][:n], data["t"][:n])
+        q = batch.run(data["gyr"][:n], data["acc"][:n], t=data["t"][:n])
         one = imulab.Estimator(name, data["rate_hz"])
-        q1 = np.array([one.update(data["gyr"][i], data["acc"][i], data["t"][i])[0] for i in range(n)])
+        q1 = np.array([one.update(data["gyr"][i], data["acc"][i], t=data["t"][i])[0] for i in range(n)])
         np.testing.assert_array_equal(q, q1, err_msg=name)
-        q2, diag = imulab.Estimator(name, data["rate_hz"]).run(data["gyr"][:n], data["acc"][:n], data["t"][:n],
+        q2, diag = imulab.Estimator(name, data["rate_hz"]).run(data["gyr"][:n], data["acc"][:n], t=data["t"][:n],
                                                                diagnostics=True)
         np.testing.assert_array_equal(q, q2, err_msg=name)
         assert diag["gyr_bias"].shape == (n, 3) and diag["status"].shape == (n,)
         split = imulab.Estimator(name, data["rate_hz"])
-        q3 = np.vstack([split.run(data["gyr"][:1500], data["acc"][:1500], data["t"][:1500]),
-                        split.run(data["gyr"][1500:n], data["acc"][1500:n], data["t"][1500:n])])
+        q3 = np.vstack([split.run(data["gyr"][:1500], data["acc"][:1500], t=data["t"][:1500]),
+                        split.run(data["gyr"][1500:n], data["acc"][1500:n], t=data["t"][1500:n])])
         np.testing.assert_array_equal(q, q3, err_msg=name)
         untimed = imulab.Estimator(name, data["rate_hz"])
         q4 = np.vstack([untimed.run(data["gyr"][:1500], data["acc"][:1500]),
@@ -91,3 +91,50 @@ def test_a_level_board_at_rest_stays_level():
         q = imulab.Estimator(info["name"], 100).run(gyr, acc)
         incl = imulab.error_angles(q, np.tile([1.0, 0, 0, 0], (n, 1)))["inclination_rad"]
         assert np.nanmax(np.abs(incl[-100:])) < 1e-6, info["name"]
+
+
+@pytest.fixture(scope="module")
+def mag_log(tmp_path_factory):
+    """A simulated MPU-9250 (the ideal chip: its readings are the true field) tumbling for 20 s at
+    200 Hz, its AK8963 at 100 Hz: every second row has no reading (NaN in `mag`)."""
+    path = tmp_path_factory.mktemp("mag") / "tumble.csv"
+    cli("simulate", "--scenario", "mag-tumble", "--model", "mpu9250-ideal", "--duration", 20, "--rate", 200,
+        "--seed", 3, "--out", path)
+    return path
+
+
+@pytest.mark.parametrize("name", ["eskf", "madgwick", "mahony", "offline"])
+def test_run_with_mag_is_filter_mag(mag_log, tmp_path, name):
+    data = imulab.read(mag_log)
+    assert 0.4 < np.isnan(data["mag"][:, 0]).mean() < 0.6  # a slower magnetometer, as the log has it
+    _, q_cli = filter_output(mag_log, tmp_path / "q.csv", name, mag=True)
+    q = imulab.estimator_for(data, name).run(data["gyr"], data["acc"], data["mag"], t=data["t"])
+    np.testing.assert_array_equal(q, q_cli)
+    q6 = imulab.estimator_for(data, name).run(data["gyr"], data["acc"], t=data["t"])
+    assert np.abs(q - q6).max() > 1e-3, "the readings changed nothing"
+
+
+def test_update_with_mag_is_run_and_the_learnt_field_is_the_true_one(mag_log):
+    data = imulab.read(mag_log)
+    n = 1500
+    g, a, m, t = data["gyr"][:n], data["acc"][:n], data["mag"][:n], data["t"][:n]
+    q, diag = imulab.Estimator("eskf", data["rate_hz"]).run(g, a, m, t=t, diagnostics=True)
+    one = imulab.Estimator("eskf", data["rate_hz"])
+    q1 = np.array([one.update(g[i], a[i], m[i], t=t[i])[0] for i in range(n)])
+    np.testing.assert_array_equal(q, q1)
+    # The ideal chip reads the true field: the learnt norm is its strength, the learnt dip its angle
+    # below the horizontal in the true earth frame (ENU: down is −z), to the low-pass's rounding.
+    true_s = np.column_stack([data["extra"][f"true_mag_{k}_uT"] for k in "xyz"])[n - 1]
+    w, x, y, z = data["truth_q"][n - 1]
+    rot = np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+                    [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+                    [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+    true_e = rot @ true_s
+    dip = np.degrees(np.arctan2(-true_e[2], np.hypot(true_e[0], true_e[1])))
+    assert diag["mag_norm_uT"][-1] == pytest.approx(np.linalg.norm(true_s), rel=1e-6)
+    assert diag["mag_dip_deg"][-1] == pytest.approx(dip, abs=0.05)
+    assert not diag["mag_disturbed"].any()
+    with pytest.raises(ValueError, match="times go as t="):
+        imulab.Estimator("eskf", data["rate_hz"]).run(g, a, t)  # the times where the readings go
+    with pytest.raises(ValueError, match="mag 1400"):
+        imulab.Estimator("eskf", data["rate_hz"]).run(g, a, m[:1400], t=t)
