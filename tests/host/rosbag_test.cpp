@@ -276,6 +276,8 @@ TEST(RosBagDb3, TheNamedImuTopicIsReadWithTheMagnetometerJoinedByStamp) {
       if (i % 5 == 2)
         bag.message(2, std::int64_t{sec} * 1000000000 + ns, mag_cdr(sec, ns, 20e-6 * i));  // 20 Hz
     }
+    // One between two samples (45 ms): it goes with the next one.
+    bag.message(2, std::int64_t{sec} * 1000000000 + 45000000, mag_cdr(sec, 45000000, 90e-6));
     bag.message(4, std::int64_t{sec} * 1000000000, std::string("\x00\x01\x00\x00", 4));
   }
   EXPECT_EQ(detect_format(path), LogFormat::Ros2Sqlite);
@@ -296,12 +298,13 @@ TEST(RosBagDb3, TheNamedImuTopicIsReadWithTheMagnetometerJoinedByStamp) {
     EXPECT_EQ(s.gyr_sensor_radps.x(), 0.1 * i);
     EXPECT_EQ(s.gyr_sensor_radps.y(), -0.2);
     EXPECT_EQ(s.acc_sensor_mps2.z(), 9.81 + i);
-    // The last magnetometer message at or before the sample (20 Hz against 100 Hz), in µT.
+    // Each magnetometer message (20 Hz against 100 Hz) with the first sample at or after its stamp, in
+    // µT, and no reading (NaN) on the samples between: each reading reaches an estimator once.
     const double mag = s.mag_sensor_uT.x();
-    if (i < 2)
-      EXPECT_TRUE(std::isnan(mag));
+    if (i == 2 || i == 5 || i == 7)
+      EXPECT_NEAR(mag, i == 5 ? 90.0 : 20.0 * i, 1e-12) << i;
     else
-      EXPECT_NEAR(mag, 20.0 * (i < 7 ? 2 : 7), 1e-12) << i;
+      EXPECT_TRUE(std::isnan(mag)) << i;
   }
   EXPECT_EQ(r.meta.get("ros_time_origin_ns"), "1700000000000000000");
   EXPECT_EQ(r.meta.get("bag_format"), "ros2-sqlite3");

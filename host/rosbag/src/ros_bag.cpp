@@ -346,10 +346,13 @@ Recording Collector::build(const std::string& path, std::string_view format, std
 
   std::string mag_topic, temp_topic, ignored;
   if (const TopicData* mag = companion(topics_, kMagType, imu_topic + "/mag", &mag_topic)) {
+    // A reading goes with the first sample at or after its stamp, once (of two between samples, the
+    // later): NaN on the others is the road's "no new reading with this sample", so a 20 Hz
+    // magnetometer reaches a 9-D filter 20 times a second, not at the IMU's rate.
     const auto idx = join(stamps, mag->vec, false);
     rec.has_mag = true;
     for (std::size_t i = 0; i < idx.size(); ++i)
-      if (idx[i] != std::string::npos)
+      if (idx[i] != std::string::npos && (i == 0 || idx[i] != idx[i - 1]))
         rec.samples[i].mag_sensor_uT = mag->vec[idx[i]].value / kTeslaPerMicrotesla;
     read += mag->count;
     rec.meta.set("bag_mag_topic", mag_topic);
