@@ -68,13 +68,6 @@ host::CalibrationFile start_file(const CalArgs& a, const host::Recording& rec) {
   return f;
 }
 
-// Merges a section's report into the file's report object.
-void put_report(host::CalibrationFile& f, const char* key, const std::string& section_json) {
-  auto j = nlohmann::json::parse(f.report_json.empty() ? std::string("{}") : f.report_json);
-  j[key] = nlohmann::json::parse(section_json);
-  f.report_json = j.dump();
-}
-
 void add_common(CLI::App& cmd, CalArgs& a) {
   cmd.add_option("--in", a.ins, "Recording (imulab CSV, other CSV, BROAD HDF5)")->required();
   cmd.add_option("--out", a.out, "Calibration file to write (JSON)")->required();
@@ -102,7 +95,7 @@ void run_gyro(const CalArgs& a) {
       {"uncertainty_radps", {r.uncertainty_radps[0], r.uncertainty_radps[1], r.uncertainty_radps[2]}},
       {"std_radps", {r.std_radps[0], r.std_radps[1], r.std_radps[2]}},
       {"temperature_c", std::isfinite(r.temperature_c) ? nlohmann::json(r.temperature_c) : nullptr}};
-  put_report(f, "gyroscope", rep.dump());
+  host::put_report(f, "gyroscope", rep.dump());
   host::save_calibration(a.out, f);
   if (a.json) {
     fmt::print("{}\n", rep.dump(2));
@@ -157,7 +150,7 @@ void run_accel(const CalArgs& a) {
   f.cal.apply_acc = true;
   f.acc_method = r.method;
   f.cal.acc = r.cal;
-  put_report(f, "accelerometer", r.report_json());
+  host::put_report(f, "accelerometer", r.report_json());
   host::save_calibration(a.out, f);
   if (!a.plot.empty()) host::write_pose_residual_plot(a.plot, r);
   if (a.json) {
@@ -200,7 +193,7 @@ void run_mounting(const CalArgs& a) {
   auto rep = nlohmann::json::parse(r.report_json());
   rep["axis"] = std::string(1, a.axis);
   rep["readings"] = basis;
-  put_report(f, "mounting", rep.dump());
+  host::put_report(f, "mounting", rep.dump());
   host::save_calibration(a.out, f);
   if (a.json) {
     fmt::print("{}\n", rep.dump(2));
@@ -227,7 +220,7 @@ void run_mag(const CalArgs& a) {
   f.mag_method = "ellipsoid";
   f.cal.mag = r.cal;
   f.mag_field_uT = r.field_uT;
-  put_report(f, "magnetometer", r.report_json());
+  host::put_report(f, "magnetometer", r.report_json());
   host::save_calibration(a.out, f);
   if (a.json) {
     fmt::print("{}\n", nlohmann::json::parse(r.report_json()).dump(2));
@@ -292,7 +285,7 @@ void run_temperature(CalArgs a) {
   if (f.acc_method == "none") f.acc_method = "temperature";
   f.gyr_method = "temperature";
   host::apply_temperature_fit(r, f.cal);
-  put_report(f, "temperature", r.report_json());
+  host::put_report(f, "temperature", r.report_json());
   host::save_calibration(a.out, f);
   if (!a.plot.empty()) host::write_temperature_plot(a.plot, r);
   if (a.json) {

@@ -22,6 +22,7 @@
 
 #include "commands.hpp"
 #include "imulab/estimators/estimator_registry.hpp"
+#include "imulab/sim/sensor_model.hpp"
 #include "serve/serve.hpp"
 
 namespace imulab::app {
@@ -46,6 +47,7 @@ class Server {
 
   int run() {
     d_.pipeline.set_source(serve::initial_source(d_.args));
+    d_.pipeline.set_magnetometer(d_.args.mag);  // a source without readings leaves it 6-D in effect
     d_.pipeline.start();
     http_.bind();
     std::printf("imulab serve: %s  (%s)\n", http_.link().c_str(),
@@ -158,6 +160,14 @@ void add_serve_command(CLI::App& app) {
   cmd->add_option("--seed", a->seed, "Seed of the simulated board")->capture_default_str();
   cmd->add_option("--scenario", a->scenario, "Motion of the simulated board (see `imulab simulate --help`)")
       ->capture_default_str();
+  cmd->add_option("--model", a->model,
+                  "Sensor model of the simulated board (see `imulab simulate --help`; mpu9250-*: with a "
+                  "magnetometer)")
+      ->check(CLI::IsMember(host::sim::named_model_names()))
+      ->capture_default_str();
+  cmd->add_flag("--mag", a->mag,
+                "9-D from the start: the estimators get the magnetometer's readings (the page switches "
+                "between 6-D and 9-D)");
   cmd->add_option("--estimator", a->estimators,
                   fmt::format("Estimator(s) to run (repeatable; default {})", host::kDefaultEstimator));
   cmd->add_option("--recordings", a->recordings, "Directory of the recordings")->capture_default_str();

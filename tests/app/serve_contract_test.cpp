@@ -6,6 +6,7 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cmath>
 #include <filesystem>
 #include <functional>
 #include <optional>
@@ -17,6 +18,7 @@
 #include <nlohmann/json.hpp>
 
 #include "child_process.hpp"
+#include "imulab/core/geomagnetic.hpp"
 #include "json_schema.hpp"
 #include "test_paths.hpp"
 
@@ -65,13 +67,13 @@ class ServeContract : public ::testing::Test {
   virtual std::vector<std::string> extra_args() { return {}; }
 
   json get(const std::string& path) {
-    const auto r = client_->Get(path.c_str());
+    const auto r = client_->Get(path);
     if (!r) return nullptr;
     EXPECT_EQ(r->status, 200) << path << ": " << r->body;
     return json::parse(r->body);
   }
   json post(const std::string& path, const json& body) {
-    const auto r = client_->Post(path.c_str(), body.dump(), "application/json");
+    const auto r = client_->Post(path, body.dump(), "application/json");
     if (!r) return nullptr;
     EXPECT_EQ(r->status, 200) << path << ": " << r->body;
     return json::parse(r->body);
@@ -130,6 +132,8 @@ TEST_F(ServeContract, StatusAndFramesOnTheSimulatedBoard) {
   ASSERT_FALSE(f.is_null()) << "no stream frame with samples within 10 s";
   EXPECT_EQ(joined(schema_.errors(f, "Frame")), "") << f.dump().substr(0, 3000);
   EXPECT_TRUE(f.contains("truth"));  // the simulator knows its orientation
+  EXPECT_FALSE(f.contains("mag"));   // an MPU6050 has no magnetometer
+  EXPECT_EQ(st["magnetometer"], json::parse(R"({"available": false, "used": false})"));
   for (const char* key : {"kind", "description", "running", "error", "link_lost"})
     EXPECT_EQ(f["status"]["source"][key], st["source"][key]) << key;  // idle_s moves with the clock
 
@@ -214,6 +218,89 @@ TEST_F(ServeContract, StatusAndFramesOnAReplay) {
   const auto refused = client_->Post("/api/replay", json{{"paused", true}}.dump(), "application/json");
   ASSERT_TRUE(refused);
   EXPECT_EQ(refused->status, 409);
+}
+
+// A simulated MPU-9250: the frames carry its readings, the page switches 6-D / 9-D, and the
+// magnetometer calibration's capture, progress and fit reach the applied calibration.
+class ServeMagnetometer : public ServeContract {
+ protected:
+  std::vector<std::string> extra_args() override {
+    return {"--scenario", "mag-tumble", "--model", "mpu9250-datasheet"};
+  }
+  int status_of(const std::string& path, const json& body) {
+    const auto r = client_->Post(path, body.dump(), "application/json");
+    return r ? r->status : 0;
+  }
+};
+
+TEST_F(ServeMagnetometer, FramesCarryTheReadingsAndThePageSwitchesSixAndNineD) {
+  const json st = get("/api/status");
+  EXPECT_EQ(st["magnetometer"], json::parse(R"({"available": true, "used": false})"));
+  // The AK8963 at 100 Hz beside the IMU at 200 Hz: a frame has readings on about half its samples,
+  // each of the field's strength (49.5 µT at 50° N, 10° E) within the chip's hard and soft iron.
+  const json f = frame([](const json& x) { return x["n"].get<int>() >= 4; });
+  ASSERT_FALSE(f.is_null());
+  EXPECT_EQ(joined(schema_.errors(f, "Frame")), "") << f.dump().substr(0, 3000);
+  ASSERT_TRUE(f.contains("mag"));
+  int with = 0;
+  const auto n = f["n"].get<std::size_t>();
+  for (std::size_t i = 0; i < n; ++i) {
+    if (f["mag"][0][i].is_null()) continue;
+    ++with;
+    const double norm =
+        std::hypot(f["mag"][0][i].get<double>(), f["mag"][1][i].get<double>(), f["mag"][2][i].get<double>());
+    EXPECT_NEAR(norm, 49.5, 25.0) << i;
+  }
+  EXPECT_NEAR(double(with) / double(n), 0.5, 0.3) << f["mag"].dump();
+
+  for (const json& bad : {json{{"use", 1}}, json::object(), json{{"use", true}, {"estimator", 1}}})
+    EXPECT_EQ(status_of("/api/magnetometer", bad), 400) << bad.dump();
+  const json on = post("/api/magnetometer", {{"use", true}});
+  EXPECT_EQ(joined(schema_.errors(on, "Status")), "") << on.dump(2);
+  EXPECT_TRUE(on["magnetometer"]["used"]);
+  EXPECT_FALSE(post("/api/magnetometer", {{"use", false}})["magnetometer"]["used"]);
+  // An MPU6050 has nothing to give: 9-D is refused, saying why.
+  post("/api/source", {{"kind", "sim"}});
+  EXPECT_EQ(status_of("/api/magnetometer", {{"use", true}}), 409);
+  EXPECT_EQ(status_of("/api/calibration/mag/start", json::object()), 409);
+}
+
+TEST_F(ServeMagnetometer, TheCalibrationFitsWhatTheBoardTurnedThroughAndAppliesIt) {
+  EXPECT_EQ(status_of("/api/calibration/mag/fit", json::object()), 409);  // nothing started
+  // Tumbling at 20 × its pace: the sphere is covered within seconds.
+  post("/api/source",
+       {{"kind", "sim"}, {"scenario", "mag-tumble"}, {"model", "mpu9250-datasheet"}, {"speed", 20}});
+  const json started = post("/api/calibration/mag/start", json::object());
+  EXPECT_TRUE(started["active"]);
+  EXPECT_EQ(started["readings"], 0);
+  EXPECT_EQ(status_of("/api/calibration/mag/fit", json::object()), 422);  // too few readings: refused
+  json p;
+  for (int i = 0; i < 100; ++i) {
+    p = get("/api/calibration/mag");
+    if (p["fit_ok"] == true && p["coverage_percent"].get<double>() >= 70.0) break;
+    std::this_thread::sleep_for(100ms);
+  }
+  ASSERT_TRUE(p["fit_ok"]) << p["message"];
+  EXPECT_GE(p["coverage_percent"].get<double>(), 70.0);
+  EXPECT_LE(p["points_uT"].size(), 600U);
+  int hit = 0;
+  for (const auto& b : p["bins"]) hit += b.get<int>();
+  EXPECT_EQ(double(hit), p["coverage_percent"].get<double>());  // 100 bins: one per cent each
+  json fitted = post("/api/calibration/mag/fit", json::object());
+  EXPECT_NEAR(fitted["fit"]["quality"]["coverage_percent"].get<double>(), p["coverage_percent"].get<double>(),
+              10.0);
+  fitted.erase("fit");  // the fit's report beside the status
+  EXPECT_EQ(joined(schema_.errors(fitted, "Status")), "") << fitted.dump(2).substr(0, 2000);
+  EXPECT_NE(fitted["calibration"].get<std::string>().find("magnetometer ellipsoid"), std::string::npos)
+      << fitted["calibration"];
+  EXPECT_FALSE(get("/api/calibration/mag")["active"]);
+  // The applied file's field strength is the simulated earth's (the WMM2025 dipole at 50° N, 10° E):
+  // the datasheet chip's soft iron changes the volume of its ellipsoid by a few per cent at most.
+  const json file = get("/api/calibration");
+  ASSERT_TRUE(file.contains("magnetometer")) << file.dump(2);
+  const double field = imulab::geomagnetic::dipole_field_enu_uT(50.0, 10.0).norm();
+  EXPECT_NEAR(file["magnetometer"]["field_uT"].get<double>(), field, 0.03 * field);
+  EXPECT_NE(file["report"].dump().find("coverage_percent"), std::string::npos);
 }
 
 // The serial console's replies on the simulated board's pty, against the contract's Console.

@@ -12,6 +12,9 @@ export interface Info {
   default_estimator: string;
   estimators: EstimatorDesc[];
   scenarios: string[];
+  models: string[];
+  // Unit vectors at the middle of the magnetometer calibration's 100 equal-area sphere bins.
+  sphere_bin_centres: number[][];
   max_estimators: number;
 }
 // A sketch's text lines: how the server reads them (POST /api/source, kind serial); empty: detected.
@@ -66,6 +69,12 @@ export const api = {
   accCancel: () => call<Coverage>('POST', '/api/calibration/accel/cancel', {}),
   accFit: () => call<Status & { fit: { residual_rms_mps2: number; raw_residual_rms_mps2: number; distinct_poses: number } }>(
     'POST', '/api/calibration/accel/fit', { method: 'multi-position' }),
+  useMagnetometer: (use: boolean) => call<Status>('POST', '/api/magnetometer', { use }),
+  magStart: () => call<MagProgress>('POST', '/api/calibration/mag/start', {}),
+  magStatus: () => call<MagProgress>('GET', '/api/calibration/mag'),
+  magCancel: () => call<MagProgress>('POST', '/api/calibration/mag/cancel', {}),
+  magFit: () => call<Status & { fit: { field_uT: number; quality: { coverage_percent: number; fit_error_percent: number } } }>(
+    'POST', '/api/calibration/mag/fit', {}),
   calibrations: () => call<{ directory: string; calibrations: string[] }>('GET', '/api/calibrations'),
   calSave: (name: string) => call<{ saved: string; calibrations: string[] }>('POST', '/api/calibration/save', { name }),
   calLoad: (name: string) => call<Status>('POST', '/api/calibration/load', { name }),
@@ -82,4 +91,24 @@ export interface Coverage {
   faces_missing?: string[];
   enough?: boolean;
   message?: string;
+}
+
+// The magnetometer calibration's progress (GET /api/calibration/mag): the readings so far, a trial
+// fit's figures (MotionCal's, in %) or why it refuses, and which sphere bins the corrected readings hit.
+export interface MagProgress {
+  active: boolean;
+  readings?: number;
+  full?: boolean;
+  points_uT?: number[][];   // µT, raw readings, an evenly spaced subset (≤ 600)
+  fit_ok?: boolean;
+  message?: string;
+  centre_uT?: number[];     // µT, the trial fit's hard iron (the readings' mean while no fit holds)
+  soft_iron?: number[][];   // the trial fit's soft iron (identity while no fit holds)
+  field_uT?: number;        // µT, the field strength of the corrected readings
+  bins?: number[];          // 1 per sphere bin hit (Info.sphere_bin_centres)
+  coverage_percent?: number;
+  gaps_percent?: number;
+  variance_percent?: number;
+  wobble_percent?: number;
+  fit_error_percent?: number;
 }

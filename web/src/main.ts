@@ -10,6 +10,7 @@ import { diagnosticsPanel } from './panels/diagnostics';
 import { estimatorsPanel } from './panels/estimators';
 import { kalmanPanel } from './panels/kalman';
 import { linkPanel } from './panels/link';
+import { magnetometerPanel } from './panels/magnetometer';
 import { numbersPanel } from './panels/numbers';
 import { plotsPanel } from './panels/plots';
 import { recordingPanel } from './panels/recording';
@@ -44,6 +45,7 @@ async function main() {
     estimatorsPanel(page),
     recordingPanel(page),
     calibrationPanel(page),
+    magnetometerPanel(page),
     kalmanPanel(),
   ]);
 }

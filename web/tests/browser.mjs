@@ -1110,10 +1110,85 @@ async function measurements(browser) {
   }
 }
 
+// The magnetometer on the page: hidden for a board without one; for a simulated MPU-9250 the 6-D/9-D
+// switch, the calibration's live sphere filling as the board tumbles, the fit applied.
+async function magnetometerTests(browser) {
+  console.log('magnetometer: 9-D switch, calibration sphere');
+  const srv = await startServer(['--rate', '200']);
+  const page = await browser.newPage({ viewport: { width: 1366, height: 768 } });
+  const errors = [];
+  page.on('pageerror', (e) => errors.push(String(e)));
+  try {
+    await page.goto(srv.base + '/');
+    await page.waitForFunction(() => window.__imulab?.perf.frames > 5, null, { timeout: 15000 });
+    check(await page.locator('#mag-panel').isHidden(), 'the magnetometer panel is hidden for an MPU6050 (no magnetometer)');
+    const refused = await post(srv.base, '/api/magnetometer', { use: true });
+    check(refused.status === 409, `9-D refused without a magnetometer (${refused.status}: ${refused.json?.error})`);
+    // The tumbling MPU-9250 (AK8963 at 100 Hz, datasheet hard and soft iron), four times as fast.
+    const src = await post(srv.base, '/api/source', { kind: 'sim', scenario: 'mag-tumble', model: 'mpu9250-datasheet', rate_hz: 200, speed: 4 });
+    check(src.status === 200 && src.json.magnetometer.available, 'a simulated MPU-9250 has a magnetometer');
+    await page.locator('#mag-panel').waitFor({ state: 'visible', timeout: 5000 });
+    await page.waitForFunction(() => /µT/.test(document.getElementById('mag-reading').textContent), null, { timeout: 5000 });
+    const reading = await page.locator('#mag-reading').textContent();
+    const norm = Number(/\|m\| ([\d.]+)/.exec(reading)?.[1]);
+    // The simulated field at 50° N (WMM2025 dipole, 49.5 µT) plus up to ~15 µT of hard iron.
+    check(norm > 25 && norm < 80, `the latest reading shows (${reading})`);
+    await page.locator('#mag-use').check();
+    await page.waitForFunction(async () => (await (await fetch('/api/status')).json()).magnetometer.used, null, { timeout: 5000 });
+    check(true, '9-D switched on from the page (status magnetometer.used)');
+    await page.click('#mag-start');
+    const t0 = Date.now();
+    await page.waitForFunction((aim) => {
+      const m = window.__imulab.magnetometer;
+      return m.progress.fit_ok && m.progress.coverage_percent >= aim;
+    }, 70, { timeout: 60000, polling: 250 });
+    const m = await page.evaluate(() => window.__imulab.magnetometer);
+    check(m.points > 100 && m.binsHit === Math.round(m.progress.coverage_percent),
+      `the sphere shows ${m.points} points and ${m.binsHit} bins hit (coverage ${m.progress.coverage_percent} %) after ${((Date.now() - t0) / 1000).toFixed(1)} s`);
+    // The datasheet chip's ellipsoid is within a few % of a sphere: corrected, the readings' spread
+    // about the field (variance) and the fit error stay within MotionCal's good range (< 5 %).
+    check(m.progress.variance_percent < 5 && m.progress.fit_error_percent < 5,
+      `variance ${m.progress.variance_percent.toFixed(2)} %, fit error ${m.progress.fit_error_percent.toFixed(2)} % (< 5 %)`);
+    if (m.ok) {
+      // Pixels of the bins' green and the points' blue on the canvas (WebGL, preserveDrawingBuffer).
+      const px = await page.evaluate(() => {
+        const c = document.querySelector('#mag-sphere canvas');
+        const g = document.createElement('canvas');
+        g.width = c.width; g.height = c.height;
+        const x = g.getContext('2d');
+        x.drawImage(c, 0, 0);
+        const d = x.getImageData(0, 0, g.width, g.height).data;
+        let green = 0, blue = 0;
+        for (let i = 0; i < d.length; i += 4) {
+          if (d[i + 1] > 130 && d[i] < 90 && d[i + 2] < 130) green++;
+          if (d[i + 2] > 140 && d[i] < 70 && d[i + 1] < 130) blue++;
+        }
+        return { green, blue };
+      });
+      check(px.green > 200 && px.blue > 50, `the sphere is drawn: ${px.green} green (bins hit) and ${px.blue} blue (points) pixels`);
+    }
+    const file = path.resolve(artefacts, 'panel-magnetometer.png');
+    await page.locator('#mag-panel').screenshot({ path: file });
+    console.log(`  screenshot: ${file}`);
+    await page.click('#mag-fit');
+    await page.waitForFunction(async () => /magnetometer ellipsoid/.test((await (await fetch('/api/status')).json()).calibration), null, { timeout: 10000 });
+    const st = await (await fetch(srv.base + '/api/status')).json();
+    check(true, `the fit is applied: ${st.calibration}`);
+    const cal = await (await fetch(srv.base + '/api/calibration')).json();
+    check(cal.magnetometer && Math.abs(cal.magnetometer.field_uT - 49.5) < 49.5 * 0.03,
+      `the calibration file's field ${cal.magnetometer?.field_uT?.toFixed(2)} µT is the simulated 49.5 µT within 3 %`);
+    check(errors.length === 0, `no page errors (${errors.join('; ')})`);
+  } finally {
+    await page.close();
+    await srv.stop();
+  }
+}
+
 const { browser, userDir } = await launch();
 try {
   if (part('page')) await pageTests(browser);
   if (part('views')) await viewTests(browser);
+  if (part('magnetometer')) await magnetometerTests(browser);
   if (part('requests')) await badRequests();
   if (part('clients')) await stalledClients();
   if (measure && part('measure')) await measurements(browser);

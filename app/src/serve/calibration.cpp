@@ -1,7 +1,9 @@
 // Calibration on the page: hold still (gyro bias), the guided multi-position accelerometer
-// calibration (host::PoseCollector, imu_tk's method), the applied calibration as a file, saved
-// calibrations by name, clear. What is applied goes into the pipeline as one correction
-// (host::CalibrationCorrection: core's apply, as the firmware and `record --calibration` use it).
+// calibration (host::PoseCollector, imu_tk's method), the magnetometer's hard and soft iron from
+// readings taken while the board turns (host::fit_magnetometer, with its sphere coverage live), the
+// applied calibration as a file, saved calibrations by name, clear. What is applied goes into the
+// pipeline as one correction (host::CalibrationCorrection: core's apply, as the firmware and
+// `record --calibration` use it).
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -21,6 +23,7 @@
 #include <Eigen/Geometry>
 
 #include "imulab/calib/calibration.hpp"
+#include "imulab/calib/mag_calibration.hpp"
 #include "imulab/io/calibration_file.hpp"
 #include "serve.hpp"
 
@@ -133,6 +136,84 @@ class PoseSink final : public host::SampleSink {
   mutable std::optional<host::PoseCoverage> best_;  // the most complete coverage reported so far
 };
 
+// The magnetometer calibration: every raw reading (before any calibration: the fit is of the chip's
+// own readings) while the user turns the board, at most max_readings of them.
+class MagSink final : public host::SampleSink {
+ public:
+  explicit MagSink(std::size_t max_readings) : max_(max_readings) { readings_.reserve(max_readings); }
+  void on_samples(std::span<const host::ProcessedSample> s) override {
+    std::lock_guard lock(mutex_);
+    for (const auto& p : s)
+      if (p.raw.imu.has_mag() && readings_.size() < max_) readings_.push_back(p.raw.imu);
+  }
+  std::vector<ImuSampled> readings() const {
+    std::lock_guard lock(mutex_);
+    return readings_;
+  }
+  std::size_t max() const { return max_; }
+
+ private:
+  std::size_t max_;
+  mutable std::mutex mutex_;
+  std::vector<ImuSampled> readings_;
+};
+
+// What the page's sphere shows of the readings so far: a trial fit (its figures, or why it refuses),
+// the sphere's 100 equal-area bins the corrected directions hit (about the readings' mean while no fit
+// holds), and a bounded, evenly spaced subset of the raw points.
+json mag_progress(const std::vector<ImuSampled>& r, std::size_t max_readings) {
+  constexpr std::size_t kMaxPoints = 600;  // points drawn on the page (MotionCal keeps 650)
+  json j = {{"active", true}, {"readings", r.size()}, {"full", r.size() >= max_readings}};
+  json points = json::array();
+  const std::size_t stride = std::max<std::size_t>(1, (r.size() + kMaxPoints - 1) / kMaxPoints);
+  for (std::size_t i = 0; i < r.size(); i += stride) {
+    const host::Vec3d& m = r[i].mag_sensor_uT;
+    points.push_back({m.x(), m.y(), m.z()});
+  }
+  j["points_uT"] = points;
+  host::Vec3d centre = host::Vec3d::Zero();
+  for (const auto& x : r) centre += x.mag_sensor_uT;
+  if (!r.empty()) centre /= static_cast<double>(r.size());
+  Eigen::Matrix3d soft = Eigen::Matrix3d::Identity();
+  std::optional<host::MagFitResult> fit;
+  try {
+    fit = host::fit_magnetometer(r);
+    j["message"] = "ready: the fit holds";
+  } catch (const host::CalibrationError& e) {
+    j["message"] = e.what();
+  }
+  std::vector<host::Vec3d> corrected;
+  corrected.reserve(r.size());
+  double field = 0.0;
+  if (fit) {
+    centre = fit->cal.hard_iron_uT;
+    soft = fit->cal.soft_iron;
+    field = fit->field_uT;
+  }
+  for (const auto& x : r) corrected.push_back(soft * (x.mag_sensor_uT - centre));
+  if (!fit) {
+    for (const auto& c : corrected) field += c.norm();
+    if (!corrected.empty()) field /= static_cast<double>(corrected.size());
+  }
+  const host::MagQuality q = fit ? fit->quality : host::mag_quality(corrected, field);
+  std::array<int, host::kSphereBins> bins{};
+  for (const auto& c : corrected)
+    if (c.squaredNorm() > 0.0) bins[std::size_t(host::sphere_bin(c))] = 1;
+  j["fit_ok"] = fit.has_value();
+  j["centre_uT"] = {centre.x(), centre.y(), centre.z()};
+  j["soft_iron"] = {{soft(0, 0), soft(0, 1), soft(0, 2)},
+                    {soft(1, 0), soft(1, 1), soft(1, 2)},
+                    {soft(2, 0), soft(2, 1), soft(2, 2)}};
+  j["field_uT"] = field;
+  j["bins"] = bins;
+  j["coverage_percent"] = q.coverage_percent;
+  j["gaps_percent"] = q.gaps_percent;
+  j["variance_percent"] = q.variance_percent;
+  j["wobble_percent"] = q.wobble_percent;
+  j["fit_error_percent"] = q.fit_error_percent;
+  return j;
+}
+
 // One line for the page: what the applied calibration corrects.
 std::string describe_calibration(const host::CalibrationFile& c, const std::string& origin) {
   std::vector<std::string> parts;
@@ -145,6 +226,11 @@ std::string describe_calibration(const host::CalibrationFile& c, const std::stri
     const host::Vec3d b = c.cal.acc.bias / 9.80665 * 1000.0;
     parts.push_back(fmt::format("accelerometer {} (bias [{:.1f}, {:.1f}, {:.1f}] mg)", c.acc_method, b.x(),
                                 b.y(), b.z()));
+  }
+  if (c.cal.apply_mag) {
+    const host::Vec3d& h = c.cal.mag.hard_iron_uT;
+    parts.push_back(fmt::format("magnetometer {} (hard iron [{:.1f}, {:.1f}, {:.1f}] µT)", c.mag_method,
+                                h.x(), h.y(), h.z()));
   }
   if (c.cal.apply_mounting) {
     const double turn = Eigen::AngleAxisd(c.cal.board_from_sensor).angle() * (180.0 / M_PI);
@@ -189,12 +275,13 @@ class Calibrations {
   host::CalibrationFile cal{};
   std::string origin;  // the file it was loaded from; empty when built on the page
   std::shared_ptr<PoseSink> poses;
+  std::shared_ptr<MagSink> mag;
 
   // Puts `cal` into the pipeline as one correction (none when it corrects nothing).
   void apply_locked() {
     cal.cal.apply_acc = cal.acc_method != "none";
     cal.cal.apply_gyr = cal.gyr_method != "none";
-    if (!cal.cal.apply_acc && !cal.cal.apply_gyr && !cal.cal.apply_mounting) {
+    if (!cal.cal.apply_acc && !cal.cal.apply_gyr && !cal.cal.apply_mag && !cal.cal.apply_mounting) {
       d_.pipeline.set_correction(nullptr);
       return;
     }
@@ -202,7 +289,8 @@ class Calibrations {
         std::make_shared<host::CalibrationCorrection>(cal, describe_calibration(cal, origin)));
   }
   bool applied_locked() const {
-    return cal.acc_method != "none" || cal.gyr_method != "none" || cal.cal.apply_mounting;
+    return cal.acc_method != "none" || cal.gyr_method != "none" || cal.cal.apply_mag ||
+           cal.cal.apply_mounting;
   }
 
   json coverage_locked() const {
@@ -304,7 +392,34 @@ json accel_fit(Dashboard& d, Calibrations& c, const json& j) {
   c.cal.acc_method = r.method;
   c.cal.created_utc = host::utc_now_iso8601();
   c.cal.source = "dashboard: guided " + r.method + " calibration";
-  c.cal.report_json = r.report_json();
+  host::put_report(c.cal, "accelerometer", r.report_json());
+  c.origin.clear();
+  c.apply_locked();
+  json out = d.status();
+  out["fit"] = json::parse(r.report_json());
+  return out;
+}
+
+// The magnetometer's fit from the readings taken, applied at once (before the mounting, as core's
+// apply does); the other sensors' calibration stays.
+json mag_fit(Dashboard& d, Calibrations& c) {
+  std::lock_guard lock(c.mutex);
+  if (!c.mag) throw HttpError(409, "no magnetometer calibration is running (start one first)");
+  host::MagFitResult r;
+  try {
+    r = host::fit_magnetometer(c.mag->readings());
+  } catch (const host::CalibrationError& e) {
+    throw HttpError(422, e.what());  // too few, planar, too little covered, not one ellipsoid: say which
+  }
+  d.pipeline.remove_sink(c.mag);
+  c.mag.reset();
+  c.cal.cal.mag = r.cal;
+  c.cal.cal.apply_mag = true;
+  c.cal.mag_method = "ellipsoid";
+  c.cal.mag_field_uT = r.field_uT;
+  c.cal.created_utc = host::utc_now_iso8601();
+  c.cal.source = "dashboard: magnetometer ellipsoid fit";
+  host::put_report(c.cal, "magnetometer", r.report_json());
   c.origin.clear();
   c.apply_locked();
   json out = d.status();
@@ -362,6 +477,40 @@ void add_calibration_routes(Http& http, Dashboard& d) {
   });
   http.post("/api/calibration/accel/fit",
             [&d, c](const httplib::Request& req, auto&) { return accel_fit(d, *c, body_object(req)); });
+
+  // The magnetometer: readings while the board turns through every orientation, the live sphere, the fit.
+  http.post("/api/calibration/mag/start", [&d, c](const httplib::Request& req, auto&) {
+    only_keys(body_object(req), {});
+    const auto st = d.pipeline.status();
+    if (!st.running) throw HttpError(409, "no source is connected");
+    if (!st.magnetometer_available) throw HttpError(409, "the source has no magnetometer");
+    std::lock_guard lock(c->mutex);
+    if (c->mag) d.pipeline.remove_sink(c->mag);
+    // Two minutes of a 100 Hz magnetometer (AK8963, HMC5883L at their fastest continuous rates).
+    c->mag = std::make_shared<MagSink>(12000);
+    d.pipeline.add_sink(c->mag);
+    return mag_progress({}, c->mag->max());
+  });
+  http.get("/api/calibration/mag", [c](const auto&, auto&) {
+    std::shared_ptr<MagSink> m;
+    {
+      std::lock_guard lock(c->mutex);
+      m = c->mag;
+    }
+    if (!m) return json{{"active", false}};
+    return mag_progress(m->readings(), m->max());  // outside the lock: the fit takes milliseconds
+  });
+  http.post("/api/calibration/mag/cancel", [&d, c](const httplib::Request& req, auto&) {
+    only_keys(body_object(req), {});
+    std::lock_guard lock(c->mutex);
+    if (c->mag) d.pipeline.remove_sink(c->mag);
+    c->mag.reset();
+    return json{{"active", false}};
+  });
+  http.post("/api/calibration/mag/fit", [&d, c](const httplib::Request& req, auto&) {
+    only_keys(body_object(req), {});
+    return mag_fit(d, *c);
+  });
 
   // The applied calibration as a file (download), saved beside the others, or loaded from them.
   http.get("/api/calibration", [c](const auto&, httplib::Response& res) {

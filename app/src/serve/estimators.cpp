@@ -49,6 +49,16 @@ int id_field(const json& j) { return static_cast<int>(integer_field(j, "id", 1, 
 }  // namespace
 
 void add_estimator_routes(Http& http, Dashboard& d) {
+  // 6-D or 9-D: whether every running estimator gets the magnetometer's readings.
+  http.post("/api/magnetometer", [&d](const httplib::Request& req, auto&) {
+    const json j = body_object(req);
+    only_keys(j, {"use"});
+    const bool use = bool_field(j, "use");
+    if (use && !d.pipeline.status().magnetometer_available)
+      throw HttpError(409, "the source has no magnetometer: its samples carry no readings");
+    d.pipeline.set_magnetometer(use);
+    return d.status();
+  });
   // The registry refuses unknown names and parameters and values out of range (std::invalid_argument: 400).
   http.post("/api/estimators", [&d](const httplib::Request& req, auto&) {
     const json j = body_object(req);

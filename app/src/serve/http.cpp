@@ -226,6 +226,7 @@ std::string string_field(const json& j, const std::string& key) {
 }
 
 bool bool_field(const json& j, const std::string& key) {
+  if (!j.contains(key)) throw HttpError(400, fmt::format("field '{}' is missing", key));
   const auto& v = j.at(key);
   if (!v.is_boolean())
     throw HttpError(400, fmt::format("field '{}' must be true or false, not {}", key, shown(v)));

@@ -49,6 +49,8 @@ struct ServeArgs {
   double rate_hz = 200.0;
   std::uint64_t seed = 1;
   std::string scenario = "random-motion";
+  std::string model = "mpu6050";  // the simulated board's sensor model (sim::named_model)
+  bool mag = false;               // 9-D from the start: the estimators get the magnetometer's readings
   std::vector<std::string> estimators;
   std::string recordings = "recordings";
   std::string web;  // the built page's directory

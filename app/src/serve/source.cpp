@@ -16,6 +16,7 @@
 #include "imulab/live/serial.hpp"
 #include "imulab/live/serial_source.hpp"
 #include "imulab/sim/scenario.hpp"
+#include "imulab/sim/sensor_model.hpp"
 #include "serve.hpp"
 
 // Last: it pulls in <resolv.h>, whose macros clash with Eigen's parameter names.
@@ -81,8 +82,9 @@ std::vector<host::TextFormat> requested_text(const json& j) {
 }
 
 std::unique_ptr<host::Source> sim_source(double rate_hz, std::uint64_t seed, const std::string& scenario,
-                                         double speed = 1.0) {
+                                         const std::string& model, double speed = 1.0) {
   host::SimulatedSource::Options o;
+  o.model = model;
   o.speed = speed;
   o.config.rate_hz = rate_hz;
   o.config.seed = seed;
@@ -92,7 +94,7 @@ std::unique_ptr<host::Source> sim_source(double rate_hz, std::uint64_t seed, con
 }
 
 std::unique_ptr<host::Source> requested_sim(const json& j) {
-  only_keys(j, {"kind", "rate_hz", "seed", "scenario", "speed"});
+  only_keys(j, {"kind", "rate_hz", "seed", "scenario", "model", "speed"});
   const double speed = j.contains("speed") ? number_field(j, "speed", 0.1, 100.0) : 1.0;
   const double rate = j.contains("rate_hz") ? number_field(j, "rate_hz", 1.0, 4000.0) : 200.0;
   const auto seed = j.contains("seed") ? integer_field(j, "seed", 0, 1'000'000'000'000'000) : 1;
@@ -100,7 +102,11 @@ std::unique_ptr<host::Source> requested_sim(const json& j) {
   const auto& names = host::sim::builtin_scenario_names();
   if (std::find(names.begin(), names.end(), sc) == names.end())
     throw HttpError(400, fmt::format("unknown scenario '{}'", sc));
-  return sim_source(rate, static_cast<std::uint64_t>(seed), sc, speed);
+  const std::string model = j.contains("model") ? string_field(j, "model") : "mpu6050";
+  const auto& models = host::sim::named_model_names();
+  if (std::find(models.begin(), models.end(), model) == models.end())
+    throw HttpError(400, fmt::format("unknown model '{}' (see /api/info)", model));
+  return sim_source(rate, static_cast<std::uint64_t>(seed), sc, model, speed);
 }
 
 std::unique_ptr<host::Source> requested_replay(const json& j, const std::string& recordings) {
@@ -194,7 +200,7 @@ std::unique_ptr<host::Source> initial_source(const ServeArgs& a) {
   if (!a.replay.empty()) return host::ReplaySource::open(a.replay, a.speed, a.loop);
   if (!a.serial_port.empty())
     return serial_source(a.serial_port, static_cast<unsigned>(a.baud), parse_link_mode(a.link_mode));
-  return sim_source(a.rate_hz, a.seed, a.scenario);
+  return sim_source(a.rate_hz, a.seed, a.scenario, a.model);
 }
 
 void add_source_routes(Http& http, Dashboard& d) {

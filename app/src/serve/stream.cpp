@@ -5,9 +5,11 @@
 #include <memory>
 #include <string>
 
+#include "imulab/calib/mag_calibration.hpp"
 #include "imulab/estimators/estimator_registry.hpp"
 #include "imulab/pipeline/stream_contract.hpp"
 #include "imulab/sim/scenario.hpp"
+#include "imulab/sim/sensor_model.hpp"
 #include "imulab/version.hpp"
 #include "serve.hpp"
 
@@ -39,10 +41,18 @@ json info_json() {
                         {"flag", p.flag}});
     est.push_back({{"name", e.name}, {"summary", e.summary}, {"params", params}});
   }
+  // The magnetometer calibration's equal-area sphere bins, by number (its progress says which are hit).
+  json bins = json::array();
+  for (int b = 0; b < host::kSphereBins; ++b) {
+    const host::Vec3d c = host::sphere_bin_centre(b);
+    bins.push_back({c.x(), c.y(), c.z()});
+  }
   return {{"version", imulab::kVersion},
           {"default_estimator", std::string(host::kDefaultEstimator)},
           {"estimators", est},
           {"scenarios", host::sim::builtin_scenario_names()},
+          {"models", host::sim::named_model_names()},
+          {"sphere_bin_centres", bins},
           {"max_estimators", host::kMaxEstimators}};
 }
 

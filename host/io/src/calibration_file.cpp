@@ -302,6 +302,12 @@ std::string calibration_to_json(const CalibrationFile& c) {
   return j.dump(2) + "\n";
 }
 
+void put_report(CalibrationFile& f, const std::string& key, const std::string& section_json) {
+  auto j = nlohmann::json::parse(f.report_json.empty() ? std::string("{}") : f.report_json);
+  j[key] = nlohmann::json::parse(section_json);
+  f.report_json = j.dump();
+}
+
 void save_calibration(const std::string& path, const CalibrationFile& cal) {
   const std::string text = calibration_to_json(cal);
   write_file(path, text);  // beside, then renamed: never half a calibration, never through a link

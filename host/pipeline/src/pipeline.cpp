@@ -369,6 +369,7 @@ PipelineStatus Pipeline::status() const {
     s.running = src != nullptr;
     if (src) s.wire = src->counters();
     if (src) s.nominal_rate_hz = src->nominal_rate_hz();
+    s.magnetometer_available = src != nullptr && src->has_mag();
     if (!src || source_changed_) s.idle_s = 0.0;
     s.last_error = last_error_;
   }
@@ -381,6 +382,7 @@ PipelineStatus Pipeline::status() const {
     s.calibration = correction_ ? correction_->describe() : "";
     s.sensor_delay = sensor_delay_text_;
   }
+  s.magnetometer_used = magnetometer_.load();
   s.stream_clients = hub_.clients();
   s.stream_dropped = hub_.dropped_total();
   return s;
@@ -500,6 +502,7 @@ void Pipeline::process(std::span<const SourceSample> batch) {
     recorder_->follow_estimators(std::span(ids.data(), slots_.size()));
   }
   stages_.set_correction(correction_);
+  stages_.set_magnetometer(magnetometer_.load());
   processed_.clear();
   stages_.process(batch, std::span(estimators.data(), slots_.size()), processed_);
   update_stats(now);  // before the sinks: a sink that has seen a sample finds it in the status too

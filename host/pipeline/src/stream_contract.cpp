@@ -113,6 +113,7 @@ std::string status_json(const DashboardStatus& status) {
        {{"clients", st.stream_clients}, {"dropped", st.stream_dropped}, {"frames", st.frames_published}}},
       {"calibration", st.calibration},
       {"sensor_delay", st.sensor_delay},
+      {"magnetometer", {{"available", st.magnetometer_available}, {"used", st.magnetometer_used}}},
       {"load", st.processing_load},
       {"estimators", est},
       {"replay", replay}};
@@ -144,6 +145,15 @@ std::string frame_json(const FrameContent& frame, const DashboardStatus& status)
   }
   m += "],\"temp\":";
   append_array(m, n, [&](std::size_t i) { return samples[i].corrected.temperature_c; });
+  if (status.pipeline.magnetometer_available) {
+    // µT, calibrated when the calibration has a magnetometer section; null on samples without a reading.
+    m += ",\"mag\":[";
+    for (int a = 0; a < 3; ++a) {
+      if (a) m.push_back(',');
+      append_array(m, n, [&](std::size_t i) { return samples[i].corrected.mag_sensor_uT[a]; });
+    }
+    m += "]";
+  }
   m += ",\"est\":[";
   std::vector<const ProcessedSample*> ran;  // the samples estimator k ran on
   ran.reserve(n);

@@ -35,6 +35,9 @@ CalibrationFile parse_calibration_json(std::string_view text, const std::string&
 CalibrationFile load_calibration(const std::string& path);
 std::string calibration_to_json(const CalibrationFile& cal);  // pretty, SI units in the key names
 void save_calibration(const std::string& path, const CalibrationFile& cal);
+// The fit's report (a JSON object) as the section `key` of the file's report ("accelerometer",
+// "magnetometer", …): the other sections' reports are kept.
+void put_report(CalibrationFile& f, const std::string& key, const std::string& section_json);
 
 // The two published forms of a magnetometer calibration (one JSON object, written into the file's
 // magnetometer section and printed by calibrate mag): Fusion's FusionCalibrationMagnetic,

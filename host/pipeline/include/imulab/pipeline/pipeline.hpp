@@ -136,6 +136,8 @@ struct PipelineStatus {
   // The source's own sensor delay (sensor_delay.hpp), made the `latency` of every estimator that has
   // one and was not given it: e.g. "4.8 ms, DLPF_CFG 3 (gyro 42 Hz, 4.8 ms)"; "" when none is known.
   std::string sensor_delay;
+  bool magnetometer_available = false;  // the source's samples can carry magnetometer readings
+  bool magnetometer_used = false;       // 9-D: the estimators get them (Pipeline::set_magnetometer)
 };
 
 struct PipelineOptions {
@@ -170,6 +172,10 @@ class Pipeline {
   void set_estimator_param(int id, std::string_view key, double value);  // through the setter: no jump
 
   void set_correction(std::shared_ptr<const SampleCorrection> correction);  // nullptr: none
+  // 9-D (on) or 6-D (off, the default): whether the estimators get the samples' magnetometer readings
+  // (Stages::set_magnetometer), from the next sample on; no estimator restarts.
+  void set_magnetometer(bool on) { magnetometer_.store(on); }
+  bool magnetometer() const { return magnetometer_.load(); }
 
   // Recording to an imulab raw log (a RecorderSink of the raw samples with the reference: flushed every
   // 100 ms, so a crash loses at most that). A write that fails (a full disk) stops it: the file keeps
@@ -208,6 +214,7 @@ class Pipeline {
   StreamHub hub_;
   std::thread thread_;
   std::atomic<bool> stop_{false};
+  std::atomic<bool> magnetometer_{false};
 
   mutable std::mutex source_mutex_;  // guards source_ (swap) and source status
   std::unique_ptr<Source> source_;
