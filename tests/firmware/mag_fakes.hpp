@@ -1,5 +1,5 @@
-// Register-level fakes of the magnetometers the firmware drives (mag_driver.h), of the ICM-20948's
-// bank-0 registers that open its bypass, and an I²C bus that joins them with the MPU6050 fake. Each
+// Register-level fakes of the magnetometers the firmware drives (mag_driver.h) and an I²C bus that
+// joins them with the MPU6050 fake or the ICM-20948 fake (icm20948_fake.hpp). Each
 // fake follows its datasheet's register map: the ID registers, the mode registers, measurements
 // made at the output rate the mode selects (advance(now_us)), the data registers in the chip's byte
 // order and axes, the ready/overrun bits with their clearing rules, and overflow as the chip reports
@@ -12,6 +12,7 @@
 #include <cstdint>
 #include <vector>
 
+#include "icm20948_fake.hpp"
 #include "mpu6050_fake.hpp"
 
 namespace imulab::fw::test {
@@ -231,44 +232,6 @@ class FakeQmc5883l : public FakeMagChip {
 
  private:
   std::array<std::uint8_t, 0x0E> regs_{};
-};
-
-// The ICM-20948's bank-0 registers that matter here (DS-000189 section 8): WHO_AM_I 0xEA at 0x00,
-// USER_CTRL 0x03 (I2C_MST_EN bit 5), PWR_MGMT_1 0x06 (reset 0x41: asleep), INT_PIN_CFG 0x0F
-// (BYPASS_EN bit 1), REG_BANK_SEL 0x7F in every bank. Other banks hold other registers at the same
-// addresses, so a write in the wrong bank misses.
-class FakeIcm20948 {
- public:
-  explicit FakeIcm20948(std::uint8_t address = 0x68) : address_(address) {
-    for (auto& b : banks_) b.fill(0);
-    banks_[0][0x00] = 0xEA;
-    banks_[0][0x06] = 0x41;
-  }
-  bool write_reg(std::uint8_t address, std::uint8_t reg, std::uint8_t v) {
-    if (address != address_ || reg > 0x7F) return false;
-    if (reg == 0x7F) {
-      bank_ = (v >> 4U) & 3U;
-      return true;
-    }
-    if (!(bank_ == 0 && reg == 0x00)) banks_[bank_][reg] = v;
-    return true;
-  }
-  bool read_regs(std::uint8_t address, std::uint8_t first, std::uint8_t* out, std::uint8_t n) {
-    if (address != address_) return false;
-    for (std::uint8_t i = 0; i < n; ++i) {
-      const auto r = std::uint8_t((first + i) & 0x7FU);
-      out[i] = r == 0x7F ? std::uint8_t(bank_ << 4U) : banks_[bank_][r];
-    }
-    return true;
-  }
-  bool bypass_open() const { return (banks_[0][0x0F] & 0x02U) != 0 && (banks_[0][0x03] & 0x20U) == 0; }
-  bool asleep() const { return (banks_[0][0x06] & 0x40U) != 0; }
-  void select_bank(unsigned b) { bank_ = b & 3U; }
-
- private:
-  std::uint8_t address_;
-  unsigned bank_ = 0;
-  std::array<std::array<std::uint8_t, 128>, 4> banks_{};
 };
 
 // The board's I²C bus: the IMU (an MPU6050-family fake or an ICM-20948 fake) and the magnetometers;

@@ -15,14 +15,14 @@
 #include <stddef.h>
 #include <stdint.h>
 
+#include "imu_driver.h"
 #include "imulab/core/wire_codec.hpp"
 #include "mag_driver.h"
-#include "mpu6050_driver.h"
 
 namespace imulab {
 namespace fw {
 
-static const uint8_t kFirmwareVersion[3] = {0, 7, 0};  // 0.7: magnetometers, protocol version 2
+static const uint8_t kFirmwareVersion[3] = {0, 8, 0};  // 0.7: magnetometers, protocol 2; 0.8: ICM-20948
 
 // Device-info and status flags, as in docs/protocol.md (core/protocol.hpp names them for the host).
 static const uint8_t kInfoStreaming = 0x01;
@@ -119,7 +119,7 @@ class Firmware {
 
   bool streaming() const { return streaming_; }
   const FirmwareCounters& counters() const { return c_; }
-  const Mpu6050Driver<Bus>& driver() const { return driver_; }
+  const ImuDriver<Bus>& driver() const { return driver_; }
   const MagDriver<Bus>& mag() const { return mag_; }
   IdKind id_kind() const { return id_kind_; }
   // A board whose HMC5883L/QMC5883L module sits turned against the IMU states the mapping here, after
@@ -131,7 +131,7 @@ class Firmware {
     last_retry_us_ = now_us;
     id_kind_ = driver_.begin(config_);
     if (!driver_.configured()) raise(kStatusI2cError);
-    mag_.begin(config_.address, driver_.who_am_i());
+    mag_.begin(driver_.config().address, driver_.mpu_who_am_i());
     have_mag_reading_ = false;
     restart_timing(now_us);
   }
@@ -175,7 +175,8 @@ class Firmware {
   // due, and a new reading goes out just before the raw sample it was taken with (its sequence in
   // the frame), so the host attaches it to that sample.
   void take_mag(uint16_t seq, uint32_t now_us) {
-    if (have_mag_reading_ && static_cast<uint32_t>(now_us - last_mag_us_) < mag_.min_poll_gap_us()) return;
+    if (have_mag_reading_ && static_cast<uint32_t>(now_us - last_mag_us_) < mag_.min_poll_gap_us(period_us_))
+      return;
     int16_t v[3];
     const uint32_t errors_before = mag_.i2c_errors();
     const MagResult r = mag_.read_field(v);
@@ -218,7 +219,7 @@ class Firmware {
     wire::put_u32(b + 8, driver_.rate_mhz());
     b[12] = est_.id();
     b[13] = static_cast<uint8_t>((streaming_ ? kInfoStreaming : 0) |
-                                 (driver_.who_am_i() != kWhoAmIGenuine ? kInfoWhoAmIUnknown : 0));
+                                 (id_kind_ != kIdGenuine ? kInfoWhoAmIUnknown : 0));
     b[14] = mag_.chip();
     wire::put_u32(b + 15, mag_.rate_mhz());
     size_t n = wire::kDeviceInfoFixedBody;
@@ -327,7 +328,7 @@ class Firmware {
     if (op != wire::kCmdStart && op != wire::kCmdStop) send_info(now_us);
   }
 
-  Mpu6050Driver<Bus> driver_;
+  ImuDriver<Bus> driver_;
   MagDriver<Bus> mag_;
   Port& port_;
   Estimator& est_;

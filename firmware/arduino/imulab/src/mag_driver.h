@@ -16,6 +16,7 @@
 #include <stddef.h>
 #include <stdint.h>
 
+#include "icm20948_driver.h"
 #include "imulab/core/wire_codec.hpp"
 
 namespace imulab {
@@ -67,12 +68,7 @@ static const uint8_t kQmcDrdy = 0x01, kQmcOvl = 0x02;
 // The IMUs whose bypass puts the magnetometer on the host's bus.
 static const uint8_t kMpuIntPinCfg = 0x37;  // MPU-6050/9250: I2C_BYPASS_EN is bit 1
 static const uint8_t kMpuUserCtrl = 0x6A;   // MPU-6050/9250: I2C_MST_EN is bit 5 (must be 0 for bypass)
-static const uint8_t kIcmWhoAmI = 0x00;     // ICM-20948 bank 0: 0xEA
-static const uint8_t kIcmWhoAmIValue = 0xEA;
-static const uint8_t kIcmUserCtrl = 0x03;   // bank 0: I2C_MST_EN bit 5
-static const uint8_t kIcmPwrMgmt1 = 0x06;   // bank 0: SLEEP bit 6 (reset value 0x41)
-static const uint8_t kIcmIntPinCfg = 0x0F;  // bank 0: BYPASS_EN bit 1
-static const uint8_t kIcmBankSel = 0x7F;    // REG_BANK_SEL: USER_BANK[5:4]
+// The ICM-20948's (bank 0): icm20948_driver.h.
 static const uint8_t kBypassEn = 0x02;
 static const uint8_t kI2cMstEn = 0x20;
 
@@ -228,12 +224,19 @@ class MagDriver {
     return rate_mhz() == 0 ? 0 : static_cast<uint32_t>(1000000000UL / rate_mhz());
   }
   // The AKM chips and the QMC5883L clear their ready bit when the data are read, so polling may start
-  // early (three quarters of a period after the last reading) and takes each reading once. The
-  // HMC5883L's RDY stays set until the chip writes the next reading (datasheet, status register), so
-  // it is polled a whole period after the last: a chip clock slower than nominal can then repeat a
-  // reading, a faster one skip one.
-  uint32_t min_poll_gap_us() const {
-    return chip_ == wire::kMagHmc5883l ? period_us() : period_us() - period_us() / 4U;
+  // early and takes each reading once: three quarters of a period after the last reading, or sooner,
+  // mag period − IMU period, when the IMU's samples (at which the loop polls) are that far apart. A
+  // reading is taken up to one IMU period after the chip made it; polling later than that before the
+  // next one lets the lag grow by a sample each time until the chip overwrites a reading (an IMU at
+  // 187.5 Hz lost 7 of 100 AK09916 readings a second that way). The HMC5883L's RDY stays set until
+  // the chip writes the next reading (datasheet, status register), so it is polled a whole period
+  // after the last: a chip clock slower than nominal can then repeat a reading, a faster one skip one.
+  uint32_t min_poll_gap_us(uint32_t imu_period_us) const {
+    const uint32_t p = period_us();
+    if (chip_ == wire::kMagHmc5883l) return p;
+    const uint32_t early = p - p / 4U;
+    const uint32_t latest = imu_period_us < p ? p - imu_period_us : 0;
+    return early < latest ? early : latest;
   }
   const MagAxes& axes() const { return axes_; }
   void set_axes(const MagAxes& a) { axes_ = a; }
@@ -259,13 +262,13 @@ class MagDriver {
       bus_.write_reg(imu, mag::kMpuIntPinCfg, mag::kBypassEn);
       return;
     }
-    if (!bus_.write_reg(imu, mag::kIcmBankSel, 0x00) || !bus_.read_regs(imu, mag::kIcmWhoAmI, &v, 1) ||
-        v != mag::kIcmWhoAmIValue)
+    if (!bus_.write_reg(imu, icm::kRegBankSel, icm::kBank0) || !bus_.read_regs(imu, icm::kRegWhoAmI, &v, 1) ||
+        v != icm::kWhoAmIValue)
       return;
-    bus_.write_reg(imu, mag::kIcmPwrMgmt1, 0x01);  // awake, auto-selected clock
-    if (bus_.read_regs(imu, mag::kIcmUserCtrl, &v, 1) && (v & mag::kI2cMstEn) != 0)
-      bus_.write_reg(imu, mag::kIcmUserCtrl, static_cast<uint8_t>(v & ~mag::kI2cMstEn));
-    bus_.write_reg(imu, mag::kIcmIntPinCfg, mag::kBypassEn);
+    bus_.write_reg(imu, icm::kRegPwrMgmt1, icm::kPwrMgmt1WakeAuto);  // awake, auto-selected clock
+    if (bus_.read_regs(imu, icm::kRegUserCtrl, &v, 1) && (v & mag::kI2cMstEn) != 0)
+      bus_.write_reg(imu, icm::kRegUserCtrl, static_cast<uint8_t>(v & ~mag::kI2cMstEn));
+    bus_.write_reg(imu, icm::kRegIntPinCfg, mag::kBypassEn);
   }
 
   bool probe(uint8_t address, uint8_t reg, uint8_t* out, uint8_t n) {

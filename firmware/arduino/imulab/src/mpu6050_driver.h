@@ -92,6 +92,12 @@ class Mpu6050Driver {
     configured_ = false;
     uint8_t id = 0;
     if (!read(kRegWhoAmI, &id, 1)) return kIdNoDevice;
+    return begin_with_id(config, id);
+  }
+  // begin() for a caller that has read WHO_AM_I (`id`) itself: the rest of begin(), the same writes.
+  IdKind begin_with_id(const Mpu6050Config& config, uint8_t id) {
+    config_ = config;
+    configured_ = false;
     who_am_i_ = id;
     const IdKind kind = classify_who_am_i(id);
     if (kind == kIdNoDevice) return kind;
