@@ -1,7 +1,7 @@
-// imulab_stream: streams an MPU6050 over the serial link in the imulab wire protocol (docs/protocol.md,
-// docs/firmware.md). This example is only the board glue — Wire for I²C, Serial, micros(); everything
-// else is in the library's src/ (imulab_firmware.h, mpu6050_driver.h), which the host tests compile
-// and run against a register-level fake of the chip. Build and flash with the Makefile beside it
+// imulab_stream: streams an MPU6050 or an ICM-20948 over the serial link in the imulab wire protocol
+// (docs/protocol.md, docs/firmware.md). This example is only the board glue — Wire for I²C, Serial, micros(); everything
+// else is in the library's src/ (imulab_firmware.h and the drivers), which the host tests compile
+// and run against register-level fakes of the chips. Build and flash with the Makefile beside it
 // (arduino-mk), or open it from the installed library in the Arduino IDE.
 #include <Arduino.h>
 #include <Wire.h>
