@@ -2,8 +2,8 @@
 // the same lines the host decodes with), the host → board commands, device info, status and the
 // optional on-board estimator. The example sketch (examples/imulab_stream) only supplies the I²C bus,
 // the serial port and the microsecond clock; the host tests (tests/firmware/) supply register-level
-// fakes of the MPU6050 and the magnetometers, a byte buffer and a fake clock. C++11 without the standard
-// library (avr-gcc 5.4, avr-libc).
+// fakes of the MPU6050, the ICM-20948 and the magnetometers, a byte buffer and a fake clock. C++11
+// without the standard library (avr-gcc 5.4, avr-libc).
 //
 //   Port:      size_t room();  void write(const uint8_t* bytes, size_t n);
 //   Estimator: uint8_t id();  bool select(uint8_t id);  bool set_param(uint8_t index, float value);
