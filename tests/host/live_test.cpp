@@ -9,7 +9,9 @@
 #include <memory>
 #include <numbers>
 #include <sstream>
+#include <string>
 #include <thread>
+#include <utility>
 
 #include "imulab/io/csv_log.hpp"
 #include "imulab/io/text_stream.hpp"
@@ -55,6 +57,36 @@ TEST(SerialSource, ReadsTheSimulatedBoardOverAPtyInRealTime) {
   stop = true;
   t.join();
   EXPECT_GE(board.stats().commands, 2U);  // get info, start (the stop may arrive after the board stopped)
+}
+
+TEST(SerialSource, TheChipItsWhoAmINamesIsInTheMetadata) {
+  // 0x68 an MPU6050, 0xEA an ICM-20948 (the firmware drives both), anything else a clone's answer.
+  for (const auto& [id, said] : {std::pair<std::uint8_t, std::string>{0x68, "0x68"},
+                                 {0xEA, "0xEA (ICM-20948)"},
+                                 {0x70, "0x70 (not 0x68: a clone?)"}}) {
+    sim::PtyBoardOptions o;
+    sim::ScenarioOptions so;
+    so.duration_s = 2.0;
+    o.scenario = sim::builtin_scenario("static-tilt", so);
+    o.model = sim::named_model("ideal");
+    o.config.rate_hz = 200.0;
+    o.who_am_i = id;
+    sim::PtyBoard board(o);
+    std::atomic<bool> stop{false};
+    std::thread t([&] { board.run(stop); });
+    {
+      LiveOptions lo;
+      lo.port = board.path();
+      SerialSource src(lo);
+      std::vector<SourceSample> got;
+      const auto t0 = std::chrono::steady_clock::now();
+      while (got.size() < 20 && std::chrono::steady_clock::now() - t0 < std::chrono::seconds(5))
+        src.read(got, std::chrono::milliseconds(100));
+      EXPECT_EQ(src.metadata().get("device_who_am_i").value_or(""), said);
+    }
+    stop = true;
+    t.join();
+  }
 }
 
 TEST(SerialSource, MagnetometerReadingsReachTheSampleTheyCameWith) {

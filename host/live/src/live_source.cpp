@@ -427,8 +427,13 @@ Metadata LiveSource::metadata() const {
     m.set("protocol_version", fmt::format("{}", info_version_));
     m.set("device_board", std::string(i.board.data(), i.board_len));
     m.set("device_firmware", fmt::format("{}.{}.{}", i.firmware[0], i.firmware[1], i.firmware[2]));
+    // The firmware drives the MPU6050 (0x68; clones answer otherwise) and the ICM-20948 (0xEA, its
+    // own register map, sent in the MPU6050's layout).
+    constexpr std::uint8_t kIcm20948WhoAmI = 0xEA;
     m.set("device_who_am_i", fmt::format("0x{:02X}{}", i.who_am_i,
-                                         i.who_am_i == mpu6050::kWhoAmIValue ? "" : " (not 0x68: a clone?)"));
+                                         i.who_am_i == mpu6050::kWhoAmIValue ? ""
+                                         : i.who_am_i == kIcm20948WhoAmI     ? " (ICM-20948)"
+                                                                             : " (not 0x68: a clone?)"));
     m.set("device_simulated", (i.flags & protocol::kInfoSimulated) != 0 ? "yes" : "no");
     m.set("sample_rate_hz", fmt::format("{}", double(i.rate_mhz) * 1e-3));
     m.set("accel_range_g", fmt::format("{}", mpu6050::full_scale_g(i.accel_range)));

@@ -182,7 +182,7 @@ void PtyBoard::send_info() {
   m.header.device_time_us = now_us();
   auto& i = m.info;
   i.firmware = {kFirmware[0], kFirmware[1], kFirmware[2]};
-  i.who_am_i = mpu6050::kWhoAmIValue;
+  i.who_am_i = opt_.who_am_i;
   i.accel_range = opt_.config.accel_range;
   i.gyro_range = opt_.config.gyro_range;
   i.dlpf_cfg = std::uint8_t(opt_.config.dlpf_cfg);

@@ -29,6 +29,7 @@ struct PtyBoardOptions {
   std::vector<std::pair<double, double>> drops;  // (at s of streaming, for s): the pty goes away
   bool autostart = false;                        // stream without waiting for a start command
   bool loop = false;                             // start the scenario over when it ends, instead of stopping
+  std::uint8_t who_am_i = 0x68;                  // what its device info says the chip answered (MPU6050)
   // Instead of the simulator: this log played back (a log the live path recorded), frame by frame with
   // its own sequence numbers, device times and raw words (its SI values at config's ranges), paced at
   // config.rate_hz. Samples missing from it stay missing: the receiver sees the same gaps.
