@@ -2,6 +2,7 @@
 // numpy arrays.
 #include <algorithm>
 #include <cstdint>
+#include <cstdlib>
 #include <filesystem>
 #include <optional>
 #include <span>
@@ -108,21 +109,74 @@ host::CsvReadOptions csv_options(const std::optional<std::string>& dialect,
   return o;
 }
 
+// A column of the CSV reader as a numpy array that owns its memory (no copy): N, or N×width.
+py::array column_array(host::CsvColumnBuffer& b, const py::dtype& dtype) {
+  std::vector<py::ssize_t> shape{static_cast<py::ssize_t>(b.rows())};
+  if (b.width() > 1) shape.push_back(static_cast<py::ssize_t>(b.width()));
+  void* p = b.release();
+  const py::capsule owner(p, [](void* q) { std::free(q); });  // NOLINT(cppcoreguidelines-no-malloc)
+  return {dtype, shape, p, owner};
+}
+
+// read()'s dict from a table CSV's columns: the same keys, numbers and order as to_dict gives for the
+// Recording read_csv makes of the file.
+py::dict columns_dict(host::CsvColumns& c) {
+  std::optional<double> rate;
+  {
+    // The rate every verb integrates with, from the first rows' times as recorded_rate_hz takes them.
+    std::vector<ImuSampled> first(std::min(c.rows, host::kRateProbeSamples));
+    for (std::size_t i = 0; i < first.size(); ++i) first[i].time_s = c.time_s.as<double>()[i];
+    rate = host::recorded_rate_hz(c.meta, first);
+  }
+  const py::dtype f64 = py::dtype::of<double>();
+  py::dict d;
+  d["t"] = column_array(c.time_s, f64);
+  d["gyr"] = column_array(c.gyr_radps, f64);
+  d["acc"] = column_array(c.acc_mps2, f64);
+  if (!c.temperature_c.empty()) d["temp_c"] = column_array(c.temperature_c, f64);
+  if (!c.sequence.empty()) d["seq"] = column_array(c.sequence, py::dtype::of<std::uint32_t>());
+  if (!c.device_time_us.empty())
+    d["device_time_us"] = column_array(c.device_time_us, py::dtype::of<std::uint64_t>());
+  if (!c.mag_uT.empty()) d["mag"] = column_array(c.mag_uT, f64);
+  if (!c.truth_q.empty()) d["truth_q"] = column_array(c.truth_q, f64);
+  if (!c.truth_pos_m.empty()) d["truth_pos"] = column_array(c.truth_pos_m, f64);
+  if (!c.movement.empty()) d["movement"] = column_array(c.movement, py::dtype::of<bool>());  // 0 or 1
+  py::dict extra;
+  for (auto& [name, values] : c.extra) extra[py::str(name)] = column_array(values, f64);
+  d["extra"] = extra;
+  d["rate_hz"] = rate ? py::object(py::float_(*rate)) : py::none();
+  d["meta"] = meta_dict(c.meta);
+  d["source"] = c.source;
+  return d;
+}
+
 py::dict read(const std::filesystem::path& path, const std::optional<std::string>& dialect,
               const std::vector<std::string>& columns, std::optional<double> rate_hz,
               const std::optional<std::string>& delimiter,
               const std::optional<std::filesystem::path>& calibration) {
   const auto options = csv_options(dialect, columns, rate_hz, delimiter);
+  const std::string file = path.string();
+  // A table CSV goes straight into the arrays: the parser writes the columns, with no samples in
+  // between and no second pass (for a 10^6-row log that was 104 MB of samples written, faulted in
+  // and read again: a fifth of the read). Everything else through the Recording.
+  std::optional<host::CsvColumns> table;
   host::Recording rec;
   std::string warning;
   {
     const py::gil_scoped_release unlocked;
-    rec = host::load_recording(path.string(), options);
-    if (calibration)
-      warning =
-          host::apply_calibration(rec, host::load_calibration(calibration->string()), calibration->string())
-              .warning();
+    if (!calibration && std::filesystem::is_regular_file(path) &&
+        host::detect_format(file) == host::LogFormat::Csv &&
+        host::csv_dialect_of(file, options).kind == host::DialectKind::Csv) {
+      table = host::read_csv_columns(file, options);
+    } else {
+      rec = host::load_recording(file, options);
+      if (calibration)
+        warning =
+            host::apply_calibration(rec, host::load_calibration(calibration->string()), calibration->string())
+                .warning();
+    }
   }
+  if (table) return columns_dict(*table);
   if (!warning.empty())
     PyErr_WarnEx(PyExc_UserWarning, fmt::format("{}: {}", calibration->string(), warning).c_str(), 1);
   return to_dict(rec);

@@ -1066,3 +1066,152 @@ TEST(CsvLogWriter, KilledWriterLeavesAReadableFileUpToTheLastFlush) {
   EXPECT_GE(last, killed_at - 0.25) << "rows lost: " << killed_at - last << " s";
   for (std::size_t i = 0; i < r.size(); ++i) ASSERT_EQ(r.samples[i].sequence, i);
 }
+
+// ----------------------------------------------------------------------------------------------
+// Columns (read_csv_columns): the same parser into arrays instead of samples
+
+namespace {
+
+// Every value of `c` against the Recording read_csv made of the same text, bit for bit.
+void expect_columns_match(const imulab::host::CsvColumns& c, const Recording& r) {
+  ASSERT_EQ(c.rows, r.size());
+  EXPECT_EQ(c.meta.entries(), r.meta.entries());
+  EXPECT_EQ(c.temperature_c.empty(), !r.has_temperature);
+  EXPECT_EQ(c.sequence.empty(), !r.has_sequence);
+  EXPECT_EQ(c.device_time_us.empty(), !r.has_device_time);
+  EXPECT_EQ(c.mag_uT.empty(), !r.has_mag);
+  EXPECT_EQ(c.truth_q.empty(), r.truth_q_earth_sensor.empty());
+  EXPECT_EQ(c.truth_pos_m.empty(), r.truth_pos_m.empty());
+  EXPECT_EQ(c.movement.empty(), r.movement.empty());
+  ASSERT_EQ(c.extra.size(), r.extra.size());
+  std::size_t bad = 0;
+  for (std::size_t i = 0; i < c.rows && bad < 10; ++i) {
+    const ImuSampled& s = r.samples[i];
+    bool ok = same_bits(c.time_s.as<double>()[i], s.time_s);
+    for (int k = 0; k < 3; ++k) {
+      const std::size_t j = 3 * i + static_cast<std::size_t>(k);
+      ok = ok && same_bits(c.acc_mps2.as<double>()[j], s.acc_sensor_mps2[k]) &&
+           same_bits(c.gyr_radps.as<double>()[j], s.gyr_sensor_radps[k]);
+      if (r.has_mag) ok = ok && same_bits(c.mag_uT.as<double>()[j], s.mag_sensor_uT[k]);
+      if (!r.truth_pos_m.empty()) ok = ok && same_bits(c.truth_pos_m.as<double>()[j], r.truth_pos_m[i][k]);
+    }
+    if (r.has_temperature) ok = ok && same_bits(c.temperature_c.as<double>()[i], s.temperature_c);
+    if (r.has_sequence) ok = ok && c.sequence.as<std::uint32_t>()[i] == s.sequence;
+    if (r.has_device_time) ok = ok && c.device_time_us.as<std::uint64_t>()[i] == s.device_time_us;
+    if (!r.truth_q_earth_sensor.empty()) {
+      const imulab::Quatd& q = r.truth_q_earth_sensor[i];
+      const double* p = c.truth_q.as<double>() + 4 * i;
+      ok = ok && same_bits(p[0], q.w) && same_bits(p[1], q.x) && same_bits(p[2], q.y) && same_bits(p[3], q.z);
+    }
+    if (!r.movement.empty()) ok = ok && c.movement.as<std::uint8_t>()[i] == r.movement[i];
+    for (std::size_t e = 0; e < c.extra.size(); ++e)
+      ok = ok && same_bits(c.extra[e].second.as<double>()[i], r.extra[e].values[i]);
+    if (!ok) {
+      ADD_FAILURE() << "row " << i << " differs";
+      ++bad;
+    }
+  }
+  for (std::size_t e = 0; e < c.extra.size(); ++e) EXPECT_EQ(c.extra[e].first, r.extra[e].name);
+}
+
+}  // namespace
+
+TEST(CsvColumns, MatchTheSamplesAndTheReferenceOnVariedFiles) {
+  TempDir dir;
+  // Every column, tricky numbers (subnormals, 17 digits, exponents, -0), magnetometer rows without a
+  // reading, NaN references; then CRLF, blank and comment lines, spaces and a '+' (the careful path),
+  // and a last line without its newline.
+  Recording r = random_recording(6000, 11);
+  for (std::size_t i = 0; i < r.size(); ++i) {
+    if (i % 4 == 1) r.samples[i].mag_sensor_uT.setConstant(kNaN);
+    if (i % 9 == 0) r.samples[i].gyr_sensor_radps.y() = -0.0;
+  }
+  write_csv(dir.file("r.csv"), r);
+  std::string text = slurp(dir.file("r.csv"));
+  std::string varied;
+  std::size_t line = 0;
+  for (std::size_t b = 0; b < text.size();) {
+    const std::size_t e = text.find('\n', b);
+    std::string l = text.substr(b, e - b);
+    b = e + 1;
+    ++line;
+    if (line > 20 && line % 97 == 0) varied += "# a comment between rows\n\n";
+    if (line > 20 && line % 89 == 0) {
+      const auto comma = l.find(',');
+      l = " +" + l.substr(0, comma) + " " + l.substr(comma);
+    }
+    varied += l + (line % 3 == 0 ? "\r\n" : "\n");
+  }
+  varied.pop_back();  // no final newline
+  const Recording ref = reference_read(text);
+  for (const std::string* t : {&text, &varied}) {
+    for (unsigned threads : {1U, 2U, 3U, 7U, 0U}) {
+      SCOPED_TRACE(threads);
+      CsvReadOptions o;
+      o.threads = threads;
+      const Recording samples = read_text(*t, o);
+      expect_same_recording(ref, samples);
+      expect_columns_match(imulab::host::read_csv_text_columns(*t, "t.csv", o), samples);
+    }
+  }
+  expect_columns_match(imulab::host::read_csv_columns(dir.file("r.csv")), read_csv(dir.file("r.csv")));
+
+  // Other people's CSVs: units converted (g, °/s, ms, device time in ms: the careful path), ';',
+  // tab and quotes, skipped text columns, no time column (times from the rate), two header rows with
+  // 0;0;0;0 reference gaps, and no rows at all.
+  std::vector<std::pair<std::string, CsvReadOptions>> foreign = {
+      {"Time (ms),Accelerometer X (g),Accelerometer Y (g),Accelerometer Z (g),Gyroscope X (deg/s),"
+       "Gyroscope Y (deg/s),Gyroscope Z (rad/s),Temperature (°C),device_time_ms\n"
+       "0.5,0,-0.5,1,90,-180,1.5,25.25,1.5\n1.5,1e-3,-2.5E+1,0.1,1,2,3,26,2.75\n",
+       {}},
+      {"\"millis\"\t\"Accel X (m/s²)\"\t\"Accel Y (m/s^2)\"\t\"Accel Z (m/s2)\"\t\"Gyro X (dps)\"\t\"Gyro Y "
+       "(dps)\"\t\"Gyro Z (dps)\"\t\"label\"\r\n1000\t0.1\t0.2\t9.8\t-45\t0\t360\tstill\r\n"
+       "1010\t0.1\t0.2\t9.8\t-45\t0\t360\tstill\r\n",
+       {}},
+      {"timestamp_us;ax_g;ay_g;az_g;gx_radps;gy_radps;gz_radps;tmp_c;counter;mag_x_uT;mag_y_uT;mag_z_uT;"
+       "pressure\n2000000;0;0;-1;0.5;0;0;30;7;20;-5;40.5;1013.25\n2001000;0;0;-1;0.5;0;0;30;8;;;;1013.5\n",
+       {}},
+      {"acc_x_mps2,acc_y_mps2,acc_z_mps2,gyr_x_radps,gyr_y_radps,gyr_z_radps\n1,2,3,4,5,6\n7,8,9,10,11,12\n",
+       [] {
+         CsvReadOptions o;
+         o.rate_hz = 400.0;
+         o.first_row = 5;
+         return o;
+       }()},
+      {"Time (s);Vicon Orientation;;;;IMU Acceleration;;;IMU Gyroscope;;;IMU Magnetometer;;;\n"
+       ";W;X;Y;Z;X;Y;Z;X;Y;Z;X;Y;Z;\n"
+       "0.01;0;0;0;0;-0.008888;0.18545;9.7905;0.008604;0.002842;0.005299;-0.027895;0.39902;-0.89274\n"
+       "0.02;0.70710678;0;0;0.70710678;-0.00911;0.20225;9.7882;0.005574;-0.006817;-0.005211;-0.024792;"
+       "0.40099;-0.90127\n",
+       {}},
+      {kRawHeader, {}},
+  };
+  for (const auto& [t, o] : foreign) {
+    SCOPED_TRACE(t.substr(0, 40));
+    expect_columns_match(imulab::host::read_csv_text_columns(t, "t.csv", o), read_text(t, o));
+  }
+}
+
+TEST(CsvColumns, ErrorsAreTheSamplesReadersToTheLetter) {
+  const std::string good = "0,0,0,0,0,9.8,0,0,0,20\n";
+  const std::vector<std::string> bad = {
+      kRawHeader + good + "0.001,1,1000,0,0,abc,0,0,0,20\n" + good,  // text in a number
+      kRawHeader + good + "0.001,1,1000,0,0\n" + good,               // short row
+      kRawHeader + good + "0.001,1,1000,0,0,9.8,0,0,0,20,7\n",       // long row
+      kRawHeader + "0.001,1,1000,0,nan,9.8,0,0,0,20\n",              // NaN in a sensor field
+      "time_s,acc_x_mps2,acc_y_mps2,acc_z_mps2,gyr_x_radps,gyr_y_radps\n0,0,0,0,0,0\n",  // no gyr_z
+  };
+  for (const std::string& t : bad) {
+    for (unsigned threads : {1U, 2U}) {
+      CsvReadOptions o;
+      o.threads = threads;
+      const std::string expected = input_error([&] { read_text(t, o); });
+      EXPECT_FALSE(expected.empty());
+      EXPECT_EQ(input_error([&] { imulab::host::read_csv_text_columns(t, "t.csv", o); }), expected);
+    }
+  }
+  // A line dialect is no table: said so, not misread.
+  CsvReadOptions lines;
+  lines.dialect = "i2cdev";
+  EXPECT_THROW(imulab::host::read_csv_text_columns("a\n", "t.csv", lines), std::invalid_argument);
+}

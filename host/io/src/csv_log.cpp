@@ -155,17 +155,37 @@ struct Failure {
   bool last_field_of_line = false;
 };
 
-// One thread's share: its rows go to the final vectors from index `first` on, at most `capacity` rows
+// Where a field's values go: row 0's address and the bytes from one row's to the next's, so that the
+// one parser fills a Recording's samples (a struct per row) and separate arrays (CsvColumns) alike.
+struct Column {
+  std::byte* data = nullptr;
+  std::size_t stride = 0;  // bytes
+  template <typename T>
+  void put(std::size_t row, T v) const {
+    std::memcpy(data + row * stride, &v, sizeof v);
+  }
+  template <typename T>
+  T get(std::size_t row) const {
+    T v;
+    std::memcpy(&v, data + row * stride, sizeof v);
+    return v;
+  }
+  Column from(std::size_t row) const { return {data + row * stride, stride}; }
+};
+
+struct Columns {
+  // double, but Sequence std::uint32_t, DeviceTime std::uint64_t, Movement std::uint8_t; Time always.
+  std::array<Column, kFieldCount> field{};
+  std::vector<Column> extra;  // double, one per Extra slot
+};
+
+// One thread's share: its rows go to the final columns from row `first` on, at most `capacity` rows
 // (the piece's line count, so it cannot run out).
 struct Chunk {
   std::size_t first = 0;
   std::size_t capacity = 0;
   std::size_t rows = 0;  // written so far
-  ImuSampled* samples = nullptr;
-  Quatd* truth_q = nullptr;
-  Vec3d* truth_pos = nullptr;
-  std::uint8_t* movement = nullptr;
-  std::vector<double*> extra;
+  Columns cols;          // from row `first` on
   std::optional<Failure> failure;
   bool dropped_partial = false;
   // Time going backwards within the piece, counted while its rows are in the cache (a serial pass
@@ -188,8 +208,8 @@ bool looks_like_decimal_comma(std::string_view t) {
 // Parses one field the careful way: quotes, surrounding spaces, a leading '+', and every error with
 // its message. Returns false with `fail` filled in.
 bool slow_field(const Plan& plan, const Slot& slot, std::size_t c, const char*& p, const char* end,
-                const char* line_begin, std::array<double, kFieldCount>& vals, std::uint64_t& device_time,
-                Chunk& out, std::string& scratch, Failure& fail) {
+                const char* line_begin, Chunk& out, std::string& scratch, Failure& fail) {
+  const Column& col = out.cols.field[slot.target];
   const std::size_t n = plan.slots.size();
   const char* field_begin = p;
   std::string_view text = trim(read_field(p, end, plan.delim, scratch));
@@ -230,15 +250,15 @@ bool slow_field(const Plan& plan, const Slot& slot, std::size_t c, const char*& 
         if (!std::isfinite(v)) return failed("NaN or infinity in a sensor or time field", text);
         const double si = slot.convert ? slot.unit.to_si(v) : v;
         if (!std::isfinite(si)) return failed("number out of range once converted to SI units", text);
-        vals[slot.target] = si;
+        col.put(out.rows, si);
       } else if (slot.kind == SlotKind::Nullable) {
-        vals[slot.target] = slot.convert ? slot.unit.to_si(v) : v;
+        col.put(out.rows, slot.convert ? slot.unit.to_si(v) : v);
       } else if (slot.kind == SlotKind::Extra) {
-        out.extra[slot.extra][out.rows] = v;
+        out.cols.extra[slot.extra].put(out.rows, v);
       } else {
         const double us = slot.unit.to_si(v) * 1e6;
         if (!(us >= 0.0 && us < 9e18)) return failed("device time out of range", text);
-        device_time = static_cast<std::uint64_t>(std::llround(us));
+        col.put(out.rows, static_cast<std::uint64_t>(std::llround(us)));
       }
       break;
     }
@@ -256,9 +276,11 @@ bool slow_field(const Plan& plan, const Slot& slot, std::size_t c, const char*& 
         return failed("sequence number out of range (32 bits)", text);
       if (slot.kind == SlotKind::Movement && v > 1) return failed("movement flag must be 0 or 1", text);
       if (slot.kind == SlotKind::DeviceTimeInt) {
-        device_time = v;
+        col.put(out.rows, v);
+      } else if (slot.kind == SlotKind::Sequence) {
+        col.put(out.rows, static_cast<std::uint32_t>(v));
       } else {
-        vals[slot.target] = static_cast<double>(v);  // exact below 2^53
+        col.put(out.rows, static_cast<std::uint8_t>(v));
       }
       break;
     }
@@ -301,13 +323,12 @@ bool slow_field(const Plan& plan, const Slot& slot, std::size_t c, const char*& 
   return false;
 }
 
-// Asks for transparent huge pages on a freshly reserved vector: at 4 KiB, the page faults of filling
+// Asks for transparent huge pages on freshly allocated memory: at 4 KiB, the page faults of filling
 // 300 MB of samples cost as much as parsing them.
-template <typename T>
-void advise_huge(const std::vector<T>& v) {
+void advise_huge(const void* data, std::size_t bytes) {
   constexpr std::uintptr_t kHuge = 2U << 20U;
-  const auto b = reinterpret_cast<std::uintptr_t>(v.data());
-  const std::uintptr_t e = b + v.capacity() * sizeof(T);
+  const auto b = reinterpret_cast<std::uintptr_t>(data);
+  const std::uintptr_t e = b + bytes;
   const std::uintptr_t hb = (b + kHuge - 1) & ~(kHuge - 1);
   const std::uintptr_t he = e & ~(kHuge - 1);
   // madvise takes page-aligned addresses, which only integer arithmetic can make.
@@ -315,19 +336,23 @@ void advise_huge(const std::vector<T>& v) {
     ::madvise(reinterpret_cast<void*>(hb), he - hb, MADV_HUGEPAGE);  // NOLINT(performance-no-int-to-ptr)
 }
 
-// Faults in the reserved storage of elements [first, first + count) (MADV_POPULATE_WRITE, Linux 5.14;
-// a no-op where it is missing).
 template <typename T>
-void prefault(const std::vector<T>& v, std::size_t first, std::size_t count) {
+void advise_huge(const std::vector<T>& v) {
+  advise_huge(v.data(), v.capacity() * sizeof(T));
+}
+
+// Faults in the allocated bytes [offset, offset + bytes) of `base` (MADV_POPULATE_WRITE, Linux 5.14; a
+// no-op where it is missing).
+void prefault(const std::byte* base, std::size_t offset, std::size_t bytes) {
 #ifdef MADV_POPULATE_WRITE
   constexpr std::uintptr_t kPage = 4096;
-  const auto base = reinterpret_cast<std::uintptr_t>(v.data());
-  const std::uintptr_t b = (base + first * sizeof(T)) & ~(kPage - 1);
-  const std::uintptr_t e = (base + std::min(first + count, v.capacity()) * sizeof(T)) & ~(kPage - 1);
+  const auto at = reinterpret_cast<std::uintptr_t>(base);
+  const std::uintptr_t b = (at + offset) & ~(kPage - 1);
+  const std::uintptr_t e = (at + offset + bytes) & ~(kPage - 1);
   if (e > b)
     ::madvise(reinterpret_cast<void*>(b), e - b, MADV_POPULATE_WRITE);  // NOLINT(performance-no-int-to-ptr)
 #else
-  (void)v, (void)first, (void)count;
+  (void)base, (void)offset, (void)bytes;
 #endif
 }
 
@@ -344,12 +369,12 @@ constexpr std::ptrdiff_t kPrefetchBytes = 1024;  // bytes, how far ahead of the 
 void parse_rows(const Plan& plan, const char* p, const char* end, Chunk& out) {
   const std::size_t n = plan.slots.size();
   const char delim = plan.delim;
-  std::array<double, kFieldCount> vals{};
-  std::uint64_t device_time = 0;
   std::string scratch;
   const Slot* slots = plan.slots.data();
-  const bool temperature = plan.present[idx(CsvField::Temperature)];
-  double* const* extra = out.extra.data();
+  const Column* cols = out.cols.field.data();
+  const Column* extra = out.cols.extra.data();
+  const bool has_time = plan.present[idx(CsvField::Time)];
+  const Column time_col = cols[idx(CsvField::Time)];
   double last_time_s = 0.0;
 
   while (p < end) {
@@ -388,7 +413,7 @@ void parse_rows(const Plan& plan, const char* p, const char* end, Chunk& out) {
             const double si = s.convert ? s.unit.to_si(v) : v;
             if (std::isfinite(si)) {
               p = q;
-              vals[s.target] = si;
+              cols[s.target].put(row, si);
               ok = true;
             }
           }
@@ -407,9 +432,9 @@ void parse_rows(const Plan& plan, const char* p, const char* end, Chunk& out) {
             }
           }
           if (s.kind == SlotKind::Extra) {
-            extra[s.extra][row] = v;
+            extra[s.extra].put(row, v);
           } else {
-            vals[s.target] = s.convert ? s.unit.to_si(v) : v;
+            cols[s.target].put(row, s.convert ? s.unit.to_si(v) : v);
           }
           break;
         }
@@ -419,15 +444,20 @@ void parse_rows(const Plan& plan, const char* p, const char* end, Chunk& out) {
           const auto [q, ec] = std::from_chars(p, end, v);
           if (ec == std::errc{} && (s.kind == SlotKind::Sequence || v <= 1)) {
             p = q;
-            vals[s.target] = static_cast<double>(v);
+            if (s.kind == SlotKind::Sequence)
+              cols[s.target].put(row, v);
+            else
+              cols[s.target].put(row, static_cast<std::uint8_t>(v));
             ok = true;
           }
           break;
         }
         case SlotKind::DeviceTimeInt: {
-          const auto [q, ec] = std::from_chars(p, end, device_time);
+          std::uint64_t v;
+          const auto [q, ec] = std::from_chars(p, end, v);
           if (ec == std::errc{}) {
             p = q;
+            cols[s.target].put(row, v);
             ok = true;
           }
           break;
@@ -453,7 +483,7 @@ void parse_rows(const Plan& plan, const char* p, const char* end, Chunk& out) {
       // Something unusual after or instead of the number: the careful path decides.
       p = field_begin;
       Failure fail;
-      if (!slow_field(plan, s, c, p, end, line_begin, vals, device_time, out, scratch, fail)) {
+      if (!slow_field(plan, s, c, p, end, line_begin, out, scratch, fail)) {
         // A recorder killed mid-write leaves a last line without its newline: drop it, don't fail.
         if (line_end(line_begin, end) == end && (fail.short_row || fail.last_field_of_line)) {
           out.dropped_partial = true;
@@ -463,26 +493,13 @@ void parse_rows(const Plan& plan, const char* p, const char* end, Chunk& out) {
         return;
       }
     }
-    ImuSampled& smp = out.samples[row];
-    smp.time_s = vals[idx(CsvField::Time)];
-    if (row == 0) out.first_time_s = smp.time_s;
-    out.backwards += row > 0 && smp.time_s < last_time_s;
-    last_time_s = smp.time_s;
-    out.last_time_s = smp.time_s;
-    smp.sequence = static_cast<std::uint32_t>(vals[idx(CsvField::Sequence)]);
-    smp.device_time_us = device_time;
-    smp.acc_sensor_mps2 = {vals[idx(CsvField::AccX)], vals[idx(CsvField::AccY)], vals[idx(CsvField::AccZ)]};
-    smp.gyr_sensor_radps = {vals[idx(CsvField::GyrX)], vals[idx(CsvField::GyrY)], vals[idx(CsvField::GyrZ)]};
-    if (temperature) smp.temperature_c = vals[idx(CsvField::Temperature)];
-    if (plan.has_mag)
-      smp.mag_sensor_uT = {vals[idx(CsvField::MagX)], vals[idx(CsvField::MagY)], vals[idx(CsvField::MagZ)]};
-    if (plan.has_truth_q)
-      out.truth_q[row] = Quatd{vals[idx(CsvField::TrueQw)], vals[idx(CsvField::TrueQx)],
-                               vals[idx(CsvField::TrueQy)], vals[idx(CsvField::TrueQz)]};
-    if (plan.has_truth_pos)
-      out.truth_pos[row] = {vals[idx(CsvField::TruePosX)], vals[idx(CsvField::TruePosY)],
-                            vals[idx(CsvField::TruePosZ)]};
-    if (plan.has_movement) out.movement[row] = static_cast<std::uint8_t>(vals[idx(CsvField::Movement)]);
+    if (has_time) {
+      const double t = time_col.get<double>(row);
+      if (row == 0) out.first_time_s = t;
+      out.backwards += row > 0 && t < last_time_s;
+      last_time_s = t;
+      out.last_time_s = t;
+    }
     out.rows = row + 1;
   }
 }
@@ -703,15 +720,24 @@ std::size_t line_number(std::string_view text, const char* at) {
   return 1 + static_cast<std::size_t>(std::count(text.data(), at, '\n'));
 }
 
-Recording parse_text(std::string_view text, const std::string& file, const CsvReadOptions& options) {
-  if (options.rate_hz && !(std::isfinite(*options.rate_hz) && *options.rate_hz > 0.0))
-    throw InputError({file, 0, 0, "rate_hz", fmt::format("{}", *options.rate_hz)},
-                     "sample rate must be a positive number");
-  const Dialect& dialect = options.dialect.empty() ? detect_dialect(text) : dialect_named(options.dialect);
-  if (dialect.kind == DialectKind::Lines)
-    return read_text_lines(text, file, TextLineParser(text_format(dialect)), options.rate_hz);
-  Recording rec;
-  rec.source = file;
+// The storage the rows of a table go to: the parser asks for room, faults its pages in on its threads,
+// then writes every row's fields through the columns.
+class RowStore {
+ public:
+  virtual ~RowStore() = default;
+  // Room for `rows` rows of the plan's fields: the blocks of memory, each with its bytes per row (what
+  // the parser faults in and moves when it closes the gaps between pieces). Called again, afresh, when
+  // a first estimate of the rows was short.
+  virtual std::vector<Column> allocate(std::size_t rows, const Plan& plan) = 0;
+  // Where each field of row 0 goes, once the blocks are faulted in.
+  virtual Columns columns() = 0;
+  virtual void finish(std::size_t rows) = 0;  // the first `rows` rows are the table's
+};
+
+// Parses a table (a CSV that is not a line dialect) into `store`: the header and column plan, then
+// the rows on several threads. Metadata lines and the reader's counters go to `meta`.
+void parse_table(std::string_view text, const std::string& file, const CsvReadOptions& options,
+                 const Dialect& dialect, Metadata& meta, RowStore& store) {
   const char* p = text.data();
   const char* const end = p + text.size();
   if (text.starts_with("\xEF\xBB\xBF")) p += 3;  // byte-order mark of spreadsheet exports
@@ -730,9 +756,9 @@ Recording parse_text(std::string_view text, const std::string& file, const CsvRe
     }
     if (l.front() == '#' && header_rows.empty()) {
       std::string key, value;
-      const bool meta = parse_meta_line(l, key, value);
-      if (meta) rec.meta.set(std::move(key), std::move(value));
-      if (meta || !dialect.hash_header) {
+      const bool is_meta = parse_meta_line(l, key, value);
+      if (is_meta) meta.set(std::move(key), std::move(value));
+      if (is_meta || !dialect.hash_header) {
         p = next;
         continue;
       }
@@ -779,10 +805,10 @@ Recording parse_text(std::string_view text, const std::string& file, const CsvRe
     throw InputError(
         {file, h.line, kMaxColumns + 1, "", ""},
         fmt::format("{} columns in the header row; a log has at most {}", h.names.size(), kMaxColumns));
-  if (const auto fmt_name = rec.meta.get("format"); fmt_name && *fmt_name == kFormatName) {
-    const auto v = rec.meta.get_number("format_version");
+  if (const auto fmt_name = meta.get("format"); fmt_name && *fmt_name == kFormatName) {
+    const auto v = meta.get_number("format_version");
     if (!v || *v > kFormatVersion)
-      throw InputError({file, 0, 0, "format_version", rec.meta.get("format_version").value_or("")},
+      throw InputError({file, 0, 0, "format_version", meta.get("format_version").value_or("")},
                        fmt::format("unsupported {} format_version (this reader knows 1)", kFormatName));
   }
   Plan plan = make_plan(file, h, h.delim, dialect, options);
@@ -794,7 +820,7 @@ Recording parse_text(std::string_view text, const std::string& file, const CsvRe
       if (quantity_of(f) == Quantity::Acc) acc[idx(f) - idx(CsvField::AccX)] = s.unit;
       if (quantity_of(f) == Quantity::Gyr) gyr[idx(f) - idx(CsvField::GyrX)] = s.unit;
     }
-    state_word_ranges(rec.meta, mpu6050_full_scale(acc), mpu6050_full_scale(gyr));
+    state_word_ranges(meta, mpu6050_full_scale(acc), mpu6050_full_scale(gyr));
   }
 
   // Columns we do not know that hold text (dates, labels) are skipped rather than refused: decided on
@@ -840,11 +866,8 @@ Recording parse_text(std::string_view text, const std::string& file, const CsvRe
         if (s.kind == SlotKind::Extra) s.extra = static_cast<std::uint32_t>(kept++);
       }
       plan.extra_count = kept;
-      if (!skipped.empty()) rec.meta.set("csv_skipped_text_columns", skipped);
+      if (!skipped.empty()) meta.set("csv_skipped_text_columns", skipped);
     }
-  }
-  for (std::size_t i = 0; i < plan.slots.size(); ++i) {
-    if (plan.slots[i].kind == SlotKind::Extra) rec.extra.push_back({plan.names[i], {}});
   }
 
   // Cut the data at line boundaries into pieces for the threads.
@@ -884,9 +907,9 @@ Recording parse_text(std::string_view text, const std::string& file, const CsvRe
     }
   };
 
-  // Every thread writes straight into the final vectors (one allocation, no merge copy), piece k from
-  // row `first` on. Capacities come from the length of the first rows; should a piece hold more rows
-  // than that, its lines are counted and everything parsed again.
+  // Every thread writes straight into the final columns (one allocation each, no merge copy), piece k
+  // from row `first` on. Capacities come from the length of the first rows; should a piece hold more
+  // rows than that, its lines are counted and everything parsed again.
   double bytes_per_row = 64.0;
   {
     const char* q = data;
@@ -901,6 +924,8 @@ Recording parse_text(std::string_view text, const std::string& file, const CsvRe
   for (std::size_t k = 0; k < pieces; ++k)
     chunks[k].capacity =
         static_cast<std::size_t>(static_cast<double>(cuts[k + 1] - cuts[k]) / bytes_per_row * 1.1) + 256;
+  std::vector<Column> blocks;
+  Columns cols;
   for (int attempt = 0;; ++attempt) {
     std::size_t total = 0;
     for (auto& c : chunks) {
@@ -908,26 +933,20 @@ Recording parse_text(std::string_view text, const std::string& file, const CsvRe
       c.rows = 0;
       c.backwards = 0;
       c.overflow = false;
-      c.extra.clear();
       total += c.capacity;
     }
-    // Fault the samples' pages in on all threads: the kernel clears them, and serially that costs a
-    // third of the whole read on a virtual machine.
-    rec.samples.clear();
-    rec.samples.reserve(total);
-    advise_huge(rec.samples);
-    run_pieces([&](std::size_t k) { prefault(rec.samples, chunks[k].first, chunks[k].capacity); });
-    rec.samples.resize(total);
-    if (plan.has_truth_q) size_for_rows(rec.truth_q_earth_sensor, total);
-    if (plan.has_truth_pos) size_for_rows(rec.truth_pos_m, total);
-    if (plan.has_movement) size_for_rows(rec.movement, total);
-    for (auto& e : rec.extra) size_for_rows(e.values, total);
+    // Fault the pages in on all threads: the kernel clears them, and serially that costs a third of the
+    // whole read on a virtual machine.
+    blocks = store.allocate(total, plan);
+    run_pieces([&](std::size_t k) {
+      for (const Column& b : blocks)
+        prefault(b.data, chunks[k].first * b.stride, chunks[k].capacity * b.stride);
+    });
+    cols = store.columns();
     for (auto& c : chunks) {
-      c.samples = rec.samples.data() + c.first;
-      if (plan.has_truth_q) c.truth_q = rec.truth_q_earth_sensor.data() + c.first;
-      if (plan.has_truth_pos) c.truth_pos = rec.truth_pos_m.data() + c.first;
-      if (plan.has_movement) c.movement = rec.movement.data() + c.first;
-      for (auto& e : rec.extra) c.extra.push_back(e.values.data() + c.first);
+      for (std::size_t f = 0; f < kFieldCount; ++f) c.cols.field[f] = cols.field[f].from(c.first);
+      c.cols.extra.clear();
+      for (const Column& e : cols.extra) c.cols.extra.push_back(e.from(c.first));
     }
     run_pieces([&](std::size_t k) { parse_rows(plan, cuts[k], cuts[k + 1], chunks[k]); });
     const bool overflow =
@@ -952,37 +971,20 @@ Recording parse_text(std::string_view text, const std::string& file, const CsvRe
       throw InputError({file, line_number(text, f.line_begin), col, field, f.value}, f.message);
     }
   }
-  // Close the gaps that blank and comment lines left between the pieces.
+  // Close the gaps that blank and comment lines, and the capacities' margins, left between the pieces.
   bool dropped = false;
   std::size_t rows = 0;
-  auto compact = [&](auto& v, const Chunk& c) {
-    if (!v.empty() && rows != c.first)
-      std::move(v.begin() + static_cast<std::ptrdiff_t>(c.first),
-                v.begin() + static_cast<std::ptrdiff_t>(c.first + c.rows),
-                v.begin() + static_cast<std::ptrdiff_t>(rows));
-  };
   for (const Chunk& c : chunks) {
-    compact(rec.samples, c);
-    compact(rec.truth_q_earth_sensor, c);
-    compact(rec.truth_pos_m, c);
-    compact(rec.movement, c);
-    for (auto& e : rec.extra) compact(e.values, c);
+    if (rows != c.first && c.rows > 0)
+      for (const Column& b : blocks)
+        std::memmove(b.data + rows * b.stride, b.data + c.first * b.stride, c.rows * b.stride);
     rows += c.rows;
     dropped = dropped || c.dropped_partial;
   }
-  rec.samples.resize(rows);
-  if (plan.has_truth_q) rec.truth_q_earth_sensor.resize(rows);
-  if (plan.has_truth_pos) rec.truth_pos_m.resize(rows);
-  if (plan.has_movement) rec.movement.resize(rows);
-  for (auto& e : rec.extra) e.values.resize(rows);
-  rec.has_sequence = plan.present[idx(CsvField::Sequence)];
-  rec.has_device_time = plan.present[idx(CsvField::DeviceTime)];
-  rec.has_temperature = plan.present[idx(CsvField::Temperature)];
-  rec.has_mag = plan.has_mag;
+  const Column time = cols.field[idx(CsvField::Time)];
   if (!plan.present[idx(CsvField::Time)]) {
     const double rate = *options.rate_hz;
-    for (std::size_t i = 0; i < rec.samples.size(); ++i)
-      rec.samples[i].time_s = static_cast<double>(options.first_row + i) / rate;
+    for (std::size_t i = 0; i < rows; ++i) time.put(i, static_cast<double>(options.first_row + i) / rate);
   }
   std::size_t backwards = 0;  // without a time column, the times are (first_row + i) / rate: none
   if (plan.present[idx(CsvField::Time)]) {
@@ -993,13 +995,218 @@ Recording parse_text(std::string_view text, const std::string& file, const CsvRe
       before = &c;
     }
   }
-  if (backwards > 0) rec.meta.set("csv_time_backwards", std::to_string(backwards));
-  if (dropped) rec.meta.set("csv_dropped_partial_rows", "1");
-  if (dialect.zero_quaternion_is_gap) {
-    for (Quatd& q : rec.truth_q_earth_sensor)
-      if (q.w == 0.0 && q.x == 0.0 && q.y == 0.0 && q.z == 0.0) q = Quatd{kNaN, kNaN, kNaN, kNaN};
+  if (backwards > 0) meta.set("csv_time_backwards", std::to_string(backwards));
+  if (dropped) meta.set("csv_dropped_partial_rows", "1");
+  if (dialect.zero_quaternion_is_gap && plan.has_truth_q) {
+    const Column* q = &cols.field[idx(CsvField::TrueQw)];
+    for (std::size_t i = 0; i < rows; ++i) {
+      if (q[0].get<double>(i) == 0.0 && q[1].get<double>(i) == 0.0 && q[2].get<double>(i) == 0.0 &&
+          q[3].get<double>(i) == 0.0)
+        for (std::size_t k = 0; k < 4; ++k) q[k].put(i, kNaN);
+    }
   }
+  store.finish(rows);
+}
+
+// A Recording's vectors as the parser's columns: every field of a sample in the one array of samples.
+class RecordingStore final : public RowStore {
+ public:
+  explicit RecordingStore(Recording& rec) : rec_(rec) {}
+
+  std::vector<Column> allocate(std::size_t rows, const Plan& plan) override {
+    plan_ = &plan;
+    rows_ = rows;
+    rec_.samples.clear();
+    rec_.samples.reserve(rows);
+    advise_huge(rec_.samples);
+    std::vector<Column> blocks{{bytes_of(rec_.samples.data()), sizeof(ImuSampled)}};
+    // The other vectors are set up (value-initialised) here: they are small or rare.
+    rec_.truth_q_earth_sensor.clear();
+    rec_.truth_pos_m.clear();
+    rec_.movement.clear();
+    if (plan.has_truth_q) blocks.push_back(sized(rec_.truth_q_earth_sensor));
+    if (plan.has_truth_pos) blocks.push_back(sized(rec_.truth_pos_m));
+    if (plan.has_movement) blocks.push_back(sized(rec_.movement));
+    rec_.extra.clear();
+    for (std::size_t i = 0; i < plan.slots.size(); ++i) {
+      if (plan.slots[i].kind != SlotKind::Extra) continue;
+      rec_.extra.push_back({plan.names[i], {}});
+      blocks.push_back(sized(rec_.extra.back().values));
+    }
+    return blocks;
+  }
+
+  Columns columns() override {
+    rec_.samples.resize(rows_);  // the pages are in: the default values of the fields the file lacks
+    Columns c;
+    ImuSampled& s0 = rec_.samples.front();
+    constexpr std::size_t stride = sizeof(ImuSampled);
+    auto at = [&](auto& member) { return Column{bytes_of(&member), stride}; };
+    c.field[idx(CsvField::Time)] = at(s0.time_s);
+    c.field[idx(CsvField::Sequence)] = at(s0.sequence);
+    c.field[idx(CsvField::DeviceTime)] = at(s0.device_time_us);
+    c.field[idx(CsvField::Temperature)] = at(s0.temperature_c);
+    for (std::size_t k = 0; k < 3; ++k) {
+      const auto e = static_cast<Eigen::Index>(k);
+      c.field[idx(CsvField::AccX) + k] = at(s0.acc_sensor_mps2[e]);
+      c.field[idx(CsvField::GyrX) + k] = at(s0.gyr_sensor_radps[e]);
+      c.field[idx(CsvField::MagX) + k] = at(s0.mag_sensor_uT[e]);
+    }
+    if (plan_->has_truth_q) {
+      Quatd& q = rec_.truth_q_earth_sensor.front();
+      c.field[idx(CsvField::TrueQw)] = {bytes_of(&q.w), sizeof(Quatd)};
+      c.field[idx(CsvField::TrueQx)] = {bytes_of(&q.x), sizeof(Quatd)};
+      c.field[idx(CsvField::TrueQy)] = {bytes_of(&q.y), sizeof(Quatd)};
+      c.field[idx(CsvField::TrueQz)] = {bytes_of(&q.z), sizeof(Quatd)};
+    }
+    if (plan_->has_truth_pos)
+      for (std::size_t k = 0; k < 3; ++k)
+        c.field[idx(CsvField::TruePosX) + k] = {
+            bytes_of(&rec_.truth_pos_m.front()[static_cast<Eigen::Index>(k)]), sizeof(Vec3d)};
+    if (plan_->has_movement) c.field[idx(CsvField::Movement)] = {bytes_of(rec_.movement.data()), 1};
+    for (auto& e : rec_.extra) c.extra.push_back({bytes_of(e.values.data()), sizeof(double)});
+    return c;
+  }
+
+  void finish(std::size_t rows) override {
+    rec_.samples.resize(rows);
+    if (plan_->has_truth_q) rec_.truth_q_earth_sensor.resize(rows);
+    if (plan_->has_truth_pos) rec_.truth_pos_m.resize(rows);
+    if (plan_->has_movement) rec_.movement.resize(rows);
+    for (auto& e : rec_.extra) e.values.resize(rows);
+    rec_.has_sequence = plan_->present[idx(CsvField::Sequence)];
+    rec_.has_device_time = plan_->present[idx(CsvField::DeviceTime)];
+    rec_.has_temperature = plan_->present[idx(CsvField::Temperature)];
+    rec_.has_mag = plan_->has_mag;
+  }
+
+ private:
+  template <typename T>
+  static std::byte* bytes_of(T* p) {
+    return reinterpret_cast<std::byte*>(p);
+  }
+  template <typename T>
+  Column sized(std::vector<T>& v) const {
+    size_for_rows(v, rows_);
+    return {bytes_of(v.data()), sizeof(T)};
+  }
+
+  Recording& rec_;
+  const Plan* plan_ = nullptr;
+  std::size_t rows_ = 0;
+};
+
+// CsvColumns' arrays as the parser's columns: one malloc'd array per quantity, never initialised (the
+// parser writes every value of every row), shrunk to the rows at the end.
+class ColumnStore final : public RowStore {
+ public:
+  explicit ColumnStore(CsvColumns& out) : out_(out) {}
+
+  std::vector<Column> allocate(std::size_t rows, const Plan& plan) override {
+    plan_ = &plan;
+    buffers_.clear();
+    out_.extra.clear();  // a second call (the first estimate was short) replaces every buffer
+    std::vector<Column> blocks;
+    auto add = [&](CsvColumnBuffer& b, std::size_t width, std::size_t value_bytes) {
+      const std::size_t stride = width * value_bytes;
+      void* p = std::malloc(rows * stride);  // NOLINT(cppcoreguidelines-no-malloc): handed to Python as it is
+      if (p == nullptr) throw std::bad_alloc();
+      b = CsvColumnBuffer(p, rows, width);
+      advise_huge(p, rows * stride);
+      buffers_.push_back({&b, stride});
+      blocks.push_back({static_cast<std::byte*>(p), stride});
+    };
+    add(out_.time_s, 1, sizeof(double));
+    add(out_.acc_mps2, 3, sizeof(double));
+    add(out_.gyr_radps, 3, sizeof(double));
+    if (plan.present[idx(CsvField::Temperature)]) add(out_.temperature_c, 1, sizeof(double));
+    if (plan.present[idx(CsvField::Sequence)]) add(out_.sequence, 1, sizeof(std::uint32_t));
+    if (plan.present[idx(CsvField::DeviceTime)]) add(out_.device_time_us, 1, sizeof(std::uint64_t));
+    if (plan.has_mag) add(out_.mag_uT, 3, sizeof(double));
+    if (plan.has_truth_q) add(out_.truth_q, 4, sizeof(double));
+    if (plan.has_truth_pos) add(out_.truth_pos_m, 3, sizeof(double));
+    if (plan.has_movement) add(out_.movement, 1, sizeof(std::uint8_t));
+    for (std::size_t i = 0; i < plan.slots.size(); ++i)
+      if (plan.slots[i].kind == SlotKind::Extra) out_.extra.emplace_back(plan.names[i], CsvColumnBuffer{});
+    for (auto& e : out_.extra) add(e.second, 1, sizeof(double));
+    return blocks;
+  }
+
+  Columns columns() override {
+    Columns c;
+    auto col = [](CsvColumnBuffer& b, std::size_t k, std::size_t value_bytes) {
+      return Column{static_cast<std::byte*>(const_cast<void*>(b.as<void>())) + k * value_bytes,
+                    b.width() * value_bytes};
+    };
+    c.field[idx(CsvField::Time)] = col(out_.time_s, 0, sizeof(double));
+    for (std::size_t k = 0; k < 3; ++k) {
+      c.field[idx(CsvField::AccX) + k] = col(out_.acc_mps2, k, sizeof(double));
+      c.field[idx(CsvField::GyrX) + k] = col(out_.gyr_radps, k, sizeof(double));
+      if (plan_->has_mag) c.field[idx(CsvField::MagX) + k] = col(out_.mag_uT, k, sizeof(double));
+      if (plan_->has_truth_pos)
+        c.field[idx(CsvField::TruePosX) + k] = col(out_.truth_pos_m, k, sizeof(double));
+    }
+    if (plan_->has_truth_q)
+      for (std::size_t k = 0; k < 4; ++k)
+        c.field[idx(CsvField::TrueQw) + k] = col(out_.truth_q, k, sizeof(double));
+    if (!out_.temperature_c.empty())
+      c.field[idx(CsvField::Temperature)] = col(out_.temperature_c, 0, sizeof(double));
+    if (!out_.sequence.empty())
+      c.field[idx(CsvField::Sequence)] = col(out_.sequence, 0, sizeof(std::uint32_t));
+    if (!out_.device_time_us.empty())
+      c.field[idx(CsvField::DeviceTime)] = col(out_.device_time_us, 0, sizeof(std::uint64_t));
+    if (!out_.movement.empty())
+      c.field[idx(CsvField::Movement)] = col(out_.movement, 0, sizeof(std::uint8_t));
+    for (auto& e : out_.extra) c.extra.push_back(col(e.second, 0, sizeof(double)));
+    return c;
+  }
+
+  void finish(std::size_t rows) override {
+    for (auto& [b, stride] : buffers_) {
+      const std::size_t width = b->width();
+      void* p = b->release();
+      // Shrinking in place (a large block is its own mapping: mremap, no copy).
+      void* q =
+          std::realloc(p, std::max<std::size_t>(rows, 1) * stride);  // NOLINT(cppcoreguidelines-no-malloc)
+      *b = CsvColumnBuffer(q != nullptr ? q : p, rows, width);
+    }
+    out_.rows = rows;
+  }
+
+ private:
+  CsvColumns& out_;
+  const Plan* plan_ = nullptr;
+  std::vector<std::pair<CsvColumnBuffer*, std::size_t>> buffers_;  // with their bytes per row
+};
+
+const Dialect& dialect_for(std::string_view text, const std::string& file, const CsvReadOptions& options) {
+  if (options.rate_hz && !(std::isfinite(*options.rate_hz) && *options.rate_hz > 0.0))
+    throw InputError({file, 0, 0, "rate_hz", fmt::format("{}", *options.rate_hz)},
+                     "sample rate must be a positive number");
+  return options.dialect.empty() ? detect_dialect(text) : dialect_named(options.dialect);
+}
+
+Recording parse_text(std::string_view text, const std::string& file, const CsvReadOptions& options) {
+  const Dialect& dialect = dialect_for(text, file, options);
+  if (dialect.kind == DialectKind::Lines)
+    return read_text_lines(text, file, TextLineParser(text_format(dialect)), options.rate_hz);
+  Recording rec;
+  rec.source = file;
+  RecordingStore store(rec);
+  parse_table(text, file, options, dialect, rec.meta, store);
   return rec;
+}
+
+CsvColumns parse_text_columns(std::string_view text, const std::string& file, const CsvReadOptions& options) {
+  const Dialect& dialect = dialect_for(text, file, options);
+  if (dialect.kind == DialectKind::Lines)
+    throw std::invalid_argument(file + ": a file of text lines (dialect " + std::string(dialect.name) +
+                                "), not a table: read it with read_csv");
+  CsvColumns out;
+  out.source = file;
+  ColumnStore store(out);
+  parse_table(text, file, options, dialect, out.meta, store);
+  return out;
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -1098,6 +1305,16 @@ Recording read_csv(const std::string& path, const CsvReadOptions& options) {
 
 Recording read_csv_text(std::string_view text, std::string_view name, const CsvReadOptions& options) {
   return parse_text(text, std::string(name), options);
+}
+
+CsvColumns read_csv_columns(const std::string& path, const CsvReadOptions& options) {
+  const MappedFile file(path);
+  return parse_text_columns(file.text(), path, options);
+}
+
+CsvColumns read_csv_text_columns(std::string_view text, std::string_view name,
+                                 const CsvReadOptions& options) {
+  return parse_text_columns(text, std::string(name), options);
 }
 
 const Dialect& csv_dialect_of(const std::string& path, const CsvReadOptions& options) {

@@ -7,11 +7,13 @@
 #include <chrono>
 #include <cstdint>
 #include <cstdio>
+#include <cstdlib>
 #include <memory>
 #include <optional>
 #include <span>
 #include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 #include "imulab/io/dialects.hpp"
@@ -72,6 +74,68 @@ Recording read_csv(const std::string& path, const CsvReadOptions& options = {});
 Recording read_csv_text(std::string_view text, std::string_view name, const CsvReadOptions& options = {});
 // The dialect read_csv reads the file as: the one named in the options, else the one detected.
 const Dialect& csv_dialect_of(const std::string& path, const CsvReadOptions& options = {});
+
+// One column of CsvColumns: `rows` rows of `width` values each, row-major, in memory from malloc that
+// release() hands over (its new owner frees it with std::free). Empty when the file has no such column.
+class CsvColumnBuffer {
+ public:
+  CsvColumnBuffer() = default;
+  CsvColumnBuffer(void* data, std::size_t rows, std::size_t width)
+      : data_(data), rows_(rows), width_(width) {}
+  ~CsvColumnBuffer() { std::free(data_); }  // NOLINT(cppcoreguidelines-no-malloc)
+  CsvColumnBuffer(CsvColumnBuffer&& o) noexcept : data_(o.data_), rows_(o.rows_), width_(o.width_) {
+    o.data_ = nullptr;
+  }
+  CsvColumnBuffer& operator=(CsvColumnBuffer&& o) noexcept {
+    std::swap(data_, o.data_);
+    rows_ = o.rows_;
+    width_ = o.width_;
+    return *this;
+  }
+  CsvColumnBuffer(const CsvColumnBuffer&) = delete;
+  CsvColumnBuffer& operator=(const CsvColumnBuffer&) = delete;
+
+  bool empty() const { return data_ == nullptr; }
+  std::size_t rows() const { return rows_; }
+  std::size_t width() const { return width_; }
+  template <typename T>
+  const T* as() const {
+    return static_cast<const T*>(data_);
+  }
+  void* release() { return std::exchange(data_, nullptr); }
+
+ private:
+  void* data_ = nullptr;
+  std::size_t rows_ = 0, width_ = 0;
+};
+
+// A table CSV's rows as columns, one array per quantity, for callers that want arrays rather than
+// samples (the Python module's read). The same parser as read_csv writes them straight in, with no
+// samples in between; the numbers are read_csv's bit for bit (CsvLog tests).
+struct CsvColumns {
+  std::string source;  // the path, for messages
+  Metadata meta;       // as read_csv's Recording::meta, counters included
+  std::size_t rows = 0;
+  CsvColumnBuffer time_s;          // double, s (from the rate when the file has no time column)
+  CsvColumnBuffer acc_mps2;        // double ×3, m/s², sensor frame
+  CsvColumnBuffer gyr_radps;       // double ×3, rad/s, sensor frame
+  CsvColumnBuffer temperature_c;   // double, °C
+  CsvColumnBuffer sequence;        // std::uint32_t
+  CsvColumnBuffer device_time_us;  // std::uint64_t, µs
+  CsvColumnBuffer mag_uT;          // double ×3, µT; NaN in every axis: no reading on that row
+  CsvColumnBuffer truth_q;         // double ×4, [w x y z] earth from sensor (ENU); NaN where it dropped out
+  CsvColumnBuffer truth_pos_m;     // double ×3, m; NaN where it dropped out
+  CsvColumnBuffer movement;        // std::uint8_t, 0 or 1
+  std::vector<std::pair<std::string, CsvColumnBuffer>> extra;  // double; name as in the header
+};
+
+// Reads a whole CSV file into columns, as read_csv would into a Recording (the same errors, the same
+// metadata). A file in a line dialect (DialectKind::Lines) is not a table: std::invalid_argument;
+// read it with read_csv.
+CsvColumns read_csv_columns(const std::string& path, const CsvReadOptions& options = {});
+// Same on text already in memory; `name` stands for the file in messages.
+CsvColumns read_csv_text_columns(std::string_view text, std::string_view name,
+                                 const CsvReadOptions& options = {});
 
 // Writes a whole recording as an imulab raw log, numbers in shortest round-trip form: a
 // CsvRecordingWriter given the recording as its one chunk.

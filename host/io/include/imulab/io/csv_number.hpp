@@ -140,8 +140,11 @@ inline const char* read_digits(const char* p, const char* end, std::uint64_t& m,
   return p;
 }
 
-// Parses a number at [p, end) like std::from_chars(p, end, value) (chars_format::general).
-inline std::from_chars_result parse_double(const char* p, const char* end, double& value) {
+// Parses a number at [p, end) like std::from_chars(p, end, value) (chars_format::general). Always
+// inlined: out of line it was a call per number, and in the Python module (position-independent code,
+// default visibility) one through the PLT.
+[[gnu::always_inline]] inline std::from_chars_result parse_double(const char* p, const char* end,
+                                                                  double& value) {
   const char* const start = p;
   bool negative = false;
   if (p < end && *p == '-') {
