@@ -78,6 +78,54 @@ def test_write_then_read_gives_the_recording_back(tmp_path, suffix):
     assert back["rate_hz"] == data["rate_hz"]
 
 
+def test_read_a_csv_is_pythons_own_floats_of_its_fields(tmp_path):
+    # The arrays the reader writes straight from the text, against Python's float() of each field
+    # (correctly rounded, as the reader is): odd widths, exponents, -0, 17 digits, CRLF, a comment and a
+    # blank line between rows, magnetometer fields empty on some rows (NaN), the reference and movement.
+    header = ("time_s,seq,device_time_us,acc_x_mps2,acc_y_mps2,acc_z_mps2,gyr_x_radps,gyr_y_radps,gyr_z_radps,"
+              "temp_c,mag_x_uT,mag_y_uT,mag_z_uT,true_qw,true_qx,true_qy,true_qz,movement,note")
+    rows = []
+    rng = np.random.default_rng(5)
+    for i in range(3000):
+        v = [f"{i / 1000:.3f}", str(i), str(10**12 + 997 * i)]
+        v += [repr(float(x)) for x in rng.normal(0, 3, 3)]
+        v += ["-0", f"{rng.normal():.5e}", f"{rng.normal() * 1e-7!r}"]
+        v += [f"{20 + i / 3000:.2f}"]
+        v += ["", "", ""] if i % 3 else [repr(float(x)) for x in rng.normal(0, 40, 3)]
+        v += [repr(float(x)) for x in rng.normal(0, 1, 4)] + [str(i % 2), f"{rng.integers(-99, 99)}E-2"]
+        rows.append(",".join(v))
+    text = "# sample_rate_hz: 1000\n" + header + "\n" + "\n".join(
+        r + ("\r" if i % 5 == 0 else "") + ("\n# a comment\n" if i == 1500 else "") for i, r in enumerate(rows)) + "\n\n"
+    path = tmp_path / "varied.csv"
+    path.write_bytes(text.encode())
+    data = imulab.read(path)
+    fields = [r.split(",") for r in rows]
+
+    def floats(cols):
+        return np.array([[float(f[c]) if f[c] else np.nan for c in cols] for f in fields])
+
+    np.testing.assert_array_equal(data["t"], floats([0])[:, 0])
+    np.testing.assert_array_equal(data["acc"], floats([3, 4, 5]))
+    np.testing.assert_array_equal(data["gyr"], floats([6, 7, 8]))
+    assert np.signbit(data["gyr"][:, 0]).all()  # -0 stays -0
+    np.testing.assert_array_equal(data["temp_c"], floats([9])[:, 0])
+    np.testing.assert_array_equal(data["mag"], floats([10, 11, 12]))  # NaN where the row has none
+    assert np.isnan(data["mag"][1]).all() and np.isfinite(data["mag"][0]).all()
+    np.testing.assert_array_equal(data["truth_q"], floats([13, 14, 15, 16]))
+    np.testing.assert_array_equal(data["extra"]["note"], floats([18])[:, 0])
+    assert data["seq"].dtype == np.uint32 and (data["seq"] == np.arange(3000)).all()
+    assert data["device_time_us"].dtype == np.uint64
+    assert (data["device_time_us"] == 10**12 + 997 * np.arange(3000, dtype=np.uint64)).all()
+    assert data["movement"].dtype == bool and (data["movement"] == (np.arange(3000) % 2 == 1)).all()
+    assert data["rate_hz"] == 1000.0
+    # The arrays own their memory: C-contiguous, writable, alive after the dict is gone.
+    acc = data["acc"]
+    del data
+    assert acc.flags["C_CONTIGUOUS"] and acc.flags["WRITEABLE"]
+    acc[0, 0] = 1.5
+    assert acc[0, 0] == 1.5 and acc[1, 0] == float(fields[1][3])
+
+
 def test_write_needs_the_sensors():
     with pytest.raises(ValueError, match="no 'acc'"):
         imulab.write("/tmp/never.csv", {"t": np.zeros(2), "gyr": np.zeros((2, 3))})
