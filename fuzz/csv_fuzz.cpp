@@ -5,9 +5,11 @@
 // rates (temperatures too where the file has them), one value per sample in every column and counters
 // that match its rows; a refused one is an InputError naming the file and a line of it; a file
 // detected as a line dialect has a sample; the chunk reader gives the rows and errors of the whole-file
-// reader, also when rows come in a later chunk.
+// reader, also when rows come in a later chunk; and a table read into columns (read_csv_text_columns,
+// Python's read) gives its rows bit for bit, or its error to the letter.
 #include <unistd.h>
 
+#include <bit>
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
@@ -130,6 +132,61 @@ void check_chunks(std::string_view text, const CsvReadOptions& options) {
   }
 }
 
+bool same_bits(double a, double b) {
+  return std::bit_cast<std::uint64_t>(a) == std::bit_cast<std::uint64_t>(b);
+}
+
+// The columns reader on the same text as the samples reader: the same rows, values and metadata bit for
+// bit, or the same error.
+void check_columns(std::string_view text, std::string_view name, const CsvReadOptions& options,
+                   const std::optional<Recording>& rec, const std::string& error) {
+  std::optional<CsvColumns> cols;
+  std::string cols_error;
+  try {
+    cols = read_csv_text_columns(text, name, options);
+  } catch (const InputError& e) {
+    cols_error = e.what();
+  }
+  check(cols.has_value() == rec.has_value(), "the columns reader accepts what the samples reader accepts");
+  if (!rec) {
+    check(cols_error == error, "the columns reader's error is the samples reader's");
+    return;
+  }
+  const std::size_t n = rec->size();
+  check(cols->rows == n && cols->meta.entries() == rec->meta.entries(),
+        "the columns reader gives the samples reader's rows and metadata");
+  check(cols->temperature_c.empty() != rec->has_temperature && cols->sequence.empty() != rec->has_sequence &&
+            cols->device_time_us.empty() != rec->has_device_time && cols->mag_uT.empty() != rec->has_mag &&
+            cols->truth_q.empty() == rec->truth_q_earth_sensor.empty() &&
+            cols->truth_pos_m.empty() == rec->truth_pos_m.empty() &&
+            cols->movement.empty() == rec->movement.empty() && cols->extra.size() == rec->extra.size(),
+        "the columns reader gives the samples reader's columns");
+  for (std::size_t i = 0; i < n; ++i) {
+    const ImuSampled& s = rec->samples[i];
+    bool ok = same_bits(cols->time_s.as<double>()[i], s.time_s);
+    for (std::size_t k = 0; k < 3; ++k) {
+      const auto e = static_cast<Eigen::Index>(k);
+      ok = ok && same_bits(cols->acc_mps2.as<double>()[3 * i + k], s.acc_sensor_mps2[e]) &&
+           same_bits(cols->gyr_radps.as<double>()[3 * i + k], s.gyr_sensor_radps[e]);
+      ok = ok && (!rec->has_mag || same_bits(cols->mag_uT.as<double>()[3 * i + k], s.mag_sensor_uT[e]));
+      ok = ok && (rec->truth_pos_m.empty() ||
+                  same_bits(cols->truth_pos_m.as<double>()[3 * i + k], rec->truth_pos_m[i][e]));
+    }
+    ok = ok && (!rec->has_temperature || same_bits(cols->temperature_c.as<double>()[i], s.temperature_c));
+    ok = ok && (!rec->has_sequence || cols->sequence.as<std::uint32_t>()[i] == s.sequence);
+    ok = ok && (!rec->has_device_time || cols->device_time_us.as<std::uint64_t>()[i] == s.device_time_us);
+    if (!rec->truth_q_earth_sensor.empty()) {
+      const Quatd& q = rec->truth_q_earth_sensor[i];
+      const double* c = cols->truth_q.as<double>() + 4 * i;
+      ok = ok && same_bits(c[0], q.w) && same_bits(c[1], q.x) && same_bits(c[2], q.y) && same_bits(c[3], q.z);
+    }
+    ok = ok && (rec->movement.empty() || cols->movement.as<std::uint8_t>()[i] == rec->movement[i]);
+    for (std::size_t e = 0; e < rec->extra.size(); ++e)
+      ok = ok && same_bits(cols->extra[e].second.as<double>()[i], rec->extra[e].values[i]);
+    check(ok, "the columns reader gives the samples reader's values, bit for bit");
+  }
+}
+
 }  // namespace
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
@@ -145,11 +202,15 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   options.threads = mode == 14 ? 3 : 1;
   constexpr std::string_view kName = "fuzz.csv";
   std::optional<Recording> rec;
+  std::string error;
   try {
     rec = read_csv_text(text, kName, options);
   } catch (const InputError& e) {
     check_located(e, kName, text);
+    error = e.what();
   }
+  const Dialect& read_as = options.dialect.empty() ? detect_dialect(text) : dialect_named(options.dialect);
+  if (read_as.kind == DialectKind::Csv) check_columns(text, kName, options, rec, error);
   if (rec || (options.dialect.empty() && options.rate_hz)) {
     const Dialect& dialect = options.dialect.empty() ? detect_dialect(text) : dialect_named(options.dialect);
     if (rec) check_recording(*rec, text, dialect);
