@@ -1,7 +1,9 @@
 // Speed of the raw-log CSV reader. Without arguments: Google Benchmark on a 60 s, 1 kHz log (in memory
 // and from a file in /tmp). Modes for scripts/bench-csv-vs-pandas:
 //   csv_read_bench --generate FILE [--seconds S] [--rate HZ]   writes a raw log (fixed seed)
-//   csv_read_bench --read FILE [--repeat N] [--threads N]      times read_csv, prints MB/s
+//   csv_read_bench --read FILE [--repeat N] [--threads N] [--into samples|columns]
+//                                                              times read_csv (samples, the default) or
+//                                                              read_csv_columns (Python's read), MB/s
 #include <benchmark/benchmark.h>
 
 #include <algorithm>
@@ -138,12 +140,12 @@ int usage() {
   std::fprintf(stderr,
                "usage: csv_read_bench [benchmark options]\n"
                "       csv_read_bench --generate FILE [--seconds S] [--rate HZ]\n"
-               "       csv_read_bench --read FILE [--repeat N] [--threads N]\n");
+               "       csv_read_bench --read FILE [--repeat N] [--threads N] [--into samples|columns]\n");
   return 2;
 }
 
-// Times read_csv on a file: median of `repeat` runs, as MB/s (10^6 bytes) and rows.
-int read_mode(const std::string& path, int repeat, unsigned threads) {
+// Times read_csv (or read_csv_columns) on a file: median of `repeat` runs, as MB/s (10^6 bytes) and rows.
+int read_mode(const std::string& path, int repeat, unsigned threads, bool columns) {
   struct stat st {};
   if (::stat(path.c_str(), &st) != 0) {
     std::perror(path.c_str());
@@ -155,16 +157,19 @@ int read_mode(const std::string& path, int repeat, unsigned threads) {
   std::size_t rows = 0;
   for (int k = 0; k < repeat; ++k) {
     const auto t0 = std::chrono::steady_clock::now();
-    const auto r = imulab::host::read_csv(path, opt);
+    if (columns) {
+      rows = imulab::host::read_csv_columns(path, opt).rows;
+    } else {
+      rows = imulab::host::read_csv(path, opt).size();
+    }
     const auto t1 = std::chrono::steady_clock::now();
-    rows = r.size();
     seconds.push_back(std::chrono::duration<double>(t1 - t0).count());
   }
   std::sort(seconds.begin(), seconds.end());
   const double median = seconds[seconds.size() / 2];
   const double mb = static_cast<double>(st.st_size) / 1e6;
-  std::printf("imulab read_csv: %zu rows, %.1f MB, median %.3f s of %d -> %.1f MB/s\n", rows, mb, median,
-              repeat, mb / median);
+  std::printf("imulab %s: %zu rows, %.1f MB, median %.3f s of %d -> %.1f MB/s\n",
+              columns ? "read_csv_columns" : "read_csv", rows, mb, median, repeat, mb / median);
   return 0;
 }
 
@@ -177,6 +182,7 @@ int main(int argc, char** argv) {
     double seconds = 3600.0, rate = 1000.0;
     int repeat = 3;
     unsigned threads = 0;
+    bool columns = false;
     for (int i = 3; i + 1 < argc; i += 2) {
       const std::string_view opt = argv[i];
       if (opt == "--seconds")
@@ -187,11 +193,14 @@ int main(int argc, char** argv) {
         repeat = std::max(1, std::atoi(argv[i + 1]));
       else if (opt == "--threads")
         threads = static_cast<unsigned>(std::atoi(argv[i + 1]));
+      else if (opt == "--into" &&
+               (std::string_view(argv[i + 1]) == "samples" || std::string_view(argv[i + 1]) == "columns"))
+        columns = std::string_view(argv[i + 1]) == "columns";
       else
         return usage();
     }
     try {
-      if (mode == "--read") return read_mode(path, repeat, threads);
+      if (mode == "--read") return read_mode(path, repeat, threads, columns);
       imulab::host::write_csv(path, generate(seconds, rate));
       std::printf("wrote %s: %.0f s at %.0f Hz\n", path.c_str(), seconds, rate);
       return 0;
