@@ -1,10 +1,15 @@
 // The firmware's serial port in the host tests: what the firmware sent, with a transmit buffer of
-// `capacity` bytes that the test drains (as the UART would) by setting `pending` back.
+// `capacity` bytes that the test drains (as the UART would) by setting `pending` back; and the host's
+// side of a board under test (HostLink): that port's bytes decoded by core's protocol::Decoder, and
+// commands framed by core's encoder.
 #pragma once
 
 #include <cstddef>
 #include <cstdint>
+#include <span>
 #include <vector>
+
+#include "imulab/core/protocol.hpp"
 
 namespace imulab::fw::test {
 
@@ -17,6 +22,40 @@ struct BufferPort {
   std::size_t capacity = 1U << 20U;
   std::size_t pending = 0;
   std::vector<std::uint8_t> bytes;
+};
+
+// A board under test derives from it, so that its port exists before its firmware takes it.
+struct HostLink {
+  // What the firmware sent since the last drain, decoded.
+  void drain() {
+    decoder.feed(std::span<const std::uint8_t>(port.bytes.data() + fed, port.bytes.size() - fed),
+                 [&](const protocol::Message& m) { got.push_back(m); });
+    fed = port.bytes.size();
+  }
+  std::vector<protocol::Message> of(protocol::MsgType t) const {
+    std::vector<protocol::Message> r;
+    for (const auto& m : got)
+      if (m.header.type == t) r.push_back(m);
+    return r;
+  }
+  // A command frame into the firmware as the host sends it, then what came back.
+  template <typename Firmware>
+  void send(Firmware& fw, const protocol::Command& c, std::uint32_t now_us) {
+    protocol::Message m;
+    m.header.type = protocol::MsgType::Command;
+    m.header.sequence = command_seq++;
+    m.command = c;
+    protocol::FrameBuffer f{};
+    const std::size_t n = protocol::encode(m, f);
+    for (std::size_t i = 0; i < n; ++i) fw.on_byte(f[i], now_us);
+    drain();
+  }
+
+  BufferPort port;
+  protocol::Decoder decoder;
+  std::vector<protocol::Message> got;
+  std::size_t fed = 0;
+  std::uint16_t command_seq = 0;
 };
 
 }  // namespace imulab::fw::test

@@ -23,7 +23,7 @@ using test::FakeMpu6050;
 
 // A board: the fake chip, the port, the firmware, and the host's decoder of what it sent.
 template <typename Est = NoEstimator>
-struct BoardT {
+struct BoardT : test::HostLink {
   explicit BoardT(std::uint8_t who_am_i = 0x68) : chip(who_am_i), fw(chip, port, est, "test-board") {}
 
   void begin(const Mpu6050Config& c = default_config(), bool stream = true) { fw.begin(c, now_us, stream); }
@@ -37,37 +37,12 @@ struct BoardT {
     drain();
   }
   // Sends a command frame as the host does (core's encoder).
-  void command(const protocol::Command& c) {
-    protocol::Message m;
-    m.header.type = protocol::MsgType::Command;
-    m.header.sequence = command_seq++;
-    m.command = c;
-    protocol::FrameBuffer f{};
-    const std::size_t n = protocol::encode(m, f);
-    for (std::size_t i = 0; i < n; ++i) fw.on_byte(f[i], now_us);
-    drain();
-  }
-  void drain() {
-    decoder.feed(std::span<const std::uint8_t>(port.bytes.data() + fed, port.bytes.size() - fed),
-                 [&](const protocol::Message& m) { got.push_back(m); });
-    fed = port.bytes.size();
-  }
-  std::vector<protocol::Message> of(protocol::MsgType t) const {
-    std::vector<protocol::Message> r;
-    for (const auto& m : got)
-      if (m.header.type == t) r.push_back(m);
-    return r;
-  }
+  void command(const protocol::Command& c) { send(fw, c, now_us); }
 
   FakeMpu6050 chip;
-  BufferPort port;
   Est est;
   Firmware<FakeMpu6050, BufferPort, Est> fw;
-  protocol::Decoder decoder;
-  std::vector<protocol::Message> got;
-  std::size_t fed = 0;
   std::uint32_t now_us = 1000;
-  std::uint16_t command_seq = 0;
 };
 using Board = BoardT<>;
 

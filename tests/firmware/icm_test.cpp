@@ -27,7 +27,7 @@ using test::FakeBus;
 using test::FakeIcm20948;
 using test::FakeMpu6050;
 
-struct IcmBoard {
+struct IcmBoard : test::HostLink {
   IcmBoard() : fw(bus, port, est, "icm-board") {}
   void begin(const Mpu6050Config& c = default_config(), bool stream = true) {
     bus.advance(now_us);
@@ -43,37 +43,12 @@ struct IcmBoard {
     }
     drain();
   }
-  void command(const protocol::Command& c) {
-    protocol::Message m;
-    m.header.type = protocol::MsgType::Command;
-    m.header.sequence = command_seq++;
-    m.command = c;
-    protocol::FrameBuffer f{};
-    const std::size_t n = protocol::encode(m, f);
-    for (std::size_t i = 0; i < n; ++i) fw.on_byte(f[i], now_us);
-    drain();
-  }
-  void drain() {
-    decoder.feed(std::span<const std::uint8_t>(port.bytes.data() + fed, port.bytes.size() - fed),
-                 [&](const protocol::Message& m) { got.push_back(m); });
-    fed = port.bytes.size();
-  }
-  std::vector<protocol::Message> of(protocol::MsgType t) const {
-    std::vector<protocol::Message> r;
-    for (const auto& m : got)
-      if (m.header.type == t) r.push_back(m);
-    return r;
-  }
+  void command(const protocol::Command& c) { send(fw, c, now_us); }
 
   FakeBus bus;
-  BufferPort port;
   NoEstimator est;
   Firmware<FakeBus, BufferPort> fw;
-  protocol::Decoder decoder;
-  std::vector<protocol::Message> got;
-  std::size_t fed = 0;
   std::uint32_t now_us = 1000;
-  std::uint16_t command_seq = 0;
 };
 
 Mpu6050Config config(std::uint8_t afs, std::uint8_t fs, std::uint8_t dlpf, std::uint16_t rate) {

@@ -28,7 +28,7 @@ using test::FakeMagChip;
 using test::FakeMpu6050;
 using test::FakeQmc5883l;
 
-struct MagBoard {
+struct MagBoard : test::HostLink {
   explicit MagBoard(std::uint8_t who_am_i = 0x68) : mpu(who_am_i), fw(bus, port, est, "mag-board") {
     bus.mpu = &mpu;
   }
@@ -47,15 +47,7 @@ struct MagBoard {
       bus.advance(now_us);
       fw.poll(now_us);
     }
-    decoder.feed(std::span<const std::uint8_t>(port.bytes.data() + fed, port.bytes.size() - fed),
-                 [&](const protocol::Message& m) { got.push_back(m); });
-    fed = port.bytes.size();
-  }
-  std::vector<protocol::Message> of(protocol::MsgType t) const {
-    std::vector<protocol::Message> r;
-    for (const auto& m : got)
-      if (m.header.type == t) r.push_back(m);
-    return r;
+    drain();
   }
   // Each magnetometer reading with the raw sample the host attaches it to: the frame right after it.
   std::vector<std::pair<protocol::Magnetometer, protocol::Message>> readings() const {
@@ -67,12 +59,8 @@ struct MagBoard {
 
   FakeMpu6050 mpu;
   FakeBus bus;
-  BufferPort port;
   NoEstimator est;
   Firmware<FakeBus, BufferPort> fw;
-  protocol::Decoder decoder;
-  std::vector<protocol::Message> got;
-  std::size_t fed = 0;
   std::uint32_t now_us = 1000;
 };
 

@@ -277,7 +277,7 @@ async function pageTests(browser) {
     // (400 µg/√Hz at 200 Hz) to ~0.2 mg, so a right fit leaves well under 1 mg (the raw chip: tens of mg).
     const calSt = await (await fetch(srv.base + '/api/calibration')).json();
     check(calSt.accelerometer && calSt.accelerometer !== null, 'GET /api/calibration returns the applied calibration file');
-    const rep = calSt.report ?? {};
+    const rep = calSt.report?.accelerometer ?? {};  // the file's report by section, as `calibrate accel` writes it
     check(rep.residual_rms_mps2 < 9.80665e-3 && rep.raw_residual_rms_mps2 > rep.residual_rms_mps2,
       `fit residual ${(rep.residual_rms_mps2 / 9.80665 * 1000).toFixed(2)} mg rms (< 1 mg; raw ${(rep.raw_residual_rms_mps2 / 9.80665 * 1000).toFixed(1)} mg)`);
     await page.fill('#cal-name', 'browser-test');
