@@ -7,6 +7,7 @@
 
 #include <cstdlib>
 #include <filesystem>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -63,6 +64,9 @@ const Data& data() {
       out.samples.insert(out.samples.end(), r.samples.begin(), r.samples.end());
       out.dt.insert(out.dt.end(), dt.begin(), dt.end());
     }
+    // 6-D, as every verb without --mag gives the estimators (Stages::set_magnetometer): BROAD's trials
+    // carry magnetometer readings, which would make eskf's a 9-D figure.
+    for (auto& s : out.samples) s.mag_sensor_uT.setConstant(std::numeric_limits<double>::quiet_NaN());
     return out;
   }();
   return d;
