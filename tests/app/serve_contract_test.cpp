@@ -118,8 +118,8 @@ TEST_F(ServeContract, StatusAndFramesOnTheSimulatedBoard) {
   // What the simulated board says of itself, in its order: the chip and its configured ranges.
   const json meta = get("/api/source/metadata");
   EXPECT_EQ(meta["kind"], "sim");
-  const auto has = [&](const std::string& k, const std::string& v) {
-    for (const auto& e : meta["entries"])
+  const auto has = [&](const std::string& k, const std::string& v, const json& in = json()) {
+    for (const auto& e : (in.is_null() ? meta : in)["entries"])
       if (e.at(0) == k) return e.at(1) == v;
     return false;
   };
@@ -127,6 +127,12 @@ TEST_F(ServeContract, StatusAndFramesOnTheSimulatedBoard) {
   EXPECT_TRUE(has("accel_range_g", "2")) << meta.dump();
   EXPECT_TRUE(has("gyro_range_dps", "250")) << meta.dump();
   EXPECT_TRUE(st["replay"].is_null());
+  // A scenario that states the ranges its motion needs gets them, as `imulab simulate` gives them.
+  post("/api/source", {{"kind", "sim"}, {"scenario", "foot-walk"}});
+  const json foot = get("/api/source/metadata");
+  EXPECT_TRUE(has("accel_range_g", "16", foot)) << foot.dump();
+  EXPECT_TRUE(has("gyro_range_dps", "2000", foot)) << foot.dump();
+  post("/api/source", {{"kind", "sim"}, {"rate_hz", 200}});
 
   const json f = frame();
   ASSERT_FALSE(f.is_null()) << "no stream frame with samples within 10 s";

@@ -102,10 +102,17 @@ sim::Scenario options_scenario(const SimulatedSource::Options& options) {
   if (options.duration_s > 0.0) so.duration_s = options.duration_s;
   return sim::builtin_scenario(options.scenario, so);
 }
+// The options with the ranges the named scenario's motion needs (foot-walk: ±16 g, ±2000 °/s), as
+// `imulab simulate` takes them: without, a foot's heel strikes clip at the default ±2 g.
+SimulatedSource::Options with_scenario_ranges(SimulatedSource::Options options) {
+  sim::apply_ranges(options_scenario(options), options.config);
+  return options;
+}
 }  // namespace
 
 SimulatedSource::SimulatedSource(const Options& options)
-    : SimulatedSource(options_scenario(options), sim::named_model(options.model), options) {}
+    : SimulatedSource(options_scenario(options), sim::named_model(options.model),
+                      with_scenario_ranges(options)) {}
 
 SimulatedSource::SimulatedSource(const sim::Scenario& scenario, const sim::SensorModel& model,
                                  const Options& options)
