@@ -36,7 +36,9 @@ TrialErrors broad_errors(std::span<const Quatd> q_est, std::span<const Quatd> q_
 // The estimator over every sample of `rec` with sample_steps()' dt (io/stream_clock.hpp), in
 // AnyEstimator::run's devirtualised loop; returns the orientation after each sample. The estimator
 // keeps its final state and diagnostics. The verbs run the pipeline (imulab/pipeline/stages.hpp);
-// this is its plain reference, which the tests compare it with.
+// this is its plain reference, which the tests compare it with. The samples go in as they are: a
+// recording with magnetometer readings runs 9-D here (the stages give them only with
+// set_magnetometer).
 std::vector<Quatd> run_estimator(AnyEstimator& estimator, const Recording& rec);
 
 // How far a reference quaternion's norm may be from 1 (float32 storage rounds it by ~1e-7).
