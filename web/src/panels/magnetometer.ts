@@ -136,11 +136,14 @@ export function magnetometerPanel(page: Page): Panel {
     last = p;
     if (p.active) sphere.set(p);
     const aim = (p.coverage_percent ?? 0) >= COVERAGE_AIM_PERCENT;
-    setText($('mag-state'), p.active
-      ? `${p.readings ?? 0} readings${p.full ? ' (full)' : ''} · coverage ${pct(p.coverage_percent)} % (gaps ${pct(p.gaps_percent)} %)` +
-        ` · variance ${pct(p.variance_percent)} % · wobble ${pct(p.wobble_percent)} % · fit error ${pct(p.fit_error_percent)} %` +
-        ` · field ${pct(p.field_uT)} µT · ${p.fit_ok ? (aim ? 'ready to fit' : `the fit holds; turn on to ${COVERAGE_AIM_PERCENT} %`) : p.message ?? ''}`
-      : '');
+    // Until a fit holds the figures are about the readings' mean, not a calibration: only the
+    // coverage and the reason are shown then.
+    const head = `${p.readings ?? 0} readings${p.full ? ' (full)' : ''} · coverage ${pct(p.coverage_percent)} % (gaps ${pct(p.gaps_percent)} %)`;
+    setText($('mag-state'), !p.active ? ''
+      : p.fit_ok
+        ? `${head} · variance ${pct(p.variance_percent)} % · wobble ${pct(p.wobble_percent)} % · fit error ${pct(p.fit_error_percent)} %` +
+          ` · field ${pct(p.field_uT)} µT · ${aim ? 'ready to fit' : `the fit holds; turn on to ${COVERAGE_AIM_PERCENT} %`}`
+        : `${head} about the readings' mean · ${p.message ?? ''}`);
     const fit = $<HTMLButtonElement>('mag-fit');
     fit.disabled = !(p.active && p.fit_ok);
     fit.title = fit.disabled ? (p.active ? (p.message ?? '') : 'start the calibration first') : '';
