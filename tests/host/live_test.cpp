@@ -22,13 +22,10 @@
 namespace imulab::host {
 namespace {
 
-TEST(SerialSource, ReadsTheSimulatedBoardOverAPtyInRealTime) {
-  sim::PtyBoardOptions o;
-  sim::ScenarioOptions so;
-  so.duration_s = 10.0;
-  o.scenario = sim::builtin_scenario("static-tilt", so);
-  o.model = sim::named_model("ideal");
-  o.config.rate_hz = 500.0;
+// The simulated board on its pty, a SerialSource reading it until `n` samples came (5 s at most), and
+// `check(source, samples, wall-clock s)` while the source is open; returns the board's figures.
+template <typename Check>
+sim::PtyBoardStats read_board(const sim::PtyBoardOptions& o, std::size_t n, Check&& check) {
   sim::PtyBoard board(o);
   std::atomic<bool> stop{false};
   std::thread t([&] { board.run(stop); });
@@ -36,27 +33,40 @@ TEST(SerialSource, ReadsTheSimulatedBoardOverAPtyInRealTime) {
     LiveOptions lo;
     lo.port = board.path();
     SerialSource src(lo);
-    EXPECT_EQ(src.kind(), "serial");
     std::vector<SourceSample> got;
     const auto t0 = std::chrono::steady_clock::now();
-    while (got.size() < 500 && std::chrono::steady_clock::now() - t0 < std::chrono::seconds(5))
+    while (got.size() < n && std::chrono::steady_clock::now() - t0 < std::chrono::seconds(5))
       src.read(got, std::chrono::milliseconds(100));
-    const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    ASSERT_GE(got.size(), 500U);
-    EXPECT_GT(wall, 0.9);  // paced in real time: 500 samples at 500 Hz take a second
-    for (std::size_t i = 0; i < got.size(); ++i) {
-      ASSERT_EQ(got[i].imu.sequence, i);
-      ASSERT_NEAR(got[i].imu.time_s, double(i) / 500.0, 1e-6);
-      // Lying flat, face up, ideal model: +1 g on z, to the LSB of ±2 g.
-      ASSERT_NEAR(got[i].imu.acc_sensor_mps2.z(), earth::kStandardGravity_mps2, 9.80665 / 16384.0);
-    }
-    EXPECT_EQ(src.nominal_rate_hz().value_or(0.0), 500.0);
-    EXPECT_EQ(src.counters().crc_errors, 0U);
-    EXPECT_EQ(src.metadata().get("device_board").value_or(""), "imulab-sim");
+    check(src, got, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
   }
   stop = true;
   t.join();
-  EXPECT_GE(board.stats().commands, 2U);  // get info, start (the stop may arrive after the board stopped)
+  return board.stats();
+}
+
+TEST(SerialSource, ReadsTheSimulatedBoardOverAPtyInRealTime) {
+  sim::PtyBoardOptions o;
+  sim::ScenarioOptions so;
+  so.duration_s = 10.0;
+  o.scenario = sim::builtin_scenario("static-tilt", so);
+  o.model = sim::named_model("ideal");
+  o.config.rate_hz = 500.0;
+  const auto stats =
+      read_board(o, 500, [](SerialSource& src, const std::vector<SourceSample>& got, double wall) {
+        EXPECT_EQ(src.kind(), "serial");
+        ASSERT_GE(got.size(), 500U);
+        EXPECT_GT(wall, 0.9);  // paced in real time: 500 samples at 500 Hz take a second
+        for (std::size_t i = 0; i < got.size(); ++i) {
+          ASSERT_EQ(got[i].imu.sequence, i);
+          ASSERT_NEAR(got[i].imu.time_s, double(i) / 500.0, 1e-6);
+          // Lying flat, face up, ideal model: +1 g on z, to the LSB of ±2 g.
+          ASSERT_NEAR(got[i].imu.acc_sensor_mps2.z(), earth::kStandardGravity_mps2, 9.80665 / 16384.0);
+        }
+        EXPECT_EQ(src.nominal_rate_hz().value_or(0.0), 500.0);
+        EXPECT_EQ(src.counters().crc_errors, 0U);
+        EXPECT_EQ(src.metadata().get("device_board").value_or(""), "imulab-sim");
+      });
+  EXPECT_GE(stats.commands, 2U);  // get info, start (the stop may arrive after the board stopped)
 }
 
 TEST(SerialSource, TheChipItsWhoAmINamesIsInTheMetadata) {
@@ -71,21 +81,9 @@ TEST(SerialSource, TheChipItsWhoAmINamesIsInTheMetadata) {
     o.model = sim::named_model("ideal");
     o.config.rate_hz = 200.0;
     o.who_am_i = id;
-    sim::PtyBoard board(o);
-    std::atomic<bool> stop{false};
-    std::thread t([&] { board.run(stop); });
-    {
-      LiveOptions lo;
-      lo.port = board.path();
-      SerialSource src(lo);
-      std::vector<SourceSample> got;
-      const auto t0 = std::chrono::steady_clock::now();
-      while (got.size() < 20 && std::chrono::steady_clock::now() - t0 < std::chrono::seconds(5))
-        src.read(got, std::chrono::milliseconds(100));
+    read_board(o, 20, [&](SerialSource& src, const std::vector<SourceSample>&, double) {
       EXPECT_EQ(src.metadata().get("device_who_am_i").value_or(""), said);
-    }
-    stop = true;
-    t.join();
+    });
   }
 }
 
@@ -106,17 +104,7 @@ TEST(SerialSource, MagnetometerReadingsReachTheSampleTheyCameWith) {
   sim::PtyBoardOptions o;
   o.replay = std::make_shared<const Recording>(rec);
   o.config.rate_hz = 500.0;
-  sim::PtyBoard board(o);
-  std::atomic<bool> stop{false};
-  std::thread t([&] { board.run(stop); });
-  {
-    LiveOptions lo;
-    lo.port = board.path();
-    SerialSource src(lo);
-    std::vector<SourceSample> got;
-    const auto t0 = std::chrono::steady_clock::now();
-    while (got.size() < 400 && std::chrono::steady_clock::now() - t0 < std::chrono::seconds(5))
-      src.read(got, std::chrono::milliseconds(100));
+  read_board(o, 400, [&](SerialSource& src, const std::vector<SourceSample>& got, double) {
     ASSERT_EQ(got.size(), 400U);
     for (std::size_t i = 0; i < got.size(); ++i) {
       const ImuSampled& s = got[i].imu;
@@ -136,9 +124,7 @@ TEST(SerialSource, MagnetometerReadingsReachTheSampleTheyCameWith) {
     }
     EXPECT_EQ(src.metadata().get("device_magnetometer").value_or(""), "unnamed");
     EXPECT_EQ(src.counters().crc_errors, 0U);
-  }
-  stop = true;
-  t.join();
+  });
 }
 
 TEST(TextLines, CommonSketchFormats) {
