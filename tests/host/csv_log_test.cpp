@@ -1215,3 +1215,69 @@ TEST(CsvColumns, ErrorsAreTheSamplesReadersToTheLetter) {
   lines.dialect = "i2cdev";
   EXPECT_THROW(imulab::host::read_csv_text_columns("a\n", "t.csv", lines), std::invalid_argument);
 }
+
+// A file is read a window of 256 KiB at a time, cut at line ends: a head longer than the first window
+// (1 MiB of metadata), a row longer than a window, rows across many windows and the pieces' seams,
+// CRLF and comments, and a last line without its newline: the file reads as its text does, and an
+// error several windows in names its line.
+TEST(CsvLog, AFileReadAWindowAtATimeIsItsTextRead) {
+  TempDir dir;
+  const Recording r = random_recording(12000, 5);
+  write_csv(dir.file("r.csv"), r);
+  const std::string written = slurp(dir.file("r.csv"));
+  const std::size_t header = written.find("time_s,");
+  ASSERT_NE(header, std::string::npos);
+  std::string text = written.substr(0, header);
+  for (int i = 0; i < 300; ++i) text += "# note_" + std::to_string(i) + ": " + std::string(4000, 'x') + "\n";
+  ASSERT_GT(text.size(), std::size_t{1} << 20U);
+  std::size_t line = 0;
+  for (std::size_t b = header; b < written.size();) {
+    const std::size_t e = written.find('\n', b);
+    const std::string l = written.substr(b, e - b);
+    b = e + 1;
+    ++line;
+    text += l;
+    if (line == 1)
+      text += ",label";
+    else if (line == 7000)
+      text += "," + std::string(600000, 'y');  // longer than two windows
+    else
+      text += ",still";
+    text += line % 5 == 0 ? "\r\n" : "\n";
+    if (line % 1001 == 0) text += "# between rows\n";
+  }
+  text.pop_back();  // no final newline
+  {
+    std::ofstream out(dir.file("w.csv"), std::ios::binary);
+    out << text;
+  }
+  for (unsigned threads : {1U, 2U, 3U}) {
+    SCOPED_TRACE(threads);
+    CsvReadOptions o;
+    o.threads = threads;
+    const Recording from_text = read_text(text, o);
+    ASSERT_EQ(from_text.size(), r.size());
+    EXPECT_EQ(from_text.meta.get("note_299"), std::string(4000, 'x'));
+    EXPECT_EQ(from_text.meta.get("csv_skipped_text_columns"), "label");
+    const Recording from_file = read_csv(dir.file("w.csv"), o);
+    expect_same_recording(from_text, from_file);
+    EXPECT_EQ(from_file.meta.get("note_299"), std::string(4000, 'x'));
+    expect_columns_match(imulab::host::read_csv_columns(dir.file("w.csv"), o), from_file);
+  }
+  // Text in a number some 2.5 MB in, past the notes, the long row and comments.
+  std::string bad = text;
+  std::size_t at = bad.find("time_s,");
+  for (int i = 0; i < 9000 || bad[at] == '#'; ++i) at = bad.find('\n', at) + 1;
+  bad.insert(bad.find(',', at) + 1, "z");
+  const auto bad_line = 1 + std::count(bad.begin(), bad.begin() + static_cast<std::ptrdiff_t>(at), '\n');
+  {
+    std::ofstream out(dir.file("bad.csv"), std::ios::binary);
+    out << bad;
+  }
+  for (unsigned threads : {1U, 2U}) {
+    CsvReadOptions o;
+    o.threads = threads;
+    const std::string msg = input_error([&] { read_csv(dir.file("bad.csv"), o); });
+    EXPECT_NE(msg.find("bad.csv:" + std::to_string(bad_line) + ":2:"), std::string::npos) << msg;
+  }
+}

@@ -1,4 +1,4 @@
-// The CSV reader (csv_log.hpp). It makes one pass over the file's bytes (memory-mapped), parsing
+// The CSV reader (csv_log.hpp). It makes one pass over the file's bytes (read a window at a time), parsing
 // numbers in place with std::from_chars and never allocating per field; large files are cut at line
 // boundaries and the pieces parsed on several threads. Anything unusual (quotes, spaces, '+', errors)
 // drops to a slow per-field path, so the common case pays nothing for it. A dialect (dialects.hpp)
@@ -187,6 +187,7 @@ struct Chunk {
   std::size_t rows = 0;  // written so far
   Columns cols;          // from row `first` on
   std::optional<Failure> failure;
+  std::size_t failure_offset = 0;  // where the failing line starts in the input
   bool dropped_partial = false;
   // Time going backwards within the piece, counted while its rows are in the cache (a serial pass
   // afterwards read every 104-byte sample again), and its first and last time for the seams.
@@ -363,8 +364,6 @@ void size_for_rows(std::vector<T>& v, std::size_t rows) {
   v.resize(rows);
 }
 
-constexpr std::ptrdiff_t kPrefetchBytes = 1024;  // bytes, how far ahead of the row being parsed
-
 // Parses whole lines in [p, end) into the chunk's rows. Stops at the first failure.
 void parse_rows(const Plan& plan, const char* p, const char* end, Chunk& out) {
   const std::size_t n = plan.slots.size();
@@ -397,10 +396,6 @@ void parse_rows(const Plan& plan, const char* p, const char* end, Chunk& out) {
     }
     const std::size_t row = out.rows;
     const char* line_begin = p;
-    // A few rows ahead: the hardware prefetcher stops at every 4 KiB page of the mapped file, and the
-    // number parser's loads waiting on memory were its hottest instructions; this took 11 % off the
-    // read (csv_read_bench, one thread).
-    __builtin_prefetch(p + kPrefetchBytes);
     for (std::size_t c = 0; c < n; ++c) {
       const Slot& s = slots[c];
       const char* field_begin = p;
@@ -716,8 +711,103 @@ Plan make_plan(const std::string& file, const Header& h, char delim, const Diale
   return plan;
 }
 
-std::size_t line_number(std::string_view text, const char* at) {
-  return 1 + static_cast<std::size_t>(std::count(text.data(), at, '\n'));
+// The bytes a table is parsed from: text in memory, or a file read a window at a time into a buffer
+// that each thread uses again and again. A file is not mapped: on a virtual machine the first touch
+// of each of a 160 MB log's 40 000 mapped pages cost a fifth of the read, where copying the same bytes
+// out of the page cache into a buffer that stays in the cache costs a twentieth (csv_read_bench).
+class TextInput {
+ public:
+  virtual ~TextInput() = default;
+  virtual std::size_t size() const = 0;
+  // Bytes [offset, offset + len) (fewer at the end), valid until `scratch` is used again.
+  virtual std::string_view window(std::size_t offset, std::size_t len, std::vector<char>& scratch) const = 0;
+};
+
+class MemoryInput final : public TextInput {
+ public:
+  explicit MemoryInput(std::string_view text) : text_(text) {}
+  std::size_t size() const override { return text_.size(); }
+  std::string_view window(std::size_t offset, std::size_t len,
+                          std::vector<char>& /*scratch*/) const override {
+    return offset < text_.size() ? text_.substr(offset, len) : std::string_view();
+  }
+
+ private:
+  std::string_view text_;
+};
+
+// A regular file, read with pread (one descriptor shared by the threads: pread keeps no position).
+class FileInput final : public TextInput {
+ public:
+  FileInput(const std::string& path, int fd, std::size_t size) : path_(path), fd_(fd), size_(size) {}
+  std::size_t size() const override { return size_; }
+  std::string_view window(std::size_t offset, std::size_t len, std::vector<char>& scratch) const override {
+    if (offset >= size_) return {};
+    len = std::min(len, size_ - offset);
+    if (scratch.size() < len) scratch.resize(len);
+    std::size_t got = 0;
+    while (got < len) {
+      const ssize_t r = ::pread(fd_, scratch.data() + got, len - got, static_cast<off_t>(offset + got));
+      if (r < 0 && errno == EINTR) continue;
+      if (r < 0)
+        throw InputError({path_, 0, 0, "", ""}, fmt::format("cannot read: {}", std::strerror(errno)));
+      if (r == 0) break;  // shorter than when it was opened: what is there
+      got += static_cast<std::size_t>(r);
+    }
+    return {scratch.data(), got};
+  }
+
+ private:
+  std::string path_;
+  int fd_;
+  std::size_t size_;
+};
+
+constexpr std::size_t kWindowBytes = std::size_t{256} << 10U;  // stays in a core's L2 cache
+
+// The offset just past the line end at or after `offset` (the input's size when there is none).
+std::size_t next_line_start(const TextInput& in, std::size_t offset, std::vector<char>& scratch) {
+  for (;;) {
+    const std::string_view w = in.window(offset, kWindowBytes, scratch);
+    if (w.empty()) return in.size();
+    if (const auto nl = w.find('\n'); nl != std::string_view::npos) return offset + nl + 1;
+    offset += w.size();
+  }
+}
+
+// Line endings in [from, to).
+std::size_t count_lines(const TextInput& in, std::size_t from, std::size_t to, std::vector<char>& scratch) {
+  std::size_t n = 0;
+  while (from < to) {
+    const std::string_view w = in.window(from, std::min(kWindowBytes, to - from), scratch);
+    if (w.empty()) break;
+    n += static_cast<std::size_t>(std::count(w.begin(), w.end(), '\n'));
+    from += w.size();
+  }
+  return n;
+}
+
+// Parses the whole lines of [from, to) a window at a time, each window ending at a line end (the
+// last may not), into the chunk's rows; a failure's line start becomes an offset in the input.
+void parse_piece(const Plan& plan, const TextInput& in, std::size_t from, std::size_t to, Chunk& out) {
+  std::vector<char> scratch;
+  std::size_t want = kWindowBytes;
+  while (from < to && !out.failure && !out.overflow && !out.dropped_partial) {
+    const std::string_view w = in.window(from, std::min(want, to - from), scratch);
+    if (w.empty()) break;
+    std::size_t used = w.size();
+    if (from + w.size() < to) {
+      const auto nl = w.rfind('\n');
+      if (nl == std::string_view::npos) {  // a line longer than the window
+        want *= 2;
+        continue;
+      }
+      used = nl + 1;
+    }
+    parse_rows(plan, w.data(), w.data() + used, out);
+    if (out.failure) out.failure_offset = from + static_cast<std::size_t>(out.failure->line_begin - w.data());
+    from += used;
+  }
 }
 
 // The storage the rows of a table go to: the parser asks for room, faults its pages in on its threads,
@@ -734,19 +824,22 @@ class RowStore {
   virtual void finish(std::size_t rows) = 0;  // the first `rows` rows are the table's
 };
 
-// Parses a table (a CSV that is not a line dialect) into `store`: the header and column plan, then
-// the rows on several threads. Metadata lines and the reader's counters go to `meta`.
-void parse_table(std::string_view text, const std::string& file, const CsvReadOptions& options,
-                 const Dialect& dialect, Metadata& meta, RowStore& store) {
-  const char* p = text.data();
-  const char* const end = p + text.size();
-  if (text.starts_with("\xEF\xBB\xBF")) p += 3;  // byte-order mark of spreadsheet exports
+// The first line from q on that is not blank or a comment (end when there is none).
+const char* first_data_row(const char* q, const char* end) {
+  while (q < end && (*q == '\n' || *q == '\r' || *q == '#' ||
+                     trim(std::string_view(q, static_cast<std::size_t>(line_end(q, end) - q))).empty()))
+    q = skip_line_end(line_end(q, end), end);
+  return q;
+}
 
-  Header h;
-  std::size_t line = 1;
-  std::vector<std::vector<std::string>> header_rows;  // the cells of the header rows
-  for (; p < end; ++line) {
+// Reads the metadata and header lines from p on; false when the window [p, end) ends before the
+// dialect's header rows are all in it (`whole`: it is the whole input, and what is there is all).
+bool read_header(const char* p, const char* end, bool whole, const Dialect& dialect,
+                 const CsvReadOptions& options, Metadata& meta, Header& h,
+                 std::vector<std::vector<std::string>>& header_rows) {
+  for (std::size_t line = 1; p < end; ++line) {
     const char* le = line_end(p, end);
+    if (le == end && !whole) return false;  // a line the window cuts off
     std::string_view l(p, static_cast<std::size_t>(le - p));
     if (!l.empty() && l.back() == '\r') l.remove_suffix(1);
     const char* next = le < end ? le + 1 : end;
@@ -773,7 +866,36 @@ void parse_table(std::string_view text, const std::string& file, const CsvReadOp
     for (auto& name : header_rows.back()) name = std::string(trim(name));
     p = next;
     h.data_begin = next;
-    if (header_rows.size() == dialect.header_rows) break;
+    if (header_rows.size() == dialect.header_rows) return true;
+  }
+  return false;
+}
+
+// Parses a table (a CSV that is not a line dialect) into `store`: the header and column plan, then
+// the rows on several threads. Metadata lines and the reader's counters go to `meta`.
+void parse_table(const TextInput& in, const std::string& file, const CsvReadOptions& options,
+                 const Dialect& dialect, Metadata& meta, RowStore& store) {
+  // The head: the metadata and header lines and the first data row, in a window that grows until
+  // it holds them whole (or is the whole input).
+  std::vector<char> head_buf;
+  std::string_view text;
+  const char* p = nullptr;
+  const char* end = nullptr;
+  Header h;
+  std::vector<std::vector<std::string>> header_rows;  // the cells of the header rows
+  for (std::size_t want = std::size_t{1} << 20U;; want *= 8) {
+    text = in.window(0, want, head_buf);
+    const bool whole = text.size() >= in.size();
+    p = text.data();
+    end = p + text.size();
+    if (text.starts_with("\xEF\xBB\xBF")) p += 3;  // byte-order mark of spreadsheet exports
+    h = Header{};
+    header_rows.clear();
+    meta = Metadata{};
+    const bool complete = read_header(p, end, whole, dialect, options, meta, h, header_rows);
+    if (whole) break;
+    // The first data row, which decides the text columns below, must end inside the window too.
+    if (complete && line_end(first_data_row(h.data_begin, end), end) < end) break;
   }
   if (header_rows.size() == 1) {
     h.names = std::move(header_rows.front());
@@ -828,10 +950,7 @@ void parse_table(std::string_view text, const std::string& file, const CsvReadOp
   const char* data = h.data_begin;
   {
     const auto& decided = options.numeric_extra_columns;
-    const char* q = data;
-    while (q < end && (*q == '\n' || *q == '\r' || *q == '#' ||
-                       trim(std::string_view(q, static_cast<std::size_t>(line_end(q, end) - q))).empty()))
-      q = skip_line_end(line_end(q, end), end);
+    const char* q = first_data_row(data, end);
     if (q < end || decided) {
       std::vector<std::string> fields;
       if (!decided) {
@@ -871,21 +990,21 @@ void parse_table(std::string_view text, const std::string& file, const CsvReadOp
   }
 
   // Cut the data at line boundaries into pieces for the threads.
-  const std::size_t bytes = static_cast<std::size_t>(end - data);
+  const std::size_t data_offset = static_cast<std::size_t>(data - text.data());
+  const std::size_t bytes = in.size() - data_offset;
   std::size_t threads = options.threads;
   if (threads == 0) {
     threads = std::max(1U, std::thread::hardware_concurrency());
     threads = std::min<std::size_t>({threads, 8, bytes / (1U << 20U) + 1});
   }
-  std::vector<const char*> cuts{data};
+  std::vector<std::size_t> cuts{data_offset};  // offsets in the input
   for (std::size_t k = 1; k < threads; ++k) {
-    const char* c = data + bytes * k / threads;
+    std::size_t c = data_offset + bytes * k / threads;
     if (c <= cuts.back()) continue;
-    c = line_end(c, end);
-    if (c < end) ++c;
-    if (c > cuts.back() && c < end) cuts.push_back(c);
+    c = next_line_start(in, c, head_buf);
+    if (c > cuts.back() && c < in.size()) cuts.push_back(c);
   }
-  cuts.push_back(end);
+  cuts.push_back(in.size());
   const std::size_t pieces = cuts.size() - 1;
   std::vector<Chunk> chunks(pieces);
 
@@ -909,7 +1028,7 @@ void parse_table(std::string_view text, const std::string& file, const CsvReadOp
 
   // Every thread writes straight into the final columns (one allocation each, no merge copy), piece k
   // from row `first` on. Capacities come from the length of the first rows; should a piece hold more
-  // rows than that, its lines are counted and everything parsed again.
+  // rows than that, its lines are counted and everything parsed again. The first rows are in the head.
   double bytes_per_row = 64.0;
   {
     const char* q = data;
@@ -948,18 +1067,14 @@ void parse_table(std::string_view text, const std::string& file, const CsvReadOp
       c.cols.extra.clear();
       for (const Column& e : cols.extra) c.cols.extra.push_back(e.from(c.first));
     }
-    run_pieces([&](std::size_t k) { parse_rows(plan, cuts[k], cuts[k + 1], chunks[k]); });
+    run_pieces([&](std::size_t k) { parse_piece(plan, in, cuts[k], cuts[k + 1], chunks[k]); });
     const bool overflow =
         std::any_of(chunks.begin(), chunks.end(), [](const Chunk& c) { return c.overflow; });
     if (!overflow) break;
     if (attempt > 0) throw std::logic_error("csv reader: more rows than lines");
-    run_pieces([&](std::size_t k) {  // a piece has at most as many rows as lines
-      std::size_t lines = 0;
-      for (const char* q = cuts[k]; q < cuts[k + 1]; ++lines) {
-        q = line_end(q, cuts[k + 1]);
-        if (q < cuts[k + 1]) ++q;
-      }
-      chunks[k].capacity = lines;
+    run_pieces([&](std::size_t k) {  // a piece has at most as many rows as lines (+1: the last unended)
+      std::vector<char> scratch;
+      chunks[k].capacity = count_lines(in, cuts[k], cuts[k + 1], scratch) + 1;
     });
   }
 
@@ -968,7 +1083,9 @@ void parse_table(std::string_view text, const std::string& file, const CsvReadOp
       const Failure& f = *chunks[k].failure;
       const std::size_t col = f.column;
       const std::string field = col >= 1 && col <= plan.names.size() ? plan.names[col - 1] : std::string();
-      throw InputError({file, line_number(text, f.line_begin), col, field, f.value}, f.message);
+      std::vector<char> scratch;
+      throw InputError({file, 1 + count_lines(in, 0, chunks[k].failure_offset, scratch), col, field, f.value},
+                       f.message);
     }
   }
   // Close the gaps that blank and comment lines, and the capacities' margins, left between the pieces.
@@ -1186,49 +1303,50 @@ const Dialect& dialect_for(std::string_view text, const std::string& file, const
   return options.dialect.empty() ? detect_dialect(text) : dialect_named(options.dialect);
 }
 
-Recording parse_text(std::string_view text, const std::string& file, const CsvReadOptions& options) {
-  const Dialect& dialect = dialect_for(text, file, options);
+constexpr std::size_t kHeadBytes = std::size_t{1} << 20U;  // the dialect shows in the first 32 lines
+
+Recording parse_input(const TextInput& in, const std::string& file, const CsvReadOptions& options) {
+  std::vector<char> scratch;
+  const Dialect& dialect = dialect_for(in.window(0, kHeadBytes, scratch), file, options);
   if (dialect.kind == DialectKind::Lines)
-    return read_text_lines(text, file, TextLineParser(text_format(dialect)), options.rate_hz);
+    return read_text_lines(in.window(0, in.size(), scratch), file, TextLineParser(text_format(dialect)),
+                           options.rate_hz);
   Recording rec;
   rec.source = file;
   RecordingStore store(rec);
-  parse_table(text, file, options, dialect, rec.meta, store);
+  parse_table(in, file, options, dialect, rec.meta, store);
   return rec;
 }
 
-CsvColumns parse_text_columns(std::string_view text, const std::string& file, const CsvReadOptions& options) {
-  const Dialect& dialect = dialect_for(text, file, options);
+CsvColumns parse_input_columns(const TextInput& in, const std::string& file, const CsvReadOptions& options) {
+  std::vector<char> scratch;
+  const Dialect& dialect = dialect_for(in.window(0, kHeadBytes, scratch), file, options);
   if (dialect.kind == DialectKind::Lines)
     throw std::invalid_argument(file + ": a file of text lines (dialect " + std::string(dialect.name) +
                                 "), not a table: read it with read_csv");
   CsvColumns out;
   out.source = file;
   ColumnStore store(out);
-  parse_table(text, file, options, dialect, out.meta, store);
+  parse_table(in, file, options, dialect, out.meta, store);
   return out;
 }
 
 // ---------------------------------------------------------------------------------------------
 // Files
 
-class MappedFile {
+// A file opened for the parser: a regular file is read a window at a time (FileInput); pipes,
+// devices and the like are read whole into memory.
+class OpenedFile {
  public:
-  explicit MappedFile(const std::string& path) {
+  explicit OpenedFile(const std::string& path) {
     fd_ = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
     if (fd_ < 0) throw InputError({path, 0, 0, "", ""}, fmt::format("cannot open: {}", std::strerror(errno)));
     struct stat st {};
     if (::fstat(fd_, &st) != 0) fail(path);
-    if (S_ISREG(st.st_mode) && st.st_size > 0) {
-      size_ = static_cast<std::size_t>(st.st_size);
-      void* m = ::mmap(nullptr, size_, PROT_READ, MAP_PRIVATE | MAP_POPULATE, fd_, 0);
-      if (m != MAP_FAILED) {
-        map_ = m;
-        ::madvise(map_, size_, MADV_SEQUENTIAL);
-        return;
-      }
+    if (S_ISREG(st.st_mode)) {
+      file_.emplace(path, fd_, static_cast<std::size_t>(st.st_size));
+      return;
     }
-    // Pipes, devices, and whatever cannot be mapped: read it all.
     char buf[1 << 16];
     for (;;) {
       const ssize_t r = ::read(fd_, buf, sizeof buf);
@@ -1239,15 +1357,16 @@ class MappedFile {
       if (r == 0) break;
       copy_.append(buf, static_cast<std::size_t>(r));
     }
+    memory_.emplace(copy_);
   }
-  ~MappedFile() {
-    if (map_) ::munmap(map_, size_);
+  ~OpenedFile() {
     if (fd_ >= 0) ::close(fd_);
   }
-  MappedFile(const MappedFile&) = delete;
-  MappedFile& operator=(const MappedFile&) = delete;
-  std::string_view text() const {
-    return map_ ? std::string_view(static_cast<const char*>(map_), size_) : std::string_view(copy_);
+  OpenedFile(const OpenedFile&) = delete;
+  OpenedFile& operator=(const OpenedFile&) = delete;
+  const TextInput& input() const {
+    if (file_) return *file_;
+    return *memory_;
   }
 
  private:
@@ -1258,9 +1377,9 @@ class MappedFile {
     throw InputError({path, 0, 0, "", ""}, fmt::format("cannot read: {}", std::strerror(e)));
   }
   int fd_ = -1;
-  void* map_ = nullptr;
-  std::size_t size_ = 0;
+  std::optional<FileInput> file_;
   std::string copy_;
+  std::optional<MemoryInput> memory_;
 };
 
 }  // namespace
@@ -1299,22 +1418,22 @@ CsvColumnMapping parse_column_mapping(std::string_view spec) {
 }
 
 Recording read_csv(const std::string& path, const CsvReadOptions& options) {
-  const MappedFile file(path);
-  return parse_text(file.text(), path, options);
+  const OpenedFile file(path);
+  return parse_input(file.input(), path, options);
 }
 
 Recording read_csv_text(std::string_view text, std::string_view name, const CsvReadOptions& options) {
-  return parse_text(text, std::string(name), options);
+  return parse_input(MemoryInput(text), std::string(name), options);
 }
 
 CsvColumns read_csv_columns(const std::string& path, const CsvReadOptions& options) {
-  const MappedFile file(path);
-  return parse_text_columns(file.text(), path, options);
+  const OpenedFile file(path);
+  return parse_input_columns(file.input(), path, options);
 }
 
 CsvColumns read_csv_text_columns(std::string_view text, std::string_view name,
                                  const CsvReadOptions& options) {
-  return parse_text_columns(text, std::string(name), options);
+  return parse_input_columns(MemoryInput(text), std::string(name), options);
 }
 
 const Dialect& csv_dialect_of(const std::string& path, const CsvReadOptions& options) {
