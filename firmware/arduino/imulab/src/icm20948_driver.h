@@ -11,6 +11,8 @@
 #include <stddef.h>
 #include <stdint.h>
 
+#include "i2c_bus.h"
+
 #include "mpu6050_driver.h"
 
 namespace imulab {
@@ -161,15 +163,9 @@ class Icm20948Driver {
                     write(icm::kRegAccelConfig, sensor_config(dlpf, config_.accel_fs));
     return write(icm::kRegBankSel, icm::kBank0) && ok;
   }
-  bool write(uint8_t reg, uint8_t v) {
-    if (bus_.write_reg(config_.address, reg, v)) return true;
-    ++errors_;
-    return false;
-  }
+  bool write(uint8_t reg, uint8_t v) { return counted_write(bus_, config_.address, reg, v, errors_); }
   bool read(uint8_t reg, uint8_t* out, uint8_t n) {
-    if (bus_.read_regs(config_.address, reg, out, n)) return true;
-    ++errors_;
-    return false;
+    return counted_read(bus_, config_.address, reg, out, n, errors_);
   }
 
   Bus& bus_;

@@ -16,6 +16,8 @@
 #include <stddef.h>
 #include <stdint.h>
 
+#include "i2c_bus.h"
+
 #include "icm20948_driver.h"
 #include "imulab/core/wire_codec.hpp"
 
@@ -311,15 +313,9 @@ class MagDriver {
   static int16_t clamp16(int32_t v) {
     return static_cast<int16_t>(v > 32767 ? 32767 : v < -32768 ? -32768 : v);
   }
-  bool write(uint8_t reg, uint8_t v) {
-    if (bus_.write_reg(address_, reg, v)) return true;
-    ++errors_;
-    return false;
-  }
+  bool write(uint8_t reg, uint8_t v) { return counted_write(bus_, address_, reg, v, errors_); }
   bool read(uint8_t reg, uint8_t* out, uint8_t n) {
-    if (bus_.read_regs(address_, reg, out, n)) return true;
-    ++errors_;
-    return false;
+    return counted_read(bus_, address_, reg, out, n, errors_);
   }
 
   Bus& bus_;

@@ -1,16 +1,15 @@
-// MPU6050 driver of the imulab firmware, written against an abstract I²C bus so that the same lines run
-// on the Arduino's Wire library and, in the host tests, against a register-level fake of the chip
-// (tests/firmware/). C++11 without the standard library, because avr-gcc 5.4 with avr-libc has none.
-//
-// The Bus is any type with
-//   bool write_reg(uint8_t address, uint8_t reg, uint8_t value);             // true when ACKed
-//   bool read_regs(uint8_t address, uint8_t first, uint8_t* out, uint8_t n);  // auto-increment burst
+// MPU6050 driver of the imulab firmware, written against the abstract I²C bus of i2c_bus.h so that the
+// same lines run on the Arduino's Wire library and, in the host tests, against a register-level fake of
+// the chip (tests/firmware/). C++11 without the standard library, because avr-gcc 5.4 with avr-libc has
+// none.
 // Register map: InvenSense MPU-6000/6050 Register Map and Descriptions rev 4.2 (the full map with
 // sensitivities is core/include/imulab/core/mpu6050.hpp, which is C++20 and so not usable here).
 #pragma once
 
 #include <stddef.h>
 #include <stdint.h>
+
+#include "i2c_bus.h"
 
 namespace imulab {
 namespace fw {
@@ -154,15 +153,9 @@ class Mpu6050Driver {
            write(kRegGyroConfig, static_cast<uint8_t>((config_.gyro_fs & 0x03) << 3)) &&
            write(kRegAccelConfig, static_cast<uint8_t>((config_.accel_fs & 0x03) << 3));
   }
-  bool write(uint8_t reg, uint8_t v) {
-    if (bus_.write_reg(config_.address, reg, v)) return true;
-    ++errors_;
-    return false;
-  }
+  bool write(uint8_t reg, uint8_t v) { return counted_write(bus_, config_.address, reg, v, errors_); }
   bool read(uint8_t reg, uint8_t* out, uint8_t n) {
-    if (bus_.read_regs(config_.address, reg, out, n)) return true;
-    ++errors_;
-    return false;
+    return counted_read(bus_, config_.address, reg, out, n, errors_);
   }
 
   Bus& bus_;
