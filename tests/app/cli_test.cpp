@@ -1,6 +1,7 @@
 // The `imulab` command end to end: the real binary, real files.
 #include <fcntl.h>
 #include <sys/resource.h>
+#include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -10,6 +11,7 @@
 #include <fstream>
 #include <iterator>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -112,6 +114,19 @@ TEST(Cli, MalformedCsvFailsWithFileLineColumn) {
   const auto missing = imulab("info " + quote(dir.file("nope.csv")), true);
   EXPECT_NE(missing.status, 0);
   EXPECT_NE(missing.out.find("nope.csv"), std::string::npos) << missing.out;
+  // A directory, and a pipe (a FIFO with a writer waiting): named as such, not "Illegal seek".
+  const auto folder = imulab("info " + quote(dir.path().string()), true);
+  EXPECT_NE(folder.status, 0);
+  EXPECT_NE(folder.out.find("is a directory"), std::string::npos) << folder.out;
+  const std::string fifo = dir.file("fifo.csv");
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  std::thread writer([&] { std::ofstream(fifo) << header << good << good; });
+  const auto piped = imulab("info " + quote(fifo), true);
+  EXPECT_NE(piped.status, 0);
+  EXPECT_NE(piped.out.find(fifo + ": not a regular file"), std::string::npos) << piped.out;
+  const int unblock = ::open(fifo.c_str(), O_RDONLY | O_NONBLOCK);  // lets the writer's open return
+  writer.join();
+  if (unblock >= 0) ::close(unblock);
   const std::string ok = dir.file("ok.csv");
   std::ofstream(ok) << header << good;
   const auto bad_ext = imulab("convert " + quote(ok) + " " + quote(dir.file("out.xyz")), true);

@@ -11,7 +11,21 @@
 
 namespace imulab::host {
 
+namespace {
+void check_readable(const std::string& path) {
+  if (!std::filesystem::exists(path)) throw InputError({path, 0, 0, {}, {}}, "no such file");
+  if (std::filesystem::is_directory(path))
+    throw InputError({path, 0, 0, {}, {}}, "is a directory, not a log file");
+  // A log's format is told from its first bytes and it is read in pieces, by offset: a pipe would
+  // lose what was looked at, and its reads failed as "Illegal seek" (or blocked on a FIFO nobody writes).
+  if (!std::filesystem::is_regular_file(path))
+    throw InputError({path, 0, 0, {}, {}},
+                     "not a regular file (a pipe, a FIFO or a device): save the log to a file first");
+}
+}  // namespace
+
 LogFormat detect_format(const std::string& path) {
+  check_readable(path);
   if (is_hdf5_file(path)) return LogFormat::BroadHdf5;
   if (mcap::is_mcap_file(path)) return LogFormat::Mcap;
   if (is_sqlite_file(path)) return LogFormat::Ros2Sqlite;
@@ -45,16 +59,7 @@ LogFormat format_for_output(const std::string& path) {
                               "' (use .csv for the raw-log CSV, .hdf5 for the BROAD layout, .mcap for MCAP)");
 }
 
-namespace {
-void check_readable(const std::string& path) {
-  if (!std::filesystem::exists(path)) throw InputError({path, 0, 0, {}, {}}, "no such file");
-  if (std::filesystem::is_directory(path))
-    throw InputError({path, 0, 0, {}, {}}, "is a directory, not a log file");
-}
-}  // namespace
-
 Recording load_recording(const std::string& path, const CsvReadOptions& csv_options) {
-  check_readable(path);
   switch (detect_format(path)) {
     case LogFormat::BroadHdf5:
       return read_broad_hdf5(path);
@@ -111,8 +116,7 @@ std::size_t LogChunkWriter::rows() const {
 
 LogChunkReader::LogChunkReader(const std::string& path, const CsvReadOptions& csv_options,
                                std::size_t csv_block_bytes) {
-  check_readable(path);
-  format_ = detect_format(path);
+  format_ = detect_format(path);  // refuses what is not a readable regular file
   if (format_ == LogFormat::Csv) {
     csv_ = std::make_unique<CsvChunkReader>(path, csv_options, csv_block_bytes);
   } else {

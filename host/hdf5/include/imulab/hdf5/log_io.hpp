@@ -15,7 +15,8 @@ namespace imulab::host {
 // Mcap and Ros2Sqlite are ROS 2 bags (imulab/rosbag/ros_bag.hpp); .db3 is read, not written.
 enum class LogFormat { Csv, BroadHdf5, Mcap, Ros2Sqlite };
 
-// Format of an existing file: HDF5, MCAP or SQLite by its signature, CSV otherwise.
+// Format of an existing file: HDF5, MCAP or SQLite by its signature, CSV otherwise. InputError for a
+// path that is missing, a directory, or not a regular file (a pipe: its first bytes would be lost).
 LogFormat detect_format(const std::string& path);
 // Format for a file to be written, from its extension (.h5/.hdf5/.hdf → HDF5, .csv/.txt → CSV,
 // .mcap → MCAP); throws std::invalid_argument for anything else.
