@@ -157,9 +157,12 @@ void check_columns(std::string_view text, std::string_view name, const CsvReadOp
         "the columns reader gives the samples reader's rows and metadata");
   check(cols->temperature_c.empty() != rec->has_temperature && cols->sequence.empty() != rec->has_sequence &&
             cols->device_time_us.empty() != rec->has_device_time && cols->mag_uT.empty() != rec->has_mag &&
-            cols->truth_q.empty() == rec->truth_q_earth_sensor.empty() &&
-            cols->truth_pos_m.empty() == rec->truth_pos_m.empty() &&
-            cols->movement.empty() == rec->movement.empty() && cols->extra.size() == rec->extra.size(),
+            // A Recording has its references and movement flags as vectors of its rows: with no rows
+            // (the only data line cut off) they are empty whether or not the header names them.
+            (n == 0 || (cols->truth_q.empty() == rec->truth_q_earth_sensor.empty() &&
+                        cols->truth_pos_m.empty() == rec->truth_pos_m.empty() &&
+                        cols->movement.empty() == rec->movement.empty())) &&
+            cols->extra.size() == rec->extra.size(),
         "the columns reader gives the samples reader's columns");
   for (std::size_t i = 0; i < n; ++i) {
     const ImuSampled& s = rec->samples[i];
