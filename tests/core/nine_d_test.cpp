@@ -150,6 +150,105 @@ TEST(NineD, AFieldThatStaysDifferentIsLearntAfterTheNewFieldTimeWhileTurning) {
   EXPECT_NEAR(e.diagnostics().mag_norm_uT, 1.25 * 49.0, 1.0);
 }
 
+// A magnet carried with the sensor (hard iron): 26.9 µT added in the sensor frame from t = 10 s to
+// t = 80 s of a 120 s motion, the readings' norm swinging by ±26.9 µT as the sensor turns (±55 % of
+// the field: flagged by the norm test almost all the time).
+template <typename Scalar>
+struct CarriedMagnet {
+  Vec3<Scalar> h_at_40s = Vec3<Scalar>::Zero();  // µT, the estimate 30 s after the magnet came
+  double held_at = -1;                           // s, when the estimate was first in use
+  double dropped_at = -1;                        // s, when it was dropped after the magnet went
+  double worst_heading_deg = 0;                  // after 2 s
+  std::uint64_t rejected_40_80 = 0;              // readings rejected while the estimate is in use
+  bool flag_at_79s = true;
+};
+const Vec3d kCarried(20.0, -10.0, 15.0);  // µT, sensor frame
+constexpr double kCarriedOn = 10.0, kCarriedOff = 80.0;
+template <typename Scalar>
+CarriedMagnet<Scalar> carry_a_magnet() {
+  Motion m = make_motion(120.0, no_disturbance);
+  for (std::size_t i = 0; i < m.samples.size(); ++i) {
+    const double t = double(i) / kRate;
+    if (t >= kCarriedOn && t < kCarriedOff) m.samples[i].mag_sensor_uT += kCarried;
+  }
+  est::ErrorStateKf<Scalar> e;
+  CarriedMagnet<Scalar> r;
+  std::uint64_t rejected_at_40 = 0;
+  for (std::size_t i = 0; i < m.samples.size(); ++i) {
+    const double t = double(i) / kRate;
+    ImuSample<Scalar> s;
+    s.gyr_sensor_radps = m.samples[i].gyr_sensor_radps.cast<Scalar>();
+    s.acc_sensor_mps2 = m.samples[i].acc_sensor_mps2.cast<Scalar>();
+    s.mag_sensor_uT = m.samples[i].mag_sensor_uT.cast<Scalar>();
+    e.update(s, Scalar(1.0 / kRate));
+    const Vec3<Scalar>& h = e.state().mag_hi_uT;
+    if (r.held_at < 0 && !h.isZero()) r.held_at = t;
+    if (t >= kCarriedOff && r.dropped_at < 0 && h.isZero()) r.dropped_at = t;
+    if (i == std::size_t(40.0 * kRate)) {
+      r.h_at_40s = h;
+      rejected_at_40 = e.diagnostics().mag_rejected;
+    }
+    if (i == std::size_t(79.0 * kRate)) r.flag_at_79s = e.diagnostics().mag_disturbed;
+    if (i == std::size_t(kCarriedOff * kRate) - 1)
+      r.rejected_40_80 = e.diagnostics().mag_rejected - rejected_at_40;
+    const Quaternion<Scalar> q = e.orientation();
+    if (t >= 2.0)
+      r.worst_heading_deg =
+          std::max(r.worst_heading_deg,
+                   heading_error_deg(Quatd{double(q.w), double(q.x), double(q.y), double(q.z)}, m.truth[i]));
+  }
+  return r;
+}
+
+TEST(NineD, AMagnetCarriedWithTheSensorIsFoundBySphereFitAndItsReadingsAreUsed) {
+  const CarriedMagnet<double> r = carry_a_magnet<double>();
+  // Found once one of the two sums holds only readings with the magnet and they spread enough: at most
+  // a window (20 s) after it came.
+  ASSERT_GT(r.held_at, kCarriedOn);
+  EXPECT_LE(r.held_at, kCarriedOn + 20.0);
+  // The fit's std: the 0.2 µT noise on |m|²'s 2ρ·δ, over n ≥ 1000 readings spread by s ≈ 20 µT (std
+  // per direction) about the centre: σ_c ≈ ρ·σ/(√n·s) ≈ 49·0.2/(32·20) = 0.015 µT; 0.1 µT is 6σ
+  // (and 0.3° of heading on the 20.7 µT horizontal field).
+  EXPECT_LT((r.h_at_40s - kCarried).norm(), 0.1);
+  // Used: no reading rejected from t = 40 s until the magnet goes, and the flag down (without the
+  // estimate the norm test rejects them for mag_max_reject, 60 s).
+  EXPECT_EQ(r.rejected_40_80, 0U);
+  EXPECT_FALSE(r.flag_at_79s);
+  // The magnet taken off: the readings leave the sphere by 26.9 µT, and the low-passed misfit
+  // (τ = mag_min_undisturbed, 0.5 s) crosses 1.5 µT after τ·ln(1/(1 − (1.5/26.9)²)) ≈ 2 ms; a filter
+  // step (20 ms) later the estimate is dropped.
+  ASSERT_GE(r.dropped_at, kCarriedOff);
+  EXPECT_LE(r.dropped_at - kCarriedOff, 0.05);
+  // The heading never follows the magnet (the 55 % norm change is rejected until the fit holds).
+  EXPECT_LT(r.worst_heading_deg, 2.0);
+}
+
+TEST(NineD, TheSphereFitHoldsInFloat) {
+  // The same in float (Cortex-M3): the sums are of readings scaled to ~1, so float's 1e-7 leaves the
+  // fit's 0.015 µT std as it is.
+  const CarriedMagnet<float> r = carry_a_magnet<float>();
+  ASSERT_GT(r.held_at, kCarriedOn);
+  EXPECT_LE(r.held_at, kCarriedOn + 20.0);
+  EXPECT_LT((r.h_at_40s.cast<double>() - kCarried).norm(), 0.1);
+  EXPECT_EQ(r.rejected_40_80, 0U);
+  EXPECT_LT(r.worst_heading_deg, 2.0);
+}
+
+TEST(NineD, AFieldDisturbedInTheEarthFrameLeavesTheHardIronAtZero) {
+  // A magnet on the table (+30 µT east, earth frame) for 25 s, longer than the fit's window: the
+  // readings Rᵀ·(b + d) lie on a sphere about 0, so no fit has a centre beyond the 4.9 µT the norm
+  // test tolerates, and the windows that straddle its coming or going do not lie on one sphere.
+  const Motion m =
+      make_motion(60.0, [](double t) { return t >= 10.0 && t < 35.0 ? Vec3d(30, 0, 0) : Vec3d::Zero(); });
+  Eskf e;
+  double largest = 0.0;
+  for (const ImuSampled& s : m.samples) {
+    e.update(s, 1.0 / kRate);
+    largest = std::max(largest, e.state().mag_hi_uT.norm());
+  }
+  EXPECT_EQ(largest, 0.0);
+}
+
 TEST(NineD, TheMagnetometerNeverTiltsTheEstimate) {
   // At rest, a field reading tilted 10° about east against the truth (a mounting error of the
   // magnetometer): a heading-only update leaves the inclination to the accelerometer, whose reading is

@@ -92,7 +92,7 @@ TEST(NineDRoad, BroadTrialsWithTheMagnetometer) {
     const TrialErrors nine = evaluate_trial(trial, *eskf9, true);
     const TrialErrors smooth = evaluate_trial(trial, *off9, true);
     // Below the published means over all trials of VQF (2.436° total) and OfflineVQF (2.044°)
-    // (Laidig & Seel 2023, BROAD; measured here 0.99/1.29/1.03° and 0.75/0.97/0.81°).
+    // (Laidig & Seel 2023, BROAD; measured here 0.99/1.29/1.29° and 0.75/0.97/1.22°).
     EXPECT_LT(nine.total_deg, 2.436) << name;
     EXPECT_LT(smooth.total_deg, 2.044) << name;
     // The heading the readings give, against the gyro alone (6-D heading is unobservable).

@@ -55,6 +55,16 @@
 //             VQF's (Laidig & Seel 2023, sec. 3.4): norm and dip learnt, a reading off them beyond
 //             mag_norm_th / mag_dip_th rejected for at most mag_max_reject, a new steady field learnt
 //             after mag_new of turning (magnetometer()). The first reading sets the heading.
+//   hard     a magnet carried with the sensor adds a constant h in the sensor frame: m = Rᵀ·b + h,
+//   iron     readings on a sphere of radius |b| about h. A least-squares sphere fit, linear in
+//             [h, ρ² − |h|²] (|m − h|² = ρ²: 2m·h + (ρ² − |h|²) = |m|²; the four-parameter
+//             calibration of T. Ozyagcilar, "Calibrating an eCompass in the Presence of Hard- and
+//             Soft-Iron Interference", Freescale AN4246 rev. 4, 2015, sec. 6), over a sliding window of
+//             mag_hi_window, holds when the readings lie on the sphere (mag_hi_misfit) and spread in
+//             every direction (mag_hi_spread); its h, when larger than the norm change the
+//             disturbance test tolerates, is subtracted from every reading before all of the above,
+//             until the readings leave the sphere (update_hard_iron()). The field's norm and dip
+//             are tested on the corrected readings, so an h that is wrong is a disturbance.
 //   caps      the variance about the vertical (heading, unobservable from gravity) is capped at
 //             yaw_var_max, so P stays well conditioned over a 24-hour run.
 //   rates     the nominal state (q, v) is propagated at every sample; the covariance prediction and
@@ -71,9 +81,11 @@
 
 #include <Eigen/Cholesky>
 #include <Eigen/Core>
+#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <limits>
 #include <string_view>
 
 #include "imulab/core/earth.hpp"
@@ -129,9 +141,14 @@ class ErrorStateKf {
     Scalar mag_reject_factor = Scalar(2);             // 1, σ_m² factor after the longest rejection
     Scalar mag_new_s = Scalar(20);                    // s, a new steady field is learnt after this long
     Scalar mag_new_min_gyr = deg_to_rad(Scalar(20));  // rad/s, … counted only while turning this fast
-    InputLimits<Scalar> limits{};                     // dt and physical ranges (host-set, not by name)
+    // Hard iron (a magnet or magnetised part carried with the sensor: a constant offset in the sensor
+    // frame), found by a sphere fit of the readings over a sliding window (header).
+    Scalar mag_hi_window_s = Scalar(20);    // s, the fit's window (0: no hard-iron estimate)
+    Scalar mag_hi_misfit_uT = Scalar(1.5);  // µT, the fit holds: rms of |m − c| − ρ at most this, and
+    Scalar mag_hi_spread = Scalar(0.2);     // 1, the readings' smallest std at least this × learnt norm
+    InputLimits<Scalar> limits{};           // dt and physical ranges (host-set, not by name)
   };
-  static constexpr std::array<ParamInfo<Params, Scalar>, 31> kParams{{
+  static constexpr std::array<ParamInfo<Params, Scalar>, 34> kParams{{
       {"gyr_noise", "rad/s/sqrt(Hz)", "gyro noise density", &Params::gyr_noise, Scalar(1e-7), Scalar(10)},
       {"gyr_rate_noise", "1/sqrt(Hz)", "gyro error proportional to the rate (scale, misalignment)",
        &Params::gyr_rate_noise, Scalar(0), Scalar(10)},
@@ -196,6 +213,14 @@ class ErrorStateKf {
        &Params::mag_new_s, Scalar(0), Scalar(1e4)},
       {"mag_new_min_gyr", "rad/s", "the new field's time counts only while turning faster than this",
        &Params::mag_new_min_gyr, Scalar(0), Scalar(100)},
+      {"mag_hi_window", "s", "hard iron: window of the readings' sphere fit (0: no hard-iron estimate)",
+       &Params::mag_hi_window_s, Scalar(0), Scalar(1e4)},
+      {"mag_hi_misfit", "uT",
+       "hard iron: the fit holds when the readings lie within this (rms) of the fitted sphere",
+       &Params::mag_hi_misfit_uT, Scalar(0), Scalar(100)},
+      {"mag_hi_spread", "1",
+       "hard iron: ... and their smallest std about their mean is at least this share of the learnt norm",
+       &Params::mag_hi_spread, Scalar(0), Scalar(1)},
   }};
 
   // P in 3×3 blocks, [[a, b, c, g], [bᵀ, d, e, h], [cᵀ, eᵀ, f, k], [gᵀ, hᵀ, kᵀ, m]] for
@@ -205,6 +230,15 @@ class ErrorStateKf {
     Mat3<Scalar> d = Mat3<Scalar>::Identity(), e = Mat3<Scalar>::Zero(), f = Mat3<Scalar>::Identity();
     Mat3<Scalar> g = Mat3<Scalar>::Zero(), h = Mat3<Scalar>::Zero(), k = Mat3<Scalar>::Zero();
     Mat3<Scalar> m = Mat3<Scalar>::Zero();
+  };
+
+  // The sums of a least-squares sphere fit |u − c|² = ρ² of scaled readings u = m/kFitScale_uT:
+  // linear in θ = [c, ρ² − |c|²] with φ = [2u, 1], y = |u|²: a = Σφφᵀ, g = Σφ·y, yy = Σy².
+  struct SphereSums {
+    Eigen::Matrix<Scalar, 4, 4> a = Eigen::Matrix<Scalar, 4, 4>::Zero();
+    Eigen::Matrix<Scalar, 4, 1> g = Eigen::Matrix<Scalar, 4, 1>::Zero();
+    Scalar yy = Scalar(0);
+    Scalar age_s = Scalar(0);  // s, since the last restart
   };
 
   struct State {
@@ -243,6 +277,12 @@ class ErrorStateKf {
     Scalar mag_reject_s = Scalar(0);       // s, rejection time spent (decays while undisturbed)
     bool mag_disturbed = false;            // the field differs from the learnt one
     bool heading_set = false;              // the heading has been set from a first reading
+    // Hard iron: two sums of the sphere fit, restarted in turn every half window, so that one of them
+    // always holds between half a window and a window of readings; the offset in use (0: none).
+    std::array<SphereSums, 2> mag_fit{};
+    Vec3<Scalar> mag_hi_uT = Vec3<Scalar>::Zero();  // µT, sensor frame: subtracted from the readings
+    Eigen::Matrix<Scalar, 4, 1> mag_hi_fit = Eigen::Matrix<Scalar, 4, 1>::Zero();  // θ of the sphere in use
+    Scalar mag_hi_misfit2 = Scalar(0);  // µT², the recent readings' misfit² to it, low-passed
   };
 
   // What one filter step leaves for a fixed-interval smoother (offline.hpp): the Φ and Q of the
@@ -486,6 +526,7 @@ class ErrorStateKf {
     correct_velocity(sv * sv / n, excited);
     if (rest) correct_bias(st_.gyr_sum / n, params_.rest_gyr * params_.rest_gyr / n, Vec3<Scalar>::Zero());
     if (st_.mag_used > 0) correct_heading(excited);
+    if (st_.mag_seen > 0) update_hard_iron();
     cap_yaw();
     restart_sums();
     if (rec) {
@@ -517,10 +558,13 @@ class ErrorStateKf {
   // disturbance rejection, Laidig & Seel 2023, sec. 3.4), and, when it is used, its share of the next
   // filter step's heading measurement.
   void magnetometer(const ImuSample<Scalar>& s, Scalar dt) {
-    const Vec3<Scalar> m = to_rotation_matrix(st_.q_earth_sensor) * s.mag_sensor_uT;
+    const Scalar raw = s.mag_sensor_uT.norm();
+    if (!(raw > Scalar(0)) || !std::isfinite(raw)) return;  // a zero or broken reading says nothing
+    fit_reading(s.mag_sensor_uT, dt);
+    const Vec3<Scalar> m = to_rotation_matrix(st_.q_earth_sensor) * (s.mag_sensor_uT - st_.mag_hi_uT);
     const Scalar norm = m.norm();
     const Scalar horiz = std::hypot(m.x(), m.y());
-    if (!(norm > Scalar(0)) || !std::isfinite(norm)) return;  // a zero or broken reading says nothing
+    if (!(norm > Scalar(0)) || !std::isfinite(norm)) return;
     ++st_.mag_seen;
     const Scalar dip = std::atan2(-m.z(), horiz);  // down positive (north: the field points down)
     const Params& p = params_;
@@ -591,6 +635,96 @@ class ErrorStateKf {
     }
     st_.mag_sum += m;
     ++st_.mag_used;
+  }
+
+  // One reading into both sums of the sphere fit; a sum a window old restarts. The second sum starts
+  // half a window late (its age starts at half a window, and it restarts at its first full window).
+  void fit_reading(const Vec3<Scalar>& m_uT, Scalar dt) {
+    const Scalar w = params_.mag_hi_window_s;
+    if (!(w > Scalar(0))) return;
+    const Vec3<Scalar> u = m_uT / kFitScale_uT;
+    Eigen::Matrix<Scalar, 4, 1> phi;
+    phi << Scalar(2) * u, Scalar(1);
+    const Scalar y = u.squaredNorm();
+    if (!st_.mag_hi_uT.isZero()) {
+      const Eigen::Matrix<Scalar, 4, 1>& th = st_.mag_hi_fit;
+      const Scalar rho = std::sqrt(std::max(th(3) + th.template head<3>().squaredNorm(), Scalar(0)));
+      const Scalar e = ((u - th.template head<3>()).norm() - rho) * kFitScale_uT;
+      const Scalar tau = params_.mag_min_undisturbed_s;
+      const Scalar k = tau > Scalar(0) ? Scalar(1) - std::exp(-dt / tau) : Scalar(1);
+      st_.mag_hi_misfit2 += k * (e * e - st_.mag_hi_misfit2);
+    }
+    if (st_.mag_fit[0].age_s == Scalar(0) && st_.mag_fit[1].age_s == Scalar(0)) st_.mag_fit[1].age_s = w / 2;
+    for (SphereSums& f : st_.mag_fit) {
+      if (f.age_s >= w) f = SphereSums{};
+      f.a.noalias() += phi * phi.transpose();  // not rankUpdate: its product may take a heap buffer
+      f.g += phi * y;
+      f.yy += y * y;
+      f.age_s += dt;
+    }
+  }
+  // Once per filter step: the hard-iron offset from the sum with more readings whose fit holds, else
+  // from the other. A fit holds when
+  // the readings spread about their mean in every direction (smallest std ≥ mag_hi_spread·learnt
+  // norm: rotations about more than one axis; one cluster or one circle fits many spheres), lie on the
+  // sphere (rms misfit | |m − c| − ρ | ≤ mag_hi_misfit) and its centre c is larger than the norm
+  // change the disturbance test tolerates (mag_norm_th·learnt norm: a smaller offset is a disturbance
+  // the readings are used with as they are). The sphere in use stays while the readings of the last
+  // mag_min_undisturbed (low-passed) lie on it, also when no sum's fit holds (at rest, or turning
+  // about one axis, the readings say nothing new, and the magnet is still there). When they leave it
+  // (the magnet taken off or moved), it is dropped and both sums restart: what they hold is of
+  // another field.
+  void update_hard_iron() {
+    const Scalar w = params_.mag_hi_window_s;
+    if (!(w > Scalar(0)) || !st_.heading_set) return;
+    const Scalar th2 = params_.mag_hi_misfit_uT * params_.mag_hi_misfit_uT;
+    if (!st_.mag_hi_uT.isZero() && !(st_.mag_hi_misfit2 <= th2)) {
+      st_.mag_hi_uT.setZero();
+      st_.mag_hi_fit.setZero();
+      st_.mag_fit = {};  // the second restarts half a window late (fit_reading())
+      return;
+    }
+    const int older = st_.mag_fit[0].a(3, 3) >= st_.mag_fit[1].a(3, 3) ? 0 : 1;  // more readings
+    for (int i = 0; i < 2; ++i) {
+      Eigen::Matrix<Scalar, 4, 1> th;
+      if (sphere_fit(st_.mag_fit[(older + i) % 2], th)) {
+        if (st_.mag_hi_uT.isZero()) st_.mag_hi_misfit2 = Scalar(0);
+        st_.mag_hi_fit = th;
+        st_.mag_hi_uT = th.template head<3>() * kFitScale_uT;
+        return;
+      }
+    }
+  }
+  // The rms misfit | |m − c| − ρ | (µT) of a sum's readings to the sphere θ: Σ(y − φ·θ)² /n, divided
+  // by 2ρ (|m − c|² − ρ² ≈ 2ρ·(|m − c| − ρ)).
+  static Scalar misfit_uT(const SphereSums& f, const Eigen::Matrix<Scalar, 4, 1>& th) {
+    const Scalar n = f.a(3, 3);
+    const Scalar rho2 = th(3) + th.template head<3>().squaredNorm();
+    if (!(n >= kFitMin) || !(rho2 > Scalar(0))) return std::numeric_limits<Scalar>::infinity();
+    const Eigen::Matrix<Scalar, 4, 4>& a = f.a;
+    const Scalar ssr = std::max(f.yy - Scalar(2) * th.dot(f.g) + th.dot(a * th), Scalar(0));
+    return std::sqrt(ssr / n) / (Scalar(2) * std::sqrt(rho2)) * kFitScale_uT;
+  }
+  // The least-squares sphere of a sum, in θ, if it holds (update_hard_iron()).
+  bool sphere_fit(const SphereSums& f, Eigen::Matrix<Scalar, 4, 1>& th_out) const {
+    const Scalar n = f.a(3, 3);
+    if (!(n >= kFitMin)) return false;
+    const Eigen::Matrix<Scalar, 4, 4>& a = f.a;
+    const Vec3<Scalar> mean = a.template block<3, 1>(0, 3) / (Scalar(2) * n);
+    const Mat3<Scalar> cov = a.template block<3, 3>(0, 0) / (Scalar(4) * n) - mean * mean.transpose();
+    Eigen::SelfAdjointEigenSolver<Mat3<Scalar>> es;
+    es.computeDirect(cov, Eigen::EigenvaluesOnly);
+    const Scalar ref = st_.mag_ref_norm_uT / kFitScale_uT;
+    const Scalar sp = params_.mag_hi_spread * ref;
+    if (!(es.eigenvalues()(0) >= sp * sp)) return false;
+    const Eigen::LDLT<Eigen::Matrix<Scalar, 4, 4>> ldlt(a);
+    if (ldlt.info() != Eigen::Success) return false;
+    const Eigen::Matrix<Scalar, 4, 1> th = ldlt.solve(f.g);
+    if (!th.allFinite()) return false;
+    if (!(misfit_uT(f, th) <= params_.mag_hi_misfit_uT)) return false;
+    if (!(th.template head<3>().norm() > params_.mag_norm_th * ref)) return false;
+    th_out = th;
+    return true;
   }
 
   // q turned about the vertical by ψ (rad), and the heading's variance restarted at p0_tilt without
@@ -760,6 +894,10 @@ class ErrorStateKf {
 
   // rad², the heading variance below which the velocity keeps its coupling to the heading (Π).
   static constexpr Scalar kHeadingSmallVar = Scalar(0.1);
+  // µT, the readings are scaled by this in the sphere fit's sums (the Earth's field is 25–65 µT), so
+  // that they stay near 1 in float.
+  static constexpr Scalar kFitScale_uT = Scalar(50);
+  static constexpr Scalar kFitMin = Scalar(10);  // readings a sum needs before its fit is looked at
 
   Params params_;
   State st_;
