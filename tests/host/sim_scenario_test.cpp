@@ -1,5 +1,7 @@
 // Scenario files: every segment type parses; every error names the file, the JSON path and the value.
+#include <algorithm>
 #include <filesystem>
+#include <numbers>
 #include <string>
 
 #include <gtest/gtest.h>
@@ -140,6 +142,36 @@ TEST(SimScenario, ReadyScenariosAndTheirOptions) {
     FAIL();
   } catch (const std::invalid_argument& e) {
     EXPECT_NE(std::string(e.what()).find("static-tilt"), std::string::npos);  // lists the ready ones
+  }
+}
+
+// No ready scenario drives the chip past the ranges it is simulated at (the thesis' ±2 g, ±250 °/s,
+// or those the scenario states): clipped samples are an error no estimator can undo (mag-tumble's
+// tumble at ±250 °/s left a 6-D eskf 6–26° off). The ideal chip's samples are the true rate and
+// specific force; 5 % of margin for the chip's scale and cross-axis errors (the datasheet's ±3 %, ±2 %).
+// A drop ends on the table: its impact (35 g) saturates the accelerometer as a real one does, and
+// `navigate --drop` reads the free fall before it.
+TEST(SimScenario, NoReadyScenarioClipsTheChip) {
+  for (const auto& name : builtin_scenario_names()) {
+    const Scenario sc = builtin_scenario(name);
+    for (std::uint64_t seed : {1U, 2U}) {
+      SimConfig cfg;
+      cfg.rate_hz = name == "cooling" ? 10.0 : 200.0;
+      cfg.seed = seed;
+      apply_ranges(sc, cfg);
+      const double gyr_fs = imulab::mpu6050::full_scale_dps(cfg.gyro_range) * std::numbers::pi / 180.0;
+      const double acc_fs = imulab::mpu6050::full_scale_g(cfg.accel_range) * 9.80665;
+      double gyr = 0.0, acc = 0.0;
+      for (const auto& x : simulate(sc, named_model("ideal"), cfg).samples) {
+        gyr = std::max(gyr, x.gyr_sensor_radps.cwiseAbs().maxCoeff());
+        acc = std::max(acc, x.acc_sensor_mps2.cwiseAbs().maxCoeff());
+      }
+      EXPECT_LT(gyr, 0.95 * gyr_fs) << name << " seed " << seed << ": " << gyr * 180.0 / std::numbers::pi
+                                    << " °/s";
+      if (name != "drop") {
+        EXPECT_LT(acc, 0.95 * acc_fs) << name << " seed " << seed << ": " << acc << " m/s²";
+      }
+    }
   }
 }
 

@@ -702,6 +702,9 @@ Scenario builtin_scenario(std::string_view name, const ScenarioOptions& o) {
   } else if (name == "mag-tumble" || name == "mag-disturbed") {  // magnetometer calibration: all faces
     refuse(o.height_m.has_value(), "height");
     sc.segments = {hold(2.0, pose), tumble(o.duration_s.value_or(60.0)), hold(2.0)};
+    // The tumble's 90 °/s rms per axis passes ±250 °/s (2.8σ) on 0.5 % of the samples, whose clipping
+    // left a 6-D eskf 6–26° off; ±1000 °/s is 11σ.
+    sc.gyro_range_dps = 1000;
     if (name == "mag-disturbed") {
       // A magnet (a 10 mm N42 cube, ≈ 1 A·m²) brought from 1 m to 8 cm and taken away again (≈ 390 µT
       // on its axis at the closest, 0.2 µT at 1 m), then 10 s on a steel table (a field bent by ~20 %,
