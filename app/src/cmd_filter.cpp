@@ -84,12 +84,14 @@ void add_filter_command(CLI::App& app) {
     stages.set_magnetometer(args->mag);
     host::Metadata meta = source.metadata();
     host::annotate_correction(meta, stages.correction().get(), args->in);  // refuses calibrating twice
-    std::string note;
-    const auto with_delay = host::with_sensor_delay(args->estimator, params, meta, &note);
-    if (!note.empty()) {
-      std::fprintf(stderr, "imulab filter: %s\n", note.c_str());
-      est = host::make_estimator(args->estimator, with_delay, precision);
-    }
+    std::string note, declination_note;
+    const auto from_log = host::with_stated_declination(
+        args->estimator, host::with_sensor_delay(args->estimator, params, meta, &note), meta,
+        &declination_note);
+    for (const std::string* n : {&note, &declination_note})
+      if (!n->empty()) std::fprintf(stderr, "imulab filter: %s\n", n->c_str());
+    if (!note.empty() || !declination_note.empty())
+      est = host::make_estimator(args->estimator, from_log, precision);
     const std::string range_note = host::apply_sensor_range(*est, host::sensor_range(meta),
                                                             host::follows_acc_range(args->estimator, params));
     if (!range_note.empty()) std::fprintf(stderr, "imulab filter: %s\n", range_note.c_str());

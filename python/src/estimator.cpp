@@ -59,16 +59,16 @@ class Estimator {
     est_ = host::make_estimator(name, params, prec);
     if (!meta.is_none()) {
       // What `imulab filter` takes from a recording's metadata: the sensor's delay as the latency,
-      // its ranges as the input limits and the saturation check.
+      // the field's declination, its ranges as the input limits and the saturation check.
       host::Metadata md;
       for (const auto& [k, v] : py::reinterpret_borrow<py::dict>(meta))
         md.set(py::str(k).cast<std::string>(), py::str(v).cast<std::string>());
-      std::string note;
-      const auto with_delay = host::with_sensor_delay(name, params, md, &note);
-      if (!note.empty()) {
-        est_ = host::make_estimator(name, with_delay, prec);
-        notes_.push_back(note);
-      }
+      std::string note, declination_note;
+      const auto from_log = host::with_stated_declination(
+          name, host::with_sensor_delay(name, params, md, &note), md, &declination_note);
+      for (const std::string* n : {&note, &declination_note})
+        if (!n->empty()) notes_.push_back(*n);
+      if (!note.empty() || !declination_note.empty()) est_ = host::make_estimator(name, from_log, prec);
       const std::string range_note =
           host::apply_sensor_range(*est_, host::sensor_range(md), host::follows_acc_range(name, params));
       if (!range_note.empty()) notes_.push_back(range_note);

@@ -110,8 +110,17 @@ def test_run_with_mag_is_filter_mag(mag_log, tmp_path, name):
     _, q_cli = filter_output(mag_log, tmp_path / "q.csv", name, mag=True)
     q = imulab.estimator_for(data, name).run(data["gyr"], data["acc"], data["mag"], t=data["t"])
     np.testing.assert_array_equal(q, q_cli)
-    q6 = imulab.estimator_for(data, name).run(data["gyr"], data["acc"], t=data["t"])
-    assert np.abs(q - q6).max() > 1e-3, "the readings changed nothing"
+    # The readings are used: eskf and offline take the declination the log states (the simulated field
+    # is 14.4° west of true north), so without it they head to magnetic north instead; Madgwick and
+    # Mahony always do, away from the true north a 6-D run keeps from its start (Mahony's kp = 0.5 has
+    # turned 6–7° of the 14.4° in the 20 s).
+    if name in ("eskf", "offline"):
+        other = imulab.estimator_for(data, name, mag_declination=0.0).run(
+            data["gyr"], data["acc"], data["mag"], t=data["t"])
+    else:
+        other = imulab.estimator_for(data, name).run(data["gyr"], data["acc"], t=data["t"])
+    heading = imulab.error_angles(q, other)["heading_rad"]
+    assert np.degrees(heading[-200:]).min() > 5.0, "the readings or the declination changed nothing"
 
 
 def test_update_with_mag_is_run_and_the_learnt_field_is_the_true_one(mag_log):

@@ -92,6 +92,30 @@ TEST(NineD, HeadingFromAWrongStartConvergesAndStays) {
   EXPECT_FALSE(e.diagnostics().mag_disturbed);
 }
 
+// A field 14.4° west of true north (the WMM dipole's at 50° N 10° E; the motion's truth is against
+// true north): with mag_declination the filter heads to true north, as its truth does; at 0 it heads
+// to magnetic north and is off by the declination.
+TEST(NineD, TheDeclinationTurnsTheHeadingFromMagneticToTrueNorth) {
+  const double d = deg_to_rad(-14.4);
+  const Vec3d west = rotate(from_axis_angle<double>(Vec3d::UnitZ(), -d).q, earth_field());  // turned west
+  ASSERT_NEAR(std::atan2(west.x(), west.y()), d, 1e-12);
+  const Motion m = make_motion(40.0, [&](double) { return Vec3d(west - earth_field()); });
+  auto worst_after_2s = [&](double declination) {
+    Eskf::Params p;
+    p.mag_declination = declination;
+    Eskf e(p);
+    double worst = 0.0, last = 0.0;
+    for (std::size_t i = 0; i < m.samples.size(); ++i) {
+      e.update(m.samples[i], 1.0 / kRate);
+      last = heading_error_deg(e.orientation(), m.truth[i]);
+      if (double(i) / kRate >= 2.0) worst = std::max(worst, last);
+    }
+    return std::pair{worst, last};
+  };
+  EXPECT_LT(worst_after_2s(d).first, 1.0);  // as HeadingFromAWrongStartConvergesAndStays
+  EXPECT_NEAR(worst_after_2s(0.0).second, 14.4, 1.0);
+}
+
 TEST(NineD, AMagnetIsFlaggedWithinATenthOfASecondRejectedAndTheFlagClearsAfter) {
   // +30 µT towards east for 5 s from t = 30 s (a magnet brought near): the field's norm +20 %, its
   // horizontal direction 55° off north.
@@ -221,6 +245,35 @@ TEST(NineD, AMagnetCarriedWithTheSensorIsFoundBySphereFitAndItsReadingsAreUsed) 
   EXPECT_LE(r.dropped_at - kCarriedOff, 0.05);
   // The heading never follows the magnet (the 55 % norm change is rejected until the fit holds).
   EXPECT_LT(r.worst_heading_deg, 2.0);
+}
+
+// A board whose magnetometer has hard iron from its very first reading (an uncalibrated chip: the
+// simulated datasheet MPU-9250's own offset is ~30 µT): the first reading teaches the filter a wrong
+// norm, dip and heading. Once the fit holds, the corrected readings disagree with what was learnt, so
+// it was learnt from the offset: learnt again from them, the heading set from them. Before, the flag
+// stayed up until the new-field rule (20 s of turning) and the heading was still 30° off a minute in.
+TEST(NineD, HardIronFromTheFirstReadingIsFoundAndTheFieldAndHeadingLearntAgain) {
+  Motion m = make_motion(90.0, no_disturbance);
+  for (ImuSampled& x : m.samples) x.mag_sensor_uT += kCarried;
+  Eskf e;
+  double held_at = -1, worst_after = 0;
+  for (std::size_t i = 0; i < m.samples.size(); ++i) {
+    const double t = double(i) / kRate;
+    e.update(m.samples[i], 1.0 / kRate);
+    if (held_at < 0 && !e.state().mag_hi_uT.isZero()) held_at = t;
+    if (held_at >= 0 && t >= held_at + 2.0)
+      worst_after = std::max(worst_after, std::fabs(heading_error_deg(e.orientation(), m.truth[i])));
+  }
+  ASSERT_GT(held_at, 0.0);
+  EXPECT_LE(held_at, 20.0);  // the first window of readings, as when it comes later
+  // The field learnt is the earth's (49 µT, dip 65°): the norm within the 0.2 µT noise's effect on a
+  // low-passed mean, the dip within 0.5°.
+  EXPECT_NEAR(e.diagnostics().mag_norm_uT, 49.0, 0.3);
+  EXPECT_NEAR(e.diagnostics().mag_dip_deg, 65.0, 0.5);
+  EXPECT_FALSE(e.diagnostics().mag_disturbed);
+  // Two seconds after the fit holds the heading is the corrected readings' (the fit's 0.015 µT on a
+  // 20.7 µT horizontal field) and stays within 2°.
+  EXPECT_LT(worst_after, 2.0);
 }
 
 TEST(NineD, TheSphereFitHoldsInFloat) {

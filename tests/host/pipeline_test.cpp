@@ -19,6 +19,7 @@
 #include "imulab/core/mpu6050.hpp"
 #include "imulab/core/quaternion.hpp"
 #include "imulab/estimators/estimator_registry.hpp"
+#include "imulab/estimators/sensor_delay.hpp"
 #include "imulab/io/csv_log.hpp"
 #include "imulab/pipeline/pipeline.hpp"
 #include "imulab/sim/scenario.hpp"
@@ -402,12 +403,13 @@ TEST(Pipeline, RunsSeveralEstimatorsAndRejectsBadOnes) {
   }
 }
 
-double latency_of(const Pipeline& p, std::size_t slot) {
+double param_of(const Pipeline& p, std::size_t slot, std::string_view name) {
   const auto slots = p.estimators();  // a copy: the loop must not run over a temporary's member
   for (const auto& v : slots.at(slot).params)
-    if (v.name == "latency") return v.value;
+    if (v.name == name) return v.value;
   return std::nan("");
 }
+double latency_of(const Pipeline& p, std::size_t slot) { return param_of(p, slot, "latency"); }
 
 // A source just set is shown with nothing counted until it runs: the status used to name the new
 // source beside the old one's sample count (the page then measured the new board's samples from
@@ -459,6 +461,30 @@ TEST(Pipeline, EstimatorsTakeTheDelayTheSourceStates) {
   EXPECT_EQ(p.status().sensor_delay, "");
   EXPECT_DOUBLE_EQ(latency_of(p, 0), 0.0);
   EXPECT_DOUBLE_EQ(latency_of(p, 1), 0.001);
+  p.stop();
+}
+
+// A simulated MPU-9250's log states the field it simulated against true north: the 9-D estimators
+// head to true north with its declination (as `filter` does), unless the user set theirs.
+TEST(Pipeline, EstimatorsTakeTheDeclinationOfTheFieldTheSourceStates) {
+  Pipeline p({30.0, {{"eskf", {}}, {"eskf", {{"mag_declination", 0.1}}}, {"madgwick", {}}}});
+  sim::SimConfig cfg;
+  cfg.rate_hz = 100.0;
+  const Recording tumble = sim::simulate(sim::builtin_scenario("mag-tumble", {.duration_s = 3.0}),
+                                         sim::named_model("mpu9250-ideal"), cfg);
+  const auto field = tumble.meta.get("mag_field_enu_uT");
+  ASSERT_TRUE(field.has_value());
+  const double d = *stated_declination(tumble.meta);
+  EXPECT_NEAR(d * 180.0 / 3.141592653589793, -14.386, 0.001);  // the WMM dipole's at 50° N 10° E
+  p.set_source(std::make_unique<ReplaySource>(tumble, 1.0, true));
+  p.start();
+  wait_for([&] { return param_of(p, 0, "mag_declination") != 0.0; });
+  EXPECT_DOUBLE_EQ(param_of(p, 0, "mag_declination"), d);
+  EXPECT_DOUBLE_EQ(param_of(p, 1, "mag_declination"), 0.1);
+  EXPECT_TRUE(std::isnan(param_of(p, 2, "mag_declination")));                   // Madgwick has none
+  p.set_source(std::make_unique<ReplaySource>(sim_recording(2.0), 1.0, true));  // an MPU6050: no field
+  wait_for([&] { return param_of(p, 0, "mag_declination") == 0.0; });
+  EXPECT_DOUBLE_EQ(param_of(p, 1, "mag_declination"), 0.1);
   p.stop();
 }
 

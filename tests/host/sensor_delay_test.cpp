@@ -3,6 +3,7 @@
 // for the ones that do not, and the estimators' `latency` set from it only when the user did not.
 #include <gtest/gtest.h>
 
+#include <numbers>
 #include <string>
 #include <vector>
 
@@ -88,6 +89,26 @@ TEST(SensorDelay, LatencySetOnlyForEstimatorsThatHaveItAndOnlyWhenNotGiven) {
   EXPECT_TRUE(with_sensor_delay("madgwick", {}, m, &note).empty());  // no latency parameter
   EXPECT_TRUE(note.empty());
   EXPECT_THROW((void)with_sensor_delay("no-such-filter", {}, m), std::invalid_argument);
+}
+
+// The field `imulab simulate` states (ENU, against true north) gives its declination to the
+// estimators that take one, unless the user set it; a log without one (BROAD) gives nothing.
+TEST(SensorDelay, TheStatedFieldGivesTheDeclination) {
+  const Metadata m =
+      meta({{"mag_field_enu_uT", "[-4.7213280095941954, 18.407295868171438, -45.740997002138904]"}});
+  ASSERT_TRUE(stated_declination(m).has_value());
+  EXPECT_NEAR(*stated_declination(m) * 180.0 / std::numbers::pi, -14.386, 0.001);  // atan2(E, N)
+  std::string note;
+  const auto p = with_stated_declination("eskf", {}, m, &note);
+  ASSERT_EQ(p.size(), 1U);
+  EXPECT_EQ(p[0].name, "mag_declination");
+  EXPECT_NE(note.find("-14.39°"), std::string::npos) << note;
+  EXPECT_EQ(with_stated_declination("offline", {}, m).size(), 1U);
+  EXPECT_DOUBLE_EQ(with_stated_declination("eskf", {{"mag_declination", 0.0}}, m)[0].value, 0.0);
+  EXPECT_TRUE(with_stated_declination("madgwick", {}, m).empty());  // no such parameter
+  EXPECT_FALSE(stated_declination(meta({})).has_value());
+  EXPECT_FALSE(stated_declination(meta({{"mag_field_enu_uT", "[0, 0, -45]"}})).has_value());  // no horizontal
+  EXPECT_FALSE(stated_declination(meta({{"mag_field_enu_uT", "north"}})).has_value());
 }
 
 }  // namespace

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 #include <cstddef>
+#include <cstdio>
+#include <numbers>
 
 #include <fmt/format.h>
 
@@ -73,6 +75,38 @@ std::vector<ParamValue> with_sensor_delay(std::string_view estimator, std::vecto
   if (note)
     *note = fmt::format("latency = {:g} s, the sensor's delay from its {} (--param latency=0 turns it off)",
                         d->seconds, d->source);
+  return params;
+}
+
+std::optional<double> stated_declination(const Metadata& meta) {
+  const auto field = meta.get("mag_field_enu_uT");
+  if (!field) return std::nullopt;
+  double e = 0.0, n = 0.0, u = 0.0;
+  if (std::sscanf(field->c_str(), " [%lf , %lf , %lf ]", &e, &n, &u) != 3) return std::nullopt;
+  if (!std::isfinite(e) || !std::isfinite(n) || !(std::hypot(e, n) > 0.0)) return std::nullopt;
+  return std::atan2(e, n);
+}
+
+bool follows_declination(std::string_view estimator, std::span<const ParamValue> params) {
+  const auto& info = estimator_info(estimator);
+  const bool has = std::any_of(info.params.begin(), info.params.end(),
+                               [](const ParamDesc& d) { return d.name == "mag_declination"; });
+  const bool set = std::any_of(params.begin(), params.end(),
+                               [](const ParamValue& p) { return p.name == "mag_declination"; });
+  return has && !set;
+}
+
+std::vector<ParamValue> with_stated_declination(std::string_view estimator, std::vector<ParamValue> params,
+                                                const Metadata& meta, std::string* note) {
+  if (!follows_declination(estimator, params)) return params;
+  const auto d = stated_declination(meta);
+  if (!d) return params;
+  params.push_back({"mag_declination", *d});
+  if (note)
+    *note = fmt::format(
+        "mag_declination = {:.6g} rad ({:.2f}°), from the field the recording states (mag_field_enu_uT; "
+        "--param mag_declination=0 heads to magnetic north)",
+        *d, *d * 180.0 / std::numbers::pi);
   return params;
 }
 

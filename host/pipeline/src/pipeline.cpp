@@ -186,6 +186,7 @@ Pipeline::Slot Pipeline::make_slot(const EstimatorSpec& spec) {
   Slot s{0, make_estimator(spec.name, spec.params)};  // may throw
   s.auto_latency = follows_sensor_delay(spec.name, spec.params);
   s.auto_acc_sat = follows_acc_range(spec.name, spec.params);
+  s.auto_declination = follows_declination(spec.name, spec.params);
   return s;
 }
 
@@ -194,8 +195,14 @@ void Pipeline::apply_sensor_range_locked(Slot& slot) const {
   (void)apply_sensor_range(*slot.est, sensor_range_, slot.auto_acc_sat);
 }
 
-// An auto_latency slot gets the source's delay, or its estimator's default when none is known.
+// An auto_latency slot gets the source's delay, or its estimator's default when none is known; an
+// auto_declination slot the declination of the field the source states (a simulated board's), or 0.
 void Pipeline::apply_sensor_delay_locked(Slot& slot) const {
+  if (slot.auto_declination) {
+    const double d = declination_rad_.value_or(0.0);
+    for (const auto& p : slot.est->params())
+      if (p.name == "mag_declination" && p.value != d) slot.est->set_param("mag_declination", d);
+  }
   if (!slot.auto_latency) return;
   double value = 0.0;
   if (sensor_delay_s_) {
@@ -225,8 +232,10 @@ void Pipeline::check_sensor_delay(const Source* src) {
     sensor_range_ = std::move(range);
     for (auto& slot : slots_) apply_sensor_range_locked(slot);
   }
-  if (s == sensor_delay_s_) return;
+  const std::optional<double> declination = src ? stated_declination(meta) : std::nullopt;
+  if (s == sensor_delay_s_ && declination == declination_rad_) return;
   sensor_delay_s_ = s;
+  declination_rad_ = declination;
   for (auto& slot : slots_) apply_sensor_delay_locked(slot);
 }
 
@@ -285,6 +294,7 @@ void Pipeline::set_estimator_param(int id, std::string_view key, double value) {
   it->est->set_param(key, value);
   if (key == "latency") it->auto_latency = false;  // the user's value stays, whatever the source
   if (key == "acc_sat_mps2") it->auto_acc_sat = false;
+  if (key == "mag_declination") it->auto_declination = false;
 }
 
 void Pipeline::set_correction(std::shared_ptr<const SampleCorrection> correction) {

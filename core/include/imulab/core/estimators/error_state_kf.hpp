@@ -141,6 +141,9 @@ class ErrorStateKf {
     Scalar mag_reject_factor = Scalar(2);             // 1, σ_m² factor after the longest rejection
     Scalar mag_new_s = Scalar(20);                    // s, a new steady field is learnt after this long
     Scalar mag_new_min_gyr = deg_to_rad(Scalar(20));  // rad/s, … counted only while turning this fast
+    // rad, east positive: magnetic north's angle from the earth frame's north (ENU y), so that the
+    // heading is geographic; 0 heads to magnetic north (BROAD's reference frame is aligned to it).
+    Scalar mag_declination = Scalar(0);
     // Hard iron (a magnet or magnetised part carried with the sensor: a constant offset in the sensor
     // frame), found by a sphere fit of the readings over a sliding window (header).
     Scalar mag_hi_window_s = Scalar(20);    // s, the fit's window (0: no hard-iron estimate)
@@ -148,7 +151,7 @@ class ErrorStateKf {
     Scalar mag_hi_spread = Scalar(0.2);     // 1, the readings' smallest std at least this × learnt norm
     InputLimits<Scalar> limits{};           // dt and physical ranges (host-set, not by name)
   };
-  static constexpr std::array<ParamInfo<Params, Scalar>, 34> kParams{{
+  static constexpr std::array<ParamInfo<Params, Scalar>, 35> kParams{{
       {"gyr_noise", "rad/s/sqrt(Hz)", "gyro noise density", &Params::gyr_noise, Scalar(1e-7), Scalar(10)},
       {"gyr_rate_noise", "1/sqrt(Hz)", "gyro error proportional to the rate (scale, misalignment)",
        &Params::gyr_rate_noise, Scalar(0), Scalar(10)},
@@ -213,6 +216,9 @@ class ErrorStateKf {
        &Params::mag_new_s, Scalar(0), Scalar(1e4)},
       {"mag_new_min_gyr", "rad/s", "the new field's time counts only while turning faster than this",
        &Params::mag_new_min_gyr, Scalar(0), Scalar(100)},
+      {"mag_declination", "rad",
+       "magnetic north's angle east of the earth frame's north (0: headings to magnetic north)",
+       &Params::mag_declination, Scalar(-3.2), Scalar(3.2)},
       {"mag_hi_window", "s", "hard iron: window of the readings' sphere fit (0: no hard-iron estimate)",
        &Params::mag_hi_window_s, Scalar(0), Scalar(1e4)},
       {"mag_hi_misfit", "uT",
@@ -283,6 +289,7 @@ class ErrorStateKf {
     Vec3<Scalar> mag_hi_uT = Vec3<Scalar>::Zero();  // µT, sensor frame: subtracted from the readings
     Eigen::Matrix<Scalar, 4, 1> mag_hi_fit = Eigen::Matrix<Scalar, 4, 1>::Zero();  // θ of the sphere in use
     Scalar mag_hi_misfit2 = Scalar(0);  // µT², the recent readings' misfit² to it, low-passed
+    bool mag_hi_check = false;          // an offset was just found: is the learnt field the corrected one?
   };
 
   // What one filter step leaves for a fixed-interval smoother (offline.hpp): the Φ and Q of the
@@ -568,6 +575,18 @@ class ErrorStateKf {
     ++st_.mag_seen;
     const Scalar dip = std::atan2(-m.z(), horiz);  // down positive (north: the field points down)
     const Params& p = params_;
+    if (st_.mag_hi_check) {
+      // A hard-iron offset was just found. Corrected readings that are not the field learnt say that
+      // it was learnt from readings with the offset in them (there from the first reading: an
+      // uncalibrated chip): learn the field and the heading again from this one, as at the start. A
+      // magnet that came after a clean start leaves the corrected field the learnt one.
+      st_.mag_hi_check = false;
+      if (!(std::fabs(norm - st_.mag_ref_norm_uT) < p.mag_norm_th * st_.mag_ref_norm_uT &&
+            std::fabs(dip - st_.mag_ref_dip_rad) < p.mag_dip_th)) {
+        st_.heading_set = false;
+        st_.mag_cand_s = Scalar(0);
+      }
+    }
     if (!st_.heading_set) {
       // The first reading: the heading from it, the norm and dip learnt from it (there is nothing
       // else to compare it with; a start in a disturbed field is corrected by the new-field rule).
@@ -575,7 +594,7 @@ class ErrorStateKf {
       st_.mag_norm_uT = st_.mag_ref_norm_uT = st_.mag_cand_norm_uT = norm;
       st_.mag_dip_rad = st_.mag_ref_dip_rad = st_.mag_cand_dip_rad = dip;
       st_.mag_undisturbed_s = p.mag_min_undisturbed_s;
-      if (horiz > Scalar(0)) set_heading(std::atan2(m.x(), m.y()));
+      if (horiz > Scalar(0)) set_heading(wrap_pi(std::atan2(m.x(), m.y()) - p.mag_declination));
       return;
     }
     const Scalar kc =
@@ -688,7 +707,10 @@ class ErrorStateKf {
     for (int i = 0; i < 2; ++i) {
       Eigen::Matrix<Scalar, 4, 1> th;
       if (sphere_fit(st_.mag_fit[(older + i) % 2], th)) {
-        if (st_.mag_hi_uT.isZero()) st_.mag_hi_misfit2 = Scalar(0);
+        if (st_.mag_hi_uT.isZero()) {
+          st_.mag_hi_misfit2 = Scalar(0);
+          st_.mag_hi_check = true;  // the next reading compares the corrected field with the learnt one
+        }
         st_.mag_hi_fit = th;
         st_.mag_hi_uT = th.template head<3>() * kFitScale_uT;
         return;
@@ -758,7 +780,7 @@ class ErrorStateKf {
     const Vec3<Scalar>& m = st_.mag_sum;
     if (!(std::hypot(m.x(), m.y()) > Scalar(1e-3) * m.norm())) return;  // field vertical: no heading
     const Scalar h = std::hypot(m.x(), m.y());
-    const Scalar nu = std::atan2(m.x(), m.y());
+    const Scalar nu = wrap_pi(std::atan2(m.x(), m.y()) - params_.mag_declination);
     const Scalar f = st_.mag_relaxed ? params_.mag_reject_factor : Scalar(1);
     const Scalar t = st_.dt_sum * Scalar(st_.mag_used) / Scalar(st_.mag_seen);
     const Scalar r = f * params_.mag_noise * params_.mag_noise / t;

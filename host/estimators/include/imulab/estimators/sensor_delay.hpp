@@ -43,4 +43,18 @@ bool follows_sensor_delay(std::string_view estimator, std::span<const ParamValue
 std::vector<ParamValue> with_sensor_delay(std::string_view estimator, std::vector<ParamValue> params,
                                           const Metadata& meta, std::string* note = nullptr);
 
+// The magnetic declination (rad, east positive) of the field a recording states it was made in:
+// `imulab simulate` writes the earth's field it simulated (`mag_field_enu_uT`, ENU, µT, against true
+// north), so a 9-D filter of its log heads to true north as its reference does. nullopt otherwise
+// (BROAD's reference frame is aligned to magnetic north: 0 is right there).
+std::optional<double> stated_declination(const Metadata& meta);
+
+// Whether `estimator` takes the stated declination: it has `mag_declination` and `params` does not set it.
+bool follows_declination(std::string_view estimator, std::span<const ParamValue> params);
+
+// `params` with mag_declination from the metadata appended, when the estimator has that parameter,
+// `params` does not set it and the metadata states a field; `note` (if given) then says so.
+std::vector<ParamValue> with_stated_declination(std::string_view estimator, std::vector<ParamValue> params,
+                                                const Metadata& meta, std::string* note = nullptr);
+
 }  // namespace imulab::host

@@ -194,8 +194,9 @@ class Pipeline {
   struct Slot {
     int id;
     std::unique_ptr<AnyEstimator> est;
-    bool auto_latency = false;  // has `latency`, not set by the user: it follows the sensor's delay
-    bool auto_acc_sat = false;  // acc_sat_mps2 off by default, not set by the user: the accel's range
+    bool auto_latency = false;      // has `latency`, not set by the user: it follows the sensor's delay
+    bool auto_acc_sat = false;      // acc_sat_mps2 off by default, not set by the user: the accel's range
+    bool auto_declination = false;  // has `mag_declination`, not set by the user: the source's field's
   };
   static Slot make_slot(const EstimatorSpec& spec);
   void apply_sensor_delay_locked(Slot& slot) const;
@@ -229,9 +230,10 @@ class Pipeline {
   std::vector<std::shared_ptr<SampleSink>> sinks_;
   std::shared_ptr<RecorderSink> recorder_;  // also in sinks_ while it records
   std::string recording_path_;
-  std::string recording_stopped_;         // why the last recording stopped on its own
-  std::uint64_t stopped_rows_ = 0;        // the rows it kept
-  std::optional<double> sensor_delay_s_;  // the attached source's, applied to auto_latency slots
+  std::string recording_stopped_;          // why the last recording stopped on its own
+  std::uint64_t stopped_rows_ = 0;         // the rows it kept
+  std::optional<double> sensor_delay_s_;   // the attached source's, applied to auto_latency slots
+  std::optional<double> declination_rad_;  // of the field the source states, to auto_declination slots
   std::string sensor_delay_text_;
   SensorRange sensor_range_;  // the attached source's ranges (sensor_range.hpp), applied to every slot
   std::chrono::steady_clock::time_point delay_checked_;  // pipeline thread: last look at the metadata
