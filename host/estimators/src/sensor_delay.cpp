@@ -57,13 +57,20 @@ std::optional<SensorDelay> sensor_delay(const Metadata& meta) {
   return d;
 }
 
-bool follows_sensor_delay(std::string_view estimator, std::span<const ParamValue> params) {
+namespace {
+// The estimator has parameter `name` and the user's `params` do not set it: a recording's value may.
+bool has_unset(std::string_view estimator, std::span<const ParamValue> params, std::string_view name) {
   const auto& info = estimator_info(estimator);
-  const bool has_latency = std::any_of(info.params.begin(), info.params.end(),
-                                       [](const ParamDesc& d) { return d.name == "latency"; });
+  const bool has =
+      std::any_of(info.params.begin(), info.params.end(), [&](const ParamDesc& d) { return d.name == name; });
   const bool set =
-      std::any_of(params.begin(), params.end(), [](const ParamValue& p) { return p.name == "latency"; });
-  return has_latency && !set;
+      std::any_of(params.begin(), params.end(), [&](const ParamValue& p) { return p.name == name; });
+  return has && !set;
+}
+}  // namespace
+
+bool follows_sensor_delay(std::string_view estimator, std::span<const ParamValue> params) {
+  return has_unset(estimator, params, "latency");
 }
 
 std::vector<ParamValue> with_sensor_delay(std::string_view estimator, std::vector<ParamValue> params,
@@ -88,12 +95,7 @@ std::optional<double> stated_declination(const Metadata& meta) {
 }
 
 bool follows_declination(std::string_view estimator, std::span<const ParamValue> params) {
-  const auto& info = estimator_info(estimator);
-  const bool has = std::any_of(info.params.begin(), info.params.end(),
-                               [](const ParamDesc& d) { return d.name == "mag_declination"; });
-  const bool set = std::any_of(params.begin(), params.end(),
-                               [](const ParamValue& p) { return p.name == "mag_declination"; });
-  return has && !set;
+  return has_unset(estimator, params, "mag_declination");
 }
 
 std::vector<ParamValue> with_stated_declination(std::string_view estimator, std::vector<ParamValue> params,
