@@ -40,7 +40,7 @@ struct HostLink {
   }
   // A command frame into the firmware as the host sends it, then what came back.
   template <typename Firmware>
-  void send(Firmware& fw, const protocol::Command& c, std::uint32_t now_us) {
+  void send(Firmware& fw, const protocol::Command& c) {
     protocol::Message m;
     m.header.type = protocol::MsgType::Command;
     m.header.sequence = command_seq++;
@@ -51,7 +51,21 @@ struct HostLink {
     drain();
   }
 
+  // Runs the firmware's loop for `us` µs, polling every `step_us` with the UART drained as it goes;
+  // `at(now_us)` first brings the board's fakes (a bus's clock) to that time.
+  template <typename Firmware, typename At>
+  void run_loop(Firmware& fw, std::uint32_t us, std::uint32_t step_us, At at) {
+    for (std::uint32_t t = 0; t < us; t += step_us) {
+      now_us += step_us;
+      port.pending = 0;
+      at(now_us);
+      fw.poll(now_us);
+    }
+    drain();
+  }
+
   BufferPort port;
+  std::uint32_t now_us = 1000;  // µs, the board's clock
   protocol::Decoder decoder;
   std::vector<protocol::Message> got;
   std::size_t fed = 0;

@@ -29,20 +29,14 @@ struct BoardT : test::HostLink {
   void begin(const Mpu6050Config& c = default_config(), bool stream = true) { fw.begin(c, now_us, stream); }
   // Runs the loop for `us` microseconds, polling every `step_us`, the UART draining as it goes.
   void run(std::uint32_t us, std::uint32_t step_us = 50) {
-    for (std::uint32_t t = 0; t < us; t += step_us) {
-      now_us += step_us;
-      port.pending = 0;
-      fw.poll(now_us);
-    }
-    drain();
+    run_loop(fw, us, step_us, [](std::uint32_t) {});
   }
   // Sends a command frame as the host does (core's encoder).
-  void command(const protocol::Command& c) { send(fw, c, now_us); }
+  void command(const protocol::Command& c) { send(fw, c); }
 
   FakeMpu6050 chip;
   Est est;
   Firmware<FakeMpu6050, BufferPort, Est> fw;
-  std::uint32_t now_us = 1000;
 };
 using Board = BoardT<>;
 

@@ -35,20 +35,13 @@ struct IcmBoard : test::HostLink {
     drain();
   }
   void run(std::uint32_t us, std::uint32_t step_us = 50) {
-    for (std::uint32_t t = 0; t < us; t += step_us) {
-      now_us += step_us;
-      port.pending = 0;
-      bus.advance(now_us);
-      fw.poll(now_us);
-    }
-    drain();
+    run_loop(fw, us, step_us, [&](std::uint32_t now) { bus.advance(now); });
   }
-  void command(const protocol::Command& c) { send(fw, c, now_us); }
+  void command(const protocol::Command& c) { send(fw, c); }
 
   FakeBus bus;
   NoEstimator est;
   Firmware<FakeBus, BufferPort> fw;
-  std::uint32_t now_us = 1000;
 };
 
 Mpu6050Config config(std::uint8_t afs, std::uint8_t fs, std::uint8_t dlpf, std::uint16_t rate) {

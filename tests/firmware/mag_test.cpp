@@ -41,13 +41,7 @@ struct MagBoard : test::HostLink {
     fw.begin(default_config(), now_us, true);  // 200 Hz
   }
   void run(std::uint32_t us, std::uint32_t step_us = 50) {
-    for (std::uint32_t t = 0; t < us; t += step_us) {
-      now_us += step_us;
-      port.pending = 0;
-      bus.advance(now_us);
-      fw.poll(now_us);
-    }
-    drain();
+    run_loop(fw, us, step_us, [&](std::uint32_t now) { bus.advance(now); });
   }
   // Each magnetometer reading with the raw sample the host attaches it to: the frame right after it.
   std::vector<std::pair<protocol::Magnetometer, protocol::Message>> readings() const {
@@ -61,7 +55,6 @@ struct MagBoard : test::HostLink {
   FakeBus bus;
   NoEstimator est;
   Firmware<FakeBus, BufferPort> fw;
-  std::uint32_t now_us = 1000;
 };
 
 // The chips' axes in the accelerometer's frame, as the datasheets draw them (mag_driver.h cites the
