@@ -6,6 +6,7 @@
 #include <regex>
 #include <thread>
 
+#include "flat_board.hpp"
 #include "imulab/live/link_console.hpp"
 #include "imulab/live/serial_source.hpp"
 #include "imulab/sim/pty_board.hpp"
@@ -69,12 +70,7 @@ TEST(ConsoleRing, KeepsTheNewestCountsWhatWasMissedAndEscapesBytes) {
 }
 
 TEST(SerialSource, ConsoleSendsACommandTheBoardAnswersWhileSamplesAreRead) {
-  sim::PtyBoardOptions o;
-  sim::ScenarioOptions so;
-  so.duration_s = 20.0;
-  o.scenario = sim::builtin_scenario("static-tilt", so);
-  o.model = sim::named_model("ideal");
-  o.config.rate_hz = 200.0;
+  sim::PtyBoardOptions o = test::flat_board(20.0, 200.0);
   sim::PtyBoard board(o);
   std::atomic<bool> stop{false};
   std::thread t([&] { board.run(stop); });

@@ -13,6 +13,7 @@
 #include <thread>
 #include <utility>
 
+#include "flat_board.hpp"
 #include "imulab/io/csv_log.hpp"
 #include "imulab/io/text_stream.hpp"
 #include "imulab/live/serial_source.hpp"
@@ -45,12 +46,7 @@ sim::PtyBoardStats read_board(const sim::PtyBoardOptions& o, std::size_t n, Chec
 }
 
 TEST(SerialSource, ReadsTheSimulatedBoardOverAPtyInRealTime) {
-  sim::PtyBoardOptions o;
-  sim::ScenarioOptions so;
-  so.duration_s = 10.0;
-  o.scenario = sim::builtin_scenario("static-tilt", so);
-  o.model = sim::named_model("ideal");
-  o.config.rate_hz = 500.0;
+  sim::PtyBoardOptions o = test::flat_board(10.0, 500.0);
   const auto stats =
       read_board(o, 500, [](SerialSource& src, const std::vector<SourceSample>& got, double wall) {
         EXPECT_EQ(src.kind(), "serial");
@@ -74,12 +70,7 @@ TEST(SerialSource, TheChipItsWhoAmINamesIsInTheMetadata) {
   for (const auto& [id, said] : {std::pair<std::uint8_t, std::string>{0x68, "0x68"},
                                  {0xEA, "0xEA (ICM-20948)"},
                                  {0x70, "0x70 (not 0x68: a clone?)"}}) {
-    sim::PtyBoardOptions o;
-    sim::ScenarioOptions so;
-    so.duration_s = 2.0;
-    o.scenario = sim::builtin_scenario("static-tilt", so);
-    o.model = sim::named_model("ideal");
-    o.config.rate_hz = 200.0;
+    sim::PtyBoardOptions o = test::flat_board(2.0, 200.0);
     o.who_am_i = id;
     read_board(o, 20, [&](SerialSource& src, const std::vector<SourceSample>&, double) {
       EXPECT_EQ(src.metadata().get("device_who_am_i").value_or(""), said);
