@@ -998,10 +998,11 @@ void parse_table(const TextInput& in, const std::string& file, const CsvReadOpti
     threads = std::min<std::size_t>({threads, 8, bytes / (1U << 20U) + 1});
   }
   std::vector<std::size_t> cuts{data_offset};  // offsets in the input
+  std::vector<char> cut_buf;  // not the head's: the first rows' length is read from it below
   for (std::size_t k = 1; k < threads; ++k) {
     std::size_t c = data_offset + bytes * k / threads;
     if (c <= cuts.back()) continue;
-    c = next_line_start(in, c, head_buf);
+    c = next_line_start(in, c, cut_buf);
     if (c > cuts.back() && c < in.size()) cuts.push_back(c);
   }
   cuts.push_back(in.size());
