@@ -713,8 +713,9 @@ Plan make_plan(const std::string& file, const Header& h, char delim, const Diale
 
 // The bytes a table is parsed from: text in memory, or a file read a window at a time into a buffer
 // that each thread uses again and again. A file is not mapped: on a virtual machine the first touch
-// of each of a 160 MB log's 40 000 mapped pages cost a fifth of the read, where copying the same bytes
-// out of the page cache into a buffer that stays in the cache costs a twentieth (csv_read_bench).
+// of each of a 160 MB log's 40 000 mapped pages made a number cost 16 ns to parse instead of 12, where
+// copying the same bytes out of the page cache into a buffer that stays in the cache is 4 % of the
+// read's CPU time (perf, imulab.read of that log).
 class TextInput {
  public:
   virtual ~TextInput() = default;
@@ -998,7 +999,7 @@ void parse_table(const TextInput& in, const std::string& file, const CsvReadOpti
     threads = std::min<std::size_t>({threads, 8, bytes / (1U << 20U) + 1});
   }
   std::vector<std::size_t> cuts{data_offset};  // offsets in the input
-  std::vector<char> cut_buf;  // not the head's: the first rows' length is read from it below
+  std::vector<char> cut_buf;                   // not the head's: the first rows' length is read from it below
   for (std::size_t k = 1; k < threads; ++k) {
     std::size_t c = data_offset + bytes * k / threads;
     if (c <= cuts.back()) continue;
